@@ -1,0 +1,17 @@
+"""Gymnasium environments of cskill: Flappy Ball (pymunk) and LunarLander with varied physics.
+
+Importing this package registers the ids with Gymnasium::
+
+    import gymnasium, envs
+    env = gymnasium.make("cskill/FlappyBall-v0")
+    vec = gymnasium.make_vec("cskill/FlappyBall-v0", num_envs=8, vectorization_mode="vector_entry_point")
+"""
+
+from gymnasium.envs.registration import register, registry
+
+if "cskill/FlappyBall-v0" not in registry:
+    register(
+        id="cskill/FlappyBall-v0",
+        entry_point="envs.flappy_ball_env:FlappyBallEnv",
+        vector_entry_point="envs.flappy_ball_env:FlappyBallVectorEnv",
+    )

@@ -1,0 +1,243 @@
+"""Flappy Ball on pymunk: the paper's first domain (rules in shared/spec/flappy-ball.md).
+
+One batched simulator, :class:`FlappyBallSim`, holds N balls as numpy arrays and one
+pymunk ``Space``; :class:`FlappyBallEnv` is the single Gymnasium env (N = 1) and
+:class:`FlappyBallVectorEnv` the ``vector_entry_point`` (N = num_envs).
+
+Pipe-spawn rule: the spec's recommended **fix**. Pipe k sits at track position
+``432 + 220 k`` (screen x at step 0), so an episode's course is a function of its
+seed alone and every individual meets the same pipes. A pipe "spawns" (exists)
+once the previous pipe's left edge is at or left of x = 212, exactly the original
+160 px rule, which then always places it at the track position.
+
+Collision: every ball has its own lane in the pymunk space holding one reference
+pipe (two static rectangles). Each step the ball body is placed relative to the
+one pipe it can reach (pipes are 160 px apart, the ball 28 px wide, so at most one
+pipe can touch it) and pymunk's circle-vs-polygon test decides the overlap; all
+balls' positions are written and all contacts read with ``pymunk.batch`` in one
+call each. The circle radius is ``14 - 1e-7`` so pymunk's ``d <= r`` test is the
+spec's strict ``d < 14``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+import pymunk
+import pymunk.batch as pmb
+
+from envs.parameters import ParameterSpec, resolve_params
+
+SCREEN = 432
+BALL_X = 86
+RADIUS = 14
+PIPE_WIDTH = 60
+PIPE_GAP = 130
+PIPE_SPACING = 160
+PIPE_PERIOD = PIPE_SPACING + PIPE_WIDTH  # 220 px of track per pipe
+GAP_CENTRE_RANGE = (100, 332)
+START_Y_RANGE = (86, 345)  # integers in [86, 345)
+VY_CLAMP = (-12.0, 12.0)
+VX_CLAMP = (3.0, 12.0)
+EPISODE_STEPS = 500
+OFFSCREEN_HITS = 5
+MAX_PIPES = 32  # 500 steps * 12 px / 220 px + 1 = 28.3 pipes at most
+_LANE = 4096.0  # lanes are this far apart in the pymunk space
+_FAR = 2000.0  # relative x of a ball with no reachable pipe (inside its own lane)
+_PIPE_DEPTH = 400.0  # rectangles extend this far beyond the gap edges (the ball stays within 345)
+
+PARAMETERS: dict[str, ParameterSpec] = {
+    "flap": ParameterSpec(-12.0, (-24.0, 0.0), "velocity added to vy by a flap (negative = up)"),
+    "fwd": ParameterSpec(5.0, (0.0, 12.0), "velocity added to vx by a forward flap"),
+    "gravity": ParameterSpec(1.0, (0.0, 12.0), "added to vy every step"),
+    "drag": ParameterSpec(1.0, (0.0, 12.0), "subtracted from vx every step"),
+}
+PARAM_NAMES = tuple(PARAMETERS)
+
+
+def draw_course(rng: np.random.Generator) -> tuple[int, np.ndarray]:
+    """Draw one episode's start height and pipe gap centres from its generator."""
+    y0 = int(rng.integers(START_Y_RANGE[0], START_Y_RANGE[1]))
+    gaps = rng.integers(GAP_CENTRE_RANGE[0], GAP_CENTRE_RANGE[1] + 1, size=MAX_PIPES)
+    return y0, gaps
+
+
+class FlappyBallSim:
+    """N Flappy Balls stepped together; numpy state plus one pymunk space."""
+
+    def __init__(self, n: int):
+        if n < 1:
+            raise ValueError(f"number of balls must be >= 1, got {n}")
+        self.n = n
+        self.params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
+        self._alloc_state()
+        self._build_space()
+
+    # ----------------------------------------------------------------- state
+    def _alloc_state(self) -> None:
+        n = self.n
+        self.y = np.zeros(n)
+        self.vy = np.zeros(n)
+        self.vx = np.zeros(n)
+        self.last_dy = np.zeros(n)
+        self.track = np.zeros(n)  # distance the pipes have moved left so far
+        self.gaps = np.zeros((n, MAX_PIPES))
+        self.hit = np.zeros((n, MAX_PIPES), dtype=bool)
+        self.n_spawned = np.zeros(n, dtype=np.int64)
+        self.n_passed = np.zeros(n, dtype=np.int64)
+        self.n_removed = np.zeros(n, dtype=np.int64)
+        self.hits = np.zeros(n, dtype=np.int64)
+        self.pipes = np.zeros(n, dtype=np.int64)
+        self.t = np.zeros(n, dtype=np.int64)
+        self._rows = np.arange(n)
+        self._k = np.arange(MAX_PIPES)
+
+    def _build_space(self) -> None:
+        space = pymunk.Space()
+        space.collision_persistence = 1  # cached arbiters = contacts of this step only
+        space.use_spatial_hash(256.0, max(1000, 26 * self.n))  # ~1.7x the default bbtree here
+        side = math.ceil(math.sqrt(self.n))
+        lanes = np.stack([np.arange(self.n) % side, np.arange(self.n) // side], 1) * _LANE
+        self._lane = lanes.astype(np.float64)
+        self._balls = []
+        for _ in range(self.n):
+            body = pymunk.Body(1.0, float("inf"))
+            shape = pymunk.Circle(body, RADIUS - 1e-7)
+            shape.sensor = True
+            space.add(body, shape)
+            self._balls.append(body)
+        half = PIPE_GAP / 2
+        static = space.static_body
+        for lx, ly in lanes:
+            top = [(lx, ly - half - _PIPE_DEPTH), (lx + PIPE_WIDTH, ly - half - _PIPE_DEPTH),
+                   (lx + PIPE_WIDTH, ly - half), (lx, ly - half)]
+            bottom = [(lx, ly + half), (lx + PIPE_WIDTH, ly + half),
+                      (lx + PIPE_WIDTH, ly + half + _PIPE_DEPTH), (lx, ly + half + _PIPE_DEPTH)]
+            space.add(pymunk.Poly(static, top), pymunk.Poly(static, bottom))
+        self.space = space
+        order = pmb.Buffer()
+        pmb.get_space_bodies(space, pmb.BodyFields.BODY_ID, order)
+        ids = np.frombuffer(order.int_buf(), dtype=np.uintp).copy()
+        by_id = {b.id: i for i, b in enumerate(self._balls)}
+        native = np.array([by_id.get(int(i), -1) for i in ids])  # native order -> ball (-1: static)
+        self._native = native[native >= 0]
+        self._native_rows = np.flatnonzero(native >= 0)
+        ball_ids = ids[native >= 0]
+        self._id_sorted = np.sort(ball_ids)
+        self._id_ball = np.array([by_id[int(i)] for i in self._id_sorted])
+        self._pos = np.zeros((len(ids), 2))  # static bodies keep their position (0, 0)
+        self._pos_buf = pmb.Buffer()
+        self._pos_buf.set_float_buf(self._pos.reshape(-1))
+        self._arb_buf = pmb.Buffer()
+
+    # ------------------------------------------------------------ episodes
+    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator],
+              params: Mapping[str, np.ndarray]) -> None:
+        """Start new episodes for balls in ``mask``: one generator and params per ball."""
+        idx = np.flatnonzero(mask)
+        for name in PARAM_NAMES:
+            self.params[name][idx] = params[name][idx]
+        for i in idx:  # only at episode starts, never inside a time step
+            y0, gaps = draw_course(rngs[i])
+            self.y[i] = y0
+            self.gaps[i] = gaps
+        for arr, value in ((self.vy, -5.0), (self.vx, 5.0), (self.last_dy, 0.0), (self.track, 0.0)):
+            arr[idx] = value
+        for arr in (self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipes, self.t):
+            arr[idx] = 0
+        self.hit[idx] = False
+        self._prepare(mask)
+
+    def _pipe_x(self, k: np.ndarray) -> np.ndarray:
+        """Screen x of the left edge of pipe k of each ball."""
+        return SCREEN + PIPE_PERIOD * k - self.track
+
+    def _prepare(self, m: np.ndarray) -> None:
+        """Sub-steps 1-2 of a step for balls in ``m``: spawn a pipe, off-screen check."""
+        last_x = self._pipe_x(self.n_spawned - 1)
+        due = m & ((self.n_spawned == 0) | (last_x <= SCREEN - PIPE_SPACING - PIPE_WIDTH))
+        self.n_spawned += due
+        off = m & ((self.y + RADIUS > SCREEN) | (self.y - RADIUS < 0))
+        self.hits += OFFSCREEN_HITS * off
+        self.y -= np.where(off, self.last_dy, 0.0)
+        on_screen = (self._k >= self.n_removed[:, None]) & (self._k < self.n_spawned[:, None])
+        self.hit |= on_screen & off[:, None]
+
+    def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """Sub-steps 3-7 (act, physics, pipes) then the next step's 1-2; returns rewards."""
+        before = self.pipes - self.hits
+        flap = action[:, 0] > 0
+        fwd = action[:, 1] > 0
+        p = self.params
+        vy = np.clip(self.vy + np.where(flap, p["flap"], 0.0) + p["gravity"], *VY_CLAMP)
+        vx = np.clip(self.vx + np.where(fwd, p["fwd"], 0.0) - p["drag"], *VX_CLAMP)
+        self.vy = np.where(m, vy, self.vy)
+        self.y = np.where(m, self.y + vy, self.y)
+        self.last_dy = np.where(m, vy, self.last_dy)
+        self.vx = np.where(m, vx, self.vx)
+        self.track = np.where(m, self.track + vx, self.track)
+        self._collide(m)
+        self.n_removed += m & (self._pipe_x(self.n_removed) + PIPE_WIDTH <= 0) & (self.n_removed < self.n_spawned)
+        nxt = np.minimum(self.n_passed, MAX_PIPES - 1)
+        passed = m & (self.n_passed < self.n_spawned) & (BALL_X - RADIUS > self._pipe_x(self.n_passed) + PIPE_WIDTH)
+        self.pipes += passed & ~self.hit[self._rows, nxt]
+        self.n_passed += passed
+        self.t += m
+        self._prepare(m & (self.t < EPISODE_STEPS))
+        return ((self.pipes - self.hits) - before).astype(np.float64)
+
+    def _collide(self, m: np.ndarray) -> None:
+        """Sub-step 5: pymunk decides which balls overlap their reachable pipe."""
+        k0 = np.floor((self.track - (SCREEN + PIPE_WIDTH - (BALL_X - RADIUS))) / PIPE_PERIOD)
+        k0 = np.maximum(k0, 0).astype(np.int64)
+        k = np.where(self._pipe_x(k0) + PIPE_WIDTH >= BALL_X - RADIUS, k0, k0 + 1)
+        reach = m & (k < self.n_spawned) & (k >= self.n_removed)
+        kc = np.minimum(k, MAX_PIPES - 1)
+        rel_x = np.where(reach, BALL_X - self._pipe_x(k), _FAR)
+        rel_y = np.where(reach, self.y - self.gaps[self._rows, kc], 0.0)
+        self._pos[self._native_rows, 0] = (self._lane[:, 0] + rel_x)[self._native]
+        self._pos[self._native_rows, 1] = (self._lane[:, 1] + rel_y)[self._native]
+        pmb.set_space_bodies(self.space, pmb.BodyFields.POSITION, self._pos_buf)
+        self.space.step(1.0)
+        self._arb_buf.clear()
+        pmb.get_space_arbiters(self.space, pmb.ArbiterFields.BODY_A_ID | pmb.ArbiterFields.BODY_B_ID,
+                               self._arb_buf)
+        ids = np.frombuffer(self._arb_buf.int_buf(), dtype=np.uintp)
+        pos = np.searchsorted(self._id_sorted, ids)
+        known = (pos < self.n) & (self._id_sorted[np.minimum(pos, self.n - 1)] == ids)
+        touched = np.zeros(self.n, dtype=bool)
+        touched[self._id_ball[pos[known]]] = True
+        touched &= reach
+        self.hits += touched
+        self.hit[self._rows[touched], kc[touched]] = True
+
+    # --------------------------------------------------------- observation
+    def observe(self) -> np.ndarray:
+        """The six normalized observations of every ball (float32, shape (N, 6))."""
+        k0 = np.floor((self.track - (SCREEN + PIPE_WIDTH - BALL_X)) / PIPE_PERIOD)
+        k0 = np.maximum(k0, 0).astype(np.int64)
+        k = np.where(self._pipe_x(k0) + PIPE_WIDTH >= BALL_X, k0, k0 + 1)
+        k = np.clip(k, 0, np.maximum(self.n_spawned - 1, 0))
+        top = self.gaps[self._rows, k] - PIPE_GAP / 2
+        obs = np.stack([
+            self.y / SCREEN,
+            (self.vy - VY_CLAMP[0]) / (VY_CLAMP[1] - VY_CLAMP[0]),
+            (self.vx - VX_CLAMP[0]) / (VX_CLAMP[1] - VX_CLAMP[0]),
+            (self._pipe_x(k) + PIPE_WIDTH - BALL_X) / SCREEN,
+            top / SCREEN,
+            (SCREEN - top - PIPE_GAP) / SCREEN,
+        ], axis=1)
+        return obs.astype(np.float32)
+
+    def visible_pipes(self, i: int) -> list[tuple[float, float, bool]]:
+        """(screen x, top height, hit) of each pipe of ball i now on screen."""
+        ks = range(int(self.n_removed[i]), int(self.n_spawned[i]))
+        return [(float(SCREEN + PIPE_PERIOD * k - self.track[i]), float(self.gaps[i, k] - PIPE_GAP / 2),
+                 bool(self.hit[i, k])) for k in ks]
+
+
+def resolve_fb_params(params: Mapping[str, Any] | None, n: int) -> dict[str, np.ndarray]:
+    """Validate Flappy Ball parameters and broadcast them to n balls."""
+    return resolve_params(PARAMETERS, params, n)

@@ -1,0 +1,167 @@
+"""Gymnasium faces of the Flappy Ball simulator: the single env and the batched vector env."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from envs import flappy_ball as fb
+from envs.parameters import nominal
+
+OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
+ACTION_SPACE = spaces.MultiBinary(2)
+
+
+class FlappyBallEnv(gym.Env):
+    """Flappy Ball with per-episode physics: ``reset(options={"params": {...}})``.
+
+    Actions: ``MultiBinary(2)`` = (flap, forward). Reward per step: pipes passed
+    clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters) and
+    ``params``. Episodes last exactly 500 steps (truncated, never terminated).
+
+    Example:
+        >>> import gymnasium, envs
+        >>> env = gymnasium.make("cskill/FlappyBall-v0")
+        >>> obs, info = env.reset(seed=0, options={"params": {"gravity": 0.8}})
+        >>> obs.shape, info["params"]["gravity"]
+        ((6,), 0.8)
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    parameter_specs = fb.PARAMETERS
+
+    def __init__(self, render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.observation_space = OBS_SPACE
+        self.action_space = ACTION_SPACE
+        self.sim = fb.FlappyBallSim(1)
+        self._all = np.ones(1, dtype=bool)
+        self._renderer = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        params = fb.resolve_fb_params((options or {}).get("params"), 1)
+        self.sim.reset(self._all, [self.np_random], params)
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.observe()[0], self._info()
+
+    def step(self, action):
+        a = np.asarray(action).reshape(1, 2)
+        reward = float(self.sim.step(a, self._all)[0])
+        truncated = bool(self.sim.t[0] >= fb.EPISODE_STEPS)
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.observe()[0], reward, False, truncated, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        s = self.sim
+        return {"pipes": int(s.pipes[0]), "hits": int(s.hits[0]),
+                "params": {k: float(v[0]) for k, v in s.params.items()}}
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from envs.flappy_ball_render import FlappyBallRenderer
+
+        if self._renderer is None:
+            self._renderer = FlappyBallRenderer(self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.sim, 0)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class FlappyBallVectorEnv(VectorEnv):
+    """N Flappy Balls in one batched simulator (the id's ``vector_entry_point``).
+
+    Each ball has its own seed, generator and parameters; ``reset`` takes
+    ``seed`` (int: ``seed + i`` per ball, or a list), ``options["params"]`` (scalars
+    or arrays of length N per name) and ``options["reset_mask"]`` (reset only some
+    balls). ``autoreset_mode`` is NEXT_STEP (Gymnasium's default: a finished ball
+    is reset on the next ``step`` with nominal parameters) or DISABLED (the caller
+    resets finished balls with ``reset_mask``; finished balls are frozen until then).
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    parameter_specs = fb.PARAMETERS
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **kwargs: Any):
+        if render_mode is not None:
+            raise ValueError("the batched Flappy Ball does not render; use gymnasium.make for a rendered env")
+        if kwargs.pop("max_episode_steps", None) not in (None, fb.EPISODE_STEPS):
+            raise ValueError(f"Flappy Ball episodes last exactly {fb.EPISODE_STEPS} steps")
+        if kwargs:
+            raise TypeError(f"unexpected arguments {sorted(kwargs)}")
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or DISABLED, got {mode}")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.single_observation_space = OBS_SPACE
+        self.single_action_space = ACTION_SPACE
+        self.observation_space = batch_space(OBS_SPACE, num_envs)
+        self.action_space = batch_space(ACTION_SPACE, num_envs)
+        self.sim = fb.FlappyBallSim(num_envs)
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        self._done = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None,
+              options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
+        self._seed(seed, mask)
+        params = fb.resolve_fb_params(options.pop("params", None), self.num_envs)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; known: params, reset_mask")
+        self.sim.reset(mask, self._rngs, params)
+        self._done[mask] = False
+        return self.sim.observe(), self._info()
+
+    def _seed(self, seed, mask: np.ndarray) -> None:
+        if seed is None:
+            return
+        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
+        for i in np.flatnonzero(mask):
+            if seeds[i] is not None:
+                self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
+
+    def step(self, actions):
+        actions = np.asarray(actions).reshape(self.num_envs, 2)
+        restart = self._done if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP else np.zeros_like(self._done)
+        if restart.any():
+            self.sim.reset(restart, self._rngs, fb.resolve_fb_params(None, self.num_envs))
+        live = ~self._done | restart
+        move = live & ~restart
+        rewards = np.where(move, self.sim.step(actions, move), 0.0)
+        truncated = move & (self.sim.t >= fb.EPISODE_STEPS)
+        self._done = np.where(live, truncated, self._done)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        return self.sim.observe(), rewards, terminated, truncated, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        s = self.sim
+        return {"pipes": s.pipes.copy(), "hits": s.hits.copy(),
+                "params": {k: v.copy() for k, v in s.params.items()}}
+
+
+def nominal_params() -> dict[str, float]:
+    """Flappy Ball's nominal parameters."""
+    return nominal(fb.PARAMETERS)

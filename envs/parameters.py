@@ -1,0 +1,64 @@
+"""Physical parameters of an environment: nominal values, physical ranges, validation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One physical parameter: its nominal value, the physically meaningful range, a note."""
+
+    nominal: float
+    bounds: tuple[float, float]
+    doc: str = ""
+
+
+def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any] | None,
+                   n: int) -> dict[str, np.ndarray]:
+    """Check names and values and broadcast to arrays of length n (missing -> nominal).
+
+    Raises:
+        ValueError: an unknown name, a non-finite value or one outside the range,
+            naming the parameter and its range.
+
+    Example:
+        >>> from envs.flappy_ball import PARAMETERS
+        >>> resolve_params(PARAMETERS, {"gravity": 0.5}, 2)["gravity"]
+        array([0.5, 0.5])
+    """
+    params = dict(params or {})
+    unknown = sorted(set(params) - set(specs))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown}; known: {sorted(specs)}")
+    out = {}
+    for name, spec in specs.items():
+        value = np.asarray(params.get(name, spec.nominal), dtype=np.float64)
+        try:
+            value = np.broadcast_to(value, (n,)).copy()
+        except ValueError:
+            raise ValueError(f"parameter {name!r}: expected a scalar or {n} values, got shape {value.shape}")
+        lo, hi = spec.bounds
+        bad = ~np.isfinite(value) | (value < lo) | (value > hi)
+        if bad.any():
+            raise ValueError(f"parameter {name!r} = {float(value[bad][0])} is outside its physical range "
+                             f"[{lo}, {hi}] ({spec.doc})")
+        out[name] = value
+    return out
+
+
+def nominal(specs: Mapping[str, ParameterSpec]) -> dict[str, float]:
+    """The nominal value of every parameter."""
+    return {k: float(s.nominal) for k, s in specs.items()}
+
+
+def is_finite_number(x: Any) -> bool:
+    """True for a real finite number."""
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False

@@ -1,0 +1,68 @@
+"""The batched Flappy Ball equals N single envs, autoreset included."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import envs  # noqa: F401
+
+ID = "cskill/FlappyBall-v0"
+
+
+def test_make_vec_returns_the_batched_simulator():
+    vec = gymnasium.make_vec(ID, num_envs=5, vectorization_mode="vector_entry_point")
+    assert type(vec.unwrapped).__name__ == "FlappyBallVectorEnv"
+    assert vec.observation_space.shape == (5, 6) and vec.single_action_space.n == 2
+
+
+def test_vector_equals_single_envs_with_autoreset():
+    n, seed = 6, 11
+    params = {"flap": np.linspace(-21, -3, n), "gravity": np.linspace(0.25, 1.75, n)}
+    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
+    ref = SyncVectorEnv([lambda: gymnasium.make(ID) for _ in range(n)])
+    obs_v, info_v = vec.reset(seed=seed, options={"params": params})
+    singles = [ref.envs[i].reset(seed=seed + i, options={"params": {k: v[i] for k, v in params.items()}})
+               for i in range(n)]
+    np.testing.assert_array_equal(obs_v, np.stack([o for o, _ in singles]))
+    ref._autoreset_envs[:] = False
+    ref._observations = np.stack([o for o, _ in singles])
+    rng = np.random.default_rng(0)
+    for t in range(1100):  # two autoresets (NEXT_STEP, with nominal parameters as for a single env)
+        a = (rng.random((n, 2)) < [0.15, 0.4]).astype(np.int8)
+        ov, rv, tv, uv, iv = vec.step(a)
+        orf, rr, tr, ur, ir = ref.step(a)
+        np.testing.assert_array_equal(ov, orf, err_msg=f"step {t}")
+        np.testing.assert_array_equal(rv, rr)
+        np.testing.assert_array_equal(uv, ur)
+        np.testing.assert_array_equal(tv, tr)
+        np.testing.assert_array_equal(iv["hits"], ir["hits"])
+        np.testing.assert_array_equal(iv["pipes"], ir["pipes"])
+    assert uv.sum() == 0 and iv["hits"].sum() > 0
+
+
+def test_disabled_autoreset_partial_reset():
+    vec = gymnasium.make_vec(ID, num_envs=3, vectorization_mode="vector_entry_point",
+                             autoreset_mode=AutoresetMode.DISABLED)
+    vec.reset(seed=0)
+    for _ in range(500):
+        obs, r, te, tr, info = vec.step(np.zeros((3, 2), np.int8))
+    assert tr.all()
+    frozen, *_ = vec.step(np.ones((3, 2), np.int8))
+    np.testing.assert_array_equal(frozen, obs)
+    mask = np.array([False, True, False])
+    new, info = vec.reset(seed=[None, 7, None], options={"reset_mask": mask, "params": {"gravity": 0.5}})
+    single, _ = gymnasium.make(ID).reset(seed=7, options={"params": {"gravity": 0.5}})
+    np.testing.assert_array_equal(new[1], single)
+    np.testing.assert_array_equal(new[0], obs[0])
+    assert info["params"]["gravity"][1] == 0.5
+
+
+def test_bad_reset_options_are_refused():
+    vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="reset_mask"):
+        vec.reset(options={"reset_mask": np.ones(3, bool)})
+    with pytest.raises(ValueError, match="'drag'"):
+        vec.reset(options={"params": {"drag": [1.0, 99.0]}})
+    with pytest.raises(ValueError, match="expected 2 seeds"):
+        vec.reset(seed=[1, 2, 3])
