@@ -46,5 +46,13 @@ def main(cfg: DictConfig) -> dict:
     return summary
 
 
+def _has_domain(argv: list[str]) -> bool:
+    """True when the command line picks a domain (or only asks Hydra for help)."""
+    return any(a.lstrip("+~").startswith("domain=") or a in ("--help", "-h", "--hydra-help", "--info")
+               for a in argv)
+
+
 if __name__ == "__main__":
+    if not _has_domain(sys.argv[1:]):
+        _no_domain()
     main()
