@@ -108,3 +108,19 @@ def available(group: str, conf_dir: str) -> list[str]:
 
     return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
 
+
+
+CONF_DIR = __import__("pathlib").Path(__file__).resolve().parent.parent / "conf"
+
+
+def load_domain_cfg(name: str) -> dict:
+    """A domain's YAML (conf/domain/NAME.yaml) as a plain dict, without Hydra."""
+    import yaml
+
+    path = CONF_DIR / "domain" / f"{name}.yaml"
+    if not path.exists():
+        raise ValueError(f"unknown domain {name!r}; available: {available('domain', str(CONF_DIR))}")
+    cfg = yaml.safe_load(path.read_text())
+    cfg.pop("defaults", None)
+    cfg.setdefault("env_kwargs", {})
+    return cfg
