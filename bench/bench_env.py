@@ -48,7 +48,35 @@ def main() -> None:
     print(f"  vector env (vector_entry_point): {r['vector_ball_steps_per_s']:>12,.0f} ball-steps/s")
     print(f"  {r['balls']} single envs in a loop:    {r['loop_ball_steps_per_s']:>12,.0f} ball-steps/s")
     print(f"  ratio: {r['ratio']:.1f}x (target >= 20x; vector target >= 1,000,000/s)")
+    r = bench_lunar_lander()
+    print(f"LunarLander, {r['landers']} landers, random actions, one core:")
+    print(f"  vector env (vector_entry_point): {r['vector_lander_steps_per_s']:>12,.0f} lander-steps/s")
+    print(f"  SyncVectorEnv of single envs:    {r['sync_lander_steps_per_s']:>12,.0f} lander-steps/s")
+    print(f"  ratio: {r['ratio']:.2f}x (target >= 3x)")
 
 
 if __name__ == "__main__":
     main()
+
+
+LL = "cskill/LunarLander-v0"
+
+
+def bench_lunar_lander(n: int = 64, steps: int = 300) -> dict[str, float]:
+    """Lander-steps per second: the batched LunarLander vs Gymnasium's SyncVectorEnv of single envs."""
+    from gymnasium.vector import SyncVectorEnv
+
+    acts = np.random.default_rng(0).integers(0, 4, (steps, n))
+    fast_env = gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point")
+    slow_env = SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)])
+    rates = {}
+    for name, env in (("vector", fast_env), ("sync", slow_env)):
+        env.reset(seed=0)
+
+        def run(env=env):
+            for t in range(steps):
+                env.step(acts[t])
+
+        rates[name] = _rate(run, n * steps)
+    return {"landers": n, "vector_lander_steps_per_s": rates["vector"], "sync_lander_steps_per_s": rates["sync"],
+            "ratio": rates["vector"] / rates["sync"]}

@@ -1,4 +1,4 @@
-"""Gymnasium environments of cskill: Flappy Ball (pymunk) and LunarLander with varied physics.
+"""Gymnasium environments of cskill: Flappy Ball (pymunk) and LunarLander (Box2D) with varied physics.
 
 Importing this package registers the ids with Gymnasium::
 
@@ -14,4 +14,18 @@ if "cskill/FlappyBall-v0" not in registry:
         id="cskill/FlappyBall-v0",
         entry_point="envs.flappy_ball_env:FlappyBallEnv",
         vector_entry_point="envs.flappy_ball_env:FlappyBallVectorEnv",
+    )
+if "cskill/LunarLander-v0" not in registry:
+    register(
+        id="cskill/LunarLander-v0",
+        entry_point="envs.lunar_lander:LunarLanderEnv",
+        vector_entry_point="envs.lunar_lander:LunarLanderVectorEnv",
+        max_episode_steps=1000,
+    )
+    register(
+        id="cskill/LunarLanderContinuous-v0",
+        entry_point="envs.lunar_lander:LunarLanderEnv",
+        vector_entry_point="envs.lunar_lander:LunarLanderVectorEnv",
+        max_episode_steps=1000,
+        kwargs={"continuous": True},
     )

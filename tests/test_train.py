@@ -110,3 +110,23 @@ def test_corrupt_or_mismatched_checkpoint_is_refused_and_kept(tmp_path):
     out = train(*args, check=False)
     assert out.returncode != 0 and "corrupt" in out.stderr
     assert ckpt.read_bytes() == bytes(data)
+
+
+def test_lunar_lander_trains_through_the_same_core(tmp_path):
+    run = tmp_path / "ll"
+    train("+domain=ll", "evolution.generations=2", *TINY, f"hydra.run.dir={run}")
+    summary = json.loads((run / "final/summary.json").read_text())
+    assert set(summary["final"]) == {"reward", "landing_time"}
+    table = np.load(run / "tables/gen_00001.npz")
+    assert len(table["f0"]) == 16 * 3 and (table["f1"] == table["length"]).all()
+    assert (table["length"] < 1001).all() and len(set(table["length"].tolist())) > 1  # variable-length episodes
+    ea = EventAccumulator(str(run / "tb"))
+    ea.Reload()
+    assert {"train/reward_best", "train/landing_time_best", "train/hypervolume"} <= set(ea.Tags()["scalars"])
+
+
+def test_cskill_has_no_domain_specific_code():
+    for path in (ROOT / "cskill").glob("*.py"):
+        text = path.read_text().lower()
+        for word in ("lunar", "flappy", "box2d", "pymunk"):
+            assert word not in text, f"{path.name} mentions {word!r}"

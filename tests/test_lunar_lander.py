@@ -1,0 +1,147 @@
+"""LunarLander with per-instance parameters: Gymnasium parity, isolation, physical effects, batching."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import SyncVectorEnv
+
+import envs  # noqa: F401
+from envs import lunar_lander as ll
+
+ID, CID = "cskill/LunarLander-v0", "cskill/LunarLanderContinuous-v0"
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_nominal_equals_gymnasium_step_for_step(continuous):
+    mine = gymnasium.make(CID if continuous else ID)
+    ref = gymnasium.make("LunarLander-v3", continuous=continuous)
+    rng = np.random.default_rng(1)
+    steps = 0
+    for seed in range(4):
+        a, _ = mine.reset(seed=seed)
+        b, _ = ref.reset(seed=seed)
+        np.testing.assert_array_equal(a, b)
+        done = False
+        while not done:
+            act = rng.uniform(-1, 1, 2).astype(np.float32) if continuous else int(rng.choice(4, p=[.3, .2, .3, .2]))
+            a, ra, ta, ua, _ = mine.step(act)
+            b, rb, tb, ub, _ = ref.step(act)
+            np.testing.assert_array_equal(a, b)
+            assert (ra, ta, ua) == (rb, tb, ub)
+            done = tb or ub
+            steps += 1
+    assert steps > 300
+
+
+def test_instances_keep_their_own_physics_when_stepped_in_turn():
+    def play(envs_, n=60):
+        outs = [[e.reset(seed=3, options={"params": p})[0]] for e, p in envs_]
+        for _ in range(n):
+            for out, (e, _) in zip(outs, envs_):
+                out.append(e.step(2)[0])
+        return [np.array(o) for o in outs]
+    weak, strong = {"main": 10.0, "mass": 12.0}, {"main": 30.0, "mass": 4.0}
+    together = play([(gymnasium.make(ID), weak), (gymnasium.make(ID), strong)])
+    alone_weak = play([(gymnasium.make(ID), weak)])[0]
+    alone_strong = play([(gymnasium.make(ID), strong)])[0]
+    np.testing.assert_array_equal(together[0], alone_weak)
+    np.testing.assert_array_equal(together[1], alone_strong)
+    assert not np.array_equal(alone_weak, alone_strong)
+    import gymnasium.envs.box2d.lunar_lander as gll
+    assert gll.MAIN_ENGINE_POWER == 13.0 and gll.SIDE_ENGINE_POWER == 0.6  # nothing global was touched
+
+
+def _velocity_change(params, action, seed=0):
+    """Velocity/angular velocity change of one step with ``action`` minus that of a no-op step."""
+    out = []
+    for a in (action, 0):
+        env = gymnasium.make(ID).unwrapped
+        env.reset(seed=seed, options={"params": params})
+        v0, w0 = tuple(env.lander.linearVelocity), env.lander.angularVelocity
+        env.step(a)
+        v1, w1 = tuple(env.lander.linearVelocity), env.lander.angularVelocity
+        out.append((v1[0] - v0[0], v1[1] - v0[1], w1 - w0))
+    return np.subtract(out[0], out[1]), env
+
+
+def test_mass_sets_the_hull_mass_against_gymnasiums_own():
+    ref = gymnasium.make("LunarLander-v3").unwrapped
+    ref.reset(seed=0)
+    for mass in (4.0, 8.0, 12.0):
+        env = gymnasium.make(ID).unwrapped
+        env.reset(seed=0, options={"params": {"mass": mass}})
+        assert env.lander.mass == pytest.approx(ref.lander.mass * mass / 8.0, rel=1e-9)
+        assert env.legs[0].mass == pytest.approx(ref.legs[0].mass)
+
+
+def test_main_power_gives_proportional_upward_kick_and_mass_divides_it():
+    base, _ = _velocity_change({}, 2)
+    strong, _ = _velocity_change({"main": 30.0}, 2)
+    heavy, _ = _velocity_change({"mass": 12.0}, 2)
+    assert base[1] > 0
+    assert strong[1] / base[1] == pytest.approx(1.5, rel=0.02)
+    assert heavy[1] < base[1]
+    ref = gymnasium.make("LunarLander-v3").unwrapped
+    ref.reset(seed=0)
+    m_nominal = ref.lander.mass
+    # impulse / mass: the heavier hull's kick is smaller by about the mass ratio (legs are joined)
+    assert heavy[1] / base[1] == pytest.approx(m_nominal / (m_nominal * 1.5), rel=0.1)
+
+
+def test_side_power_gives_more_angular_acceleration():
+    base, _ = _velocity_change({}, 1)
+    strong, _ = _velocity_change({"side": 1.5}, 1)
+    assert abs(base[2]) > 0
+    assert strong[2] / base[2] == pytest.approx(1.5, rel=0.05)
+
+
+def test_parameter_validation():
+    env = gymnasium.make(ID)
+    with pytest.raises(ValueError, match=r"'mass' = 0.0 is outside.*\[0.5, 40.0\]"):
+        env.reset(options={"params": {"mass": 0.0}})
+    with pytest.raises(ValueError, match="unknown parameter"):
+        env.reset(options={"params": {"gravity": -5.0}})
+    with pytest.raises(ValueError, match="'main'"):
+        env.reset(options={"params": {"main": float("nan")}})
+
+
+def test_env_checker_and_render():
+    check_env(gymnasium.make(ID).unwrapped, skip_render_check=True)
+    env = gymnasium.make(ID, render_mode="rgb_array")
+    env.reset(seed=0, options={"params": {"main": 25.0}})
+    env.step(2)
+    frame = env.render()
+    assert frame.shape == (400, 600, 3) and frame.std() > 0
+
+
+def test_vector_equals_sync_vector_of_single_envs_with_autoreset():
+    n = 5
+    params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
+    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
+    ref = SyncVectorEnv([lambda: gymnasium.make(ID) for _ in range(n)])
+    ov, _ = vec.reset(seed=7, options={"params": params})
+    singles = [ref.envs[i].reset(seed=7 + i, options={"params": {k: v[i] for k, v in params.items()}})[0]
+               for i in range(n)]
+    np.testing.assert_array_equal(ov, np.stack(singles))
+    ref._autoreset_envs[:] = False
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(400):
+        a = rng.choice(4, size=n, p=[.25, .2, .35, .2])
+        ov, rv, tv, uv, _ = vec.step(a)
+        orf, rr, tr, ur, _ = ref.step(a)
+        np.testing.assert_array_equal(ov, orf, err_msg=f"step {t}")
+        np.testing.assert_array_equal(rv, rr)
+        np.testing.assert_array_equal(tv, tr)
+        np.testing.assert_array_equal(uv, ur)
+        ends += int(tv.sum() + uv.sum())
+    assert ends >= n  # autoresets happened
+
+
+def test_vector_truncates_at_the_time_limit():
+    vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=5)
+    vec.reset(seed=0)
+    for _ in range(5):
+        _, _, term, trunc, _ = vec.step(np.zeros(2, dtype=np.int64))
+    assert trunc.all() and not term.any()
