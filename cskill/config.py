@@ -62,7 +62,7 @@ class ArchConfig:
 
 @dataclass
 class EvolutionConfig:
-    """NSGA-II settings (defaults: the authors' Flappy Ball code)."""
+    """NSGA-II settings (defaults: the authors' published settings)."""
 
     population: int = 96
     generations: int = 2500
