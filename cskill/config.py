@@ -44,6 +44,7 @@ class DomainConfig:
     obs_size: int = MISSING
     n_actions: int = MISSING
     action: str = MISSING  # "threshold" (MultiBinary), "argmax" (Discrete), "tanh" (Box)
+    action_labels: List[str] = field(default_factory=list)  # names of the outputs / discrete actions
     parameters: Dict[str, ParameterConfig] = MISSING
     objectives: List[ObjectiveConfig] = MISSING  # [f0 safety, f1 performance]
     episodes_per_task: int = 5

@@ -22,8 +22,9 @@ class FlappyBallEnv(gym.Env):
     """Flappy Ball with per-episode physics: ``reset(options={"params": {...}})``.
 
     Actions: ``MultiBinary(2)`` = (flap, forward). Reward per step: pipes passed
-    clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters) and
-    ``params``. Episodes last exactly 500 steps (truncated, never terminated).
+    clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters),
+    ``params`` and ``position`` (distance along the course, y); the reset info
+    also has ``obstacles``, the course's pipe rectangles in the same frame. Episodes last exactly 500 steps (truncated, never terminated).
 
     Example:
         >>> import gymnasium, envs
@@ -52,7 +53,16 @@ class FlappyBallEnv(gym.Env):
         self.sim.reset(self._all, [self.np_random], params)
         if self.render_mode == "human":
             self.render()
-        return self.sim.observe()[0], self._info()
+        return self.sim.observe()[0], {**self._info(), "obstacles": self._obstacles()}
+
+    def _obstacles(self) -> np.ndarray:
+        """The course's pipe rectangles (x0, y0, x1, y1) along the track, in the ball's x frame."""
+        k = np.arange(fb.MAX_PIPES)
+        x0 = fb.SCREEN + fb.PIPE_PERIOD * k
+        top = self.sim.gaps[0] - fb.PIPE_GAP / 2
+        upper = np.stack([x0, np.zeros_like(top), x0 + fb.PIPE_WIDTH, top], 1)
+        lower = np.stack([x0, top + fb.PIPE_GAP, x0 + fb.PIPE_WIDTH, np.full_like(top, fb.SCREEN)], 1)
+        return np.concatenate([upper, lower]).astype(np.float64)
 
     def step(self, action):
         a = np.asarray(action).reshape(1, 2)
@@ -65,7 +75,8 @@ class FlappyBallEnv(gym.Env):
     def _info(self) -> dict[str, Any]:
         s = self.sim
         return {"pipes": int(s.pipes[0]), "hits": int(s.hits[0]),
-                "params": {k: float(v[0]) for k, v in s.params.items()}}
+                "params": {k: float(v[0]) for k, v in s.params.items()},
+                "position": (float(fb.BALL_X + s.track[0]), float(s.y[0]))}
 
     def render(self):
         if self.render_mode is None:

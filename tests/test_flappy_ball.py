@@ -31,7 +31,12 @@ def test_reset_state_and_first_pipe():
     expected = [y0 / 432, (-5 + 12) / 24, (5 - 3) / 9, (432 + 60 - 86) / 432, top / 432, (432 - top - 130) / 432]
     np.testing.assert_allclose(obs, expected, rtol=1e-6)
     assert obs[4] + obs[5] == pytest.approx(302 / 432)
-    assert info == {"pipes": 0, "hits": 0, "params": {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0}}
+    assert info["pipes"] == 0 and info["hits"] == 0
+    assert info["params"] == {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0}
+    assert info["position"] == (86.0, float(y0))
+    obstacles = info["obstacles"]  # pipe k's two rectangles at track x 432 + 220 k
+    np.testing.assert_array_equal(obstacles[0], [432, 0, 492, top])
+    np.testing.assert_array_equal(obstacles[fb.MAX_PIPES + 1], [652, gaps[1] - 65 + 130, 712, 432])
 
 
 @pytest.mark.parametrize("params,action,vy,vx", [

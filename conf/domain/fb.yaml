@@ -8,6 +8,7 @@ env_id: cskill/FlappyBall-v0
 obs_size: 6
 n_actions: 2
 action: threshold          # two tanh outputs, each > 0 fires: (flap, forward)
+action_labels: [flap, forward]
 parameters:                # training: +-20 %; generalization: +-75 %, 10 grid steps per axis
   flap:    {nominal: -12.0, train: [-14.4, -9.6], general: [-21.0, -3.0], grid_steps: 10}
   fwd:     {nominal: 5.0,   train: [4.0, 6.0],    general: [1.25, 8.75],  grid_steps: 10}

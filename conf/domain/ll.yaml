@@ -9,6 +9,7 @@ env_id: cskill/LunarLander-v0   # discrete: noop, left engine, main engine, righ
 obs_size: 8
 n_actions: 4
 action: argmax                  # four tanh outputs; the largest picks the discrete action
+action_labels: [noop, left, main, right]
 parameters:                     # training +-10 %; generalization +-50 %, 20 grid steps per axis
   main: {nominal: 20.0, train: [18.0, 22.0], general: [10.0, 30.0], grid_steps: 20}
   side: {nominal: 1.0,  train: [0.9, 1.1],   general: [0.5, 1.5],   grid_steps: 20}
