@@ -6,7 +6,7 @@ import hashlib
 import os
 import pickle
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 MAGIC = b"CSKILL-CKPT-1\n"
 
@@ -41,9 +41,9 @@ def load(path: Path) -> dict[str, Any]:
         raise CheckpointError(f"{path} could not be unpickled ({err}); it was left untouched")
 
 
-def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: set[str]) -> None:
-    """Refuse to resume when any setting but the ``free`` ones differs."""
-    diffs = sorted(k for k in set(saved) | set(current) if k not in free and saved.get(k) != current.get(k))
+def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Callable[[str], bool]) -> None:
+    """Refuse to resume when any setting for which ``free(key)`` is False differs."""
+    diffs = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
     if diffs:
         detail = "; ".join(f"{k}: checkpoint {saved.get(k)!r} vs now {current.get(k)!r}" for k in diffs[:5])
         raise CheckpointError(f"the checkpoint in this run directory was made with other settings ({detail}). "

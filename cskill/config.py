@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -96,10 +96,27 @@ class TrainConfig:
     workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
     stop_early: bool = True
 
+@dataclass
+class StudyConfig:
+    """`python generalize.py runs=[DIR,...]` (globs allowed); the domain comes from the runs or +domain=."""
+
+    runs: Any = MISSING  # a list of run directories, or one glob pattern
+    domain: Optional[DomainConfig] = None  # default: the domain the runs were trained on
+    out: str = MISSING
+    seed: int = 12345  # seeds of the test episodes: every network meets the same ones
+    workers: int = 0  # processes (0 = one per core)
+    grid_steps: Optional[int] = None  # override the domain's steps per axis (e.g. 3 for a quick look)
+    episodes: Optional[int] = None  # override the domain's episodes per grid point
+    behaviour: bool = True  # behaviour analysis when the domain has a behaviour_task
+    animate: bool = True  # GIF of each network on the behaviour task
+    progress: bool = True
+
+
 def register() -> None:
     """Register the schemas in Hydra's ConfigStore."""
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
+    cs.store(name="study_schema", node=StudyConfig)
     cs.store(group="domain", name="schema", node=DomainConfig)
     cs.store(group="arch", name="schema", node=ArchConfig)
 

@@ -39,8 +39,8 @@ def score_maps(table, nets: list[Network], domain: Domain, objective: int):
     names = domain.names
     archs = sorted({n.arch for n in nets})
     axis_pairs = list(itertools.combinations(range(len(names)), 2))
-    fig, axes = plt.subplots(len(archs), len(axis_pairs), figsize=(3.1 * len(axis_pairs), 2.8 * len(archs)),
-                             squeeze=False, dpi=80)
+    fig, axes = plt.subplots(len(archs), len(axis_pairs), figsize=(3.1 * len(axis_pairs), 3.0 * len(archs)),
+                             squeeze=False, dpi=80, layout="constrained")
     ob = domain.objectives[objective]
     values = table[f"f{objective}"]
     lo, hi = np.percentile(values, [2, 98])
@@ -49,10 +49,9 @@ def score_maps(table, nets: list[Network], domain: Domain, objective: int):
         for c, (i, j) in enumerate(axis_pairs):
             xi, xj = table[names[i]][mask], table[names[j]][mask]
             ui, uj = np.unique(xi), np.unique(xj)
-            grid = np.full((len(uj), len(ui)), np.nan)
             ii, jj = np.searchsorted(ui, xi), np.searchsorted(uj, xj)
-            total = np.zeros_like(grid)
-            count = np.zeros_like(grid)
+            total = np.zeros((len(uj), len(ui)))
+            count = np.zeros_like(total)
             np.add.at(total, (jj, ii), values[mask])
             np.add.at(count, (jj, ii), 1)
             grid = total / np.maximum(count, 1)

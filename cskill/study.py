@@ -69,7 +69,7 @@ def grid_points(domain: Domain, steps: int | None = None) -> np.ndarray:
     return np.array(list(itertools.product(*axes)), dtype=np.float64)
 
 
-def test_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None) -> TaskSet:
+def study_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None) -> TaskSet:
     """The study's paired test episodes: one task per grid point."""
     return domain.fixed_tasks(grid_points(domain, steps), episodes or domain.cfg["general_episodes"], seed)
 

@@ -19,8 +19,15 @@ from cskill.evolution import Evolution, Generation
 from cskill.networks import count_params, genome_to_module
 from cskill.rollout import make_evaluator
 
-# settings that may change between a checkpoint and its resumption
-FREE_KEYS = {"evolution.generations", "workers", "stop_early"}
+# settings that may change between a checkpoint and its resumption: they do not change the evolution
+FREE_KEYS = {"evolution.generations", "workers", "stop_early", "domain.action_labels", "domain.behaviour_task",
+             "domain.general_episodes"}
+
+
+def is_free(key: str) -> bool:
+    """True for a setting that only affects logging, the study, or how long the run goes on."""
+    return (key in FREE_KEYS or key.startswith("log.") or key.startswith("domain.behaviour_task.")
+            or key.endswith((".general", ".grid_steps")))
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -78,7 +85,7 @@ class Trainer:
     def _start(self) -> tuple[Evolution, list, bool]:
         if self.ckpt.exists():
             state = checkpoint.load(self.ckpt)
-            checkpoint.check_compatible(flatten(state["config"]), flatten(self.cfg), FREE_KEYS)
+            checkpoint.check_compatible(flatten(state["config"]), flatten(self.cfg), is_free)
             return state["evolution"], state["history"], True
         evo = Evolution(self.cfg["evolution"], self.domain, self.n_params, self.cfg["seed"])
         return evo, [], False

@@ -1,0 +1,66 @@
+"""Score final networks on fresh episodes at fixed parameters.
+
+    python -m cskill.evaluate runs/fb/cs/seed0 --episodes 100            # nominal
+    python -m cskill.evaluate runs/fb/*/seed0 --param gravity=0.6 --seed 7
+
+Each episode is its own task (fresh context memory); seeds come from ``--seed``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+
+import numpy as np
+
+from cskill.domain import Domain
+from cskill.study import evaluate_networks, load_networks
+
+
+def expand(patterns: list[str]) -> list[str]:
+    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
+    out = []
+    for p in patterns:
+        if glob.has_magic(p):
+            hits = [h for h in sorted(glob.glob(p)) if os.path.exists(os.path.join(h, "final", "network.pt"))]
+            if not hits:
+                raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
+        else:
+            hits = [p]
+        out += [h for h in hits if h not in out]
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+", help="run directories (or glob patterns) holding final/network.pt")
+    ap.add_argument("--episodes", type=int, default=100, help="fresh episodes per network")
+    ap.add_argument("--param", action="append", default=[], help="NAME=VALUE, others nominal (repeatable)")
+    ap.add_argument("--seed", type=int, default=2026, help="seed of the episodes")
+    ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
+    args = ap.parse_args(argv)
+    try:
+        nets = load_networks(expand(args.runs))
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(f"error: {err}")
+    domain = Domain(nets[0].domain)
+    point = domain.nominal()
+    for item in args.param:
+        name, _, value = item.partition("=")
+        if name not in domain.names:
+            raise SystemExit(f"error: unknown parameter {name!r}; known: {list(domain.names)}")
+        point[domain.names.index(name)] = float(value)
+    tasks = domain.fixed_tasks(np.repeat(point[None], args.episodes, 0), 1, args.seed)
+    table = evaluate_networks(nets, domain, tasks, args.workers or os.cpu_count() or 1)
+    results = {}
+    for i, net in enumerate(nets):
+        m = table["network"] == i
+        results[net.run] = {ob["name"]: float(table[f"f{j}"][m].mean()) for j, ob in enumerate(domain.objectives)}
+        scores = ", ".join(f"{k} {v:.3f}" for k, v in results[net.run].items())
+        print(f"{net.label:>14}  {net.run}: mean over {int(m.sum())} episodes: {scores}")
+    return results
+
+
+if __name__ == "__main__":
+    main()
