@@ -41,6 +41,8 @@ def main(cfg: DictConfig) -> dict:
         summary = Trainer(plain, run_dir).run()
     except CheckpointError as err:
         sys.exit(f"error: {err}")
+    except KeyboardInterrupt:
+        sys.exit(130)
     print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}")
     print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
     return summary

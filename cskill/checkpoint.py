@@ -15,15 +15,25 @@ class CheckpointError(RuntimeError):
     """A checkpoint that cannot be used; the message says why and what to do."""
 
 
-def save(path: Path, state: dict[str, Any]) -> None:
-    """Write ``state`` atomically (temp file, fsync, rename) with a SHA-256 of its bytes."""
+def dumps(state: dict[str, Any]) -> bytes:
+    """The bytes of a checkpoint: header, SHA-256 of the payload, pickled state."""
     payload = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    return MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
+
+
+def write(path: Path, data: bytes) -> None:
+    """Write checkpoint bytes atomically (temp file, fsync, rename)."""
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "wb") as f:
-        f.write(MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def save(path: Path, state: dict[str, Any]) -> None:
+    """Write ``state`` atomically with its checksum."""
+    write(path, dumps(state))
 
 
 def load(path: Path) -> dict[str, Any]:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -28,6 +30,10 @@ def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
     return (key in FREE_KEYS or key.startswith("log.") or key.startswith("domain.behaviour_task.")
             or key.endswith((".general", ".grid_steps")))
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -62,20 +68,27 @@ class Trainer:
         total = self.cfg["evolution"]["generations"]
         bar = tqdm(total=total, initial=evo.generation, desc=f"{self.domain.name}/{self.arch}/seed{self.cfg['seed']}",
                    disable=not self.cfg["log"]["progress"], unit="gen", dynamic_ncols=True)
-        gen, stopped = None, False
+        stopped, snapshot, saved = False, None, True
+        previous = signal.signal(signal.SIGTERM, _interrupt)
         try:
             while evo.generation < total and not stopped:
                 gen, stats = self._generation(evo, evaluator, board)
                 history.append(stats)
+                snapshot, saved = checkpoint.dumps(self._state(evo, history)), False
                 stopped = self.cfg["stop_early"] and self.domain.should_stop(gen.scores)
                 if stopped or evo.generation % self.cfg["log"]["checkpoint_every"] == 0 or evo.generation == total:
-                    self._save(evo, history)
+                    checkpoint.write(self.ckpt, snapshot)
+                    saved = True
                 bar.set_postfix({k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.endswith("_best")})
                 bar.update(1)
         except KeyboardInterrupt:
-            self._save(evo, history)
+            if not saved:  # keep every finished generation; never a half-done one
+                checkpoint.write(self.ckpt, snapshot)
+            print(f"\ninterrupted: checkpoint of generation {len(history)} in {self.ckpt}; "
+                  "run the same command again to resume", file=sys.stderr)
             raise
         finally:
+            signal.signal(signal.SIGTERM, previous)
             bar.close()
             evaluator.close()
         summary = self._finish(evo, history, stopped, board)
@@ -105,8 +118,8 @@ class Trainer:
             np.savez_compressed(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", **gen.table)
         return gen, {"generation": gen.index, **stats}
 
-    def _save(self, evo: Evolution, history: list) -> None:
-        checkpoint.save(self.ckpt, {"config": self.cfg, "evolution": evo, "history": history})
+    def _state(self, evo: Evolution, history: list) -> dict[str, Any]:
+        return {"config": self.cfg, "evolution": evo, "history": history}
 
     # --------------------------------------------------------------- final
     def _finish(self, evo: Evolution, history: list, stopped: bool, board: Dashboard) -> dict[str, Any]:

@@ -94,6 +94,19 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     a, b = np.load(tmp_path / "whole/final/population.npz"), np.load(cut / "final/population.npz")
     np.testing.assert_array_equal(a["X"], b["X"])
     np.testing.assert_array_equal(a["scores"], b["scores"])
+    # SIGTERM: the finished generations are checkpointed (even between checkpoint_every), then resumed
+    term = tmp_path / "term"
+    slow = [*args[:-1], "log.checkpoint_every=100", f"hydra.run.dir={term}"]
+    proc = subprocess.Popen([sys.executable, "train.py", *slow], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    while not (term / "tables" / "gen_00001.npz").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted: checkpoint of generation" in err
+    assert (term / "checkpoint.pkl").exists() and not (term / "final").exists()
+    train(*slow)
+    np.testing.assert_array_equal(a["X"], np.load(term / "final/population.npz")["X"])
 
 
 def test_corrupt_or_mismatched_checkpoint_is_refused_and_kept(tmp_path):
