@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import flappy_ball as fb
-from envs.parameters import nominal
+from envs.parameters import nominal, vector_reset_args
 
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
@@ -132,27 +132,13 @@ class FlappyBallVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
               options: dict[str, Any] | None = None):
-        options = dict(options or {})
-        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
-        if mask.shape != (self.num_envs,):
-            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
-        self._seed(seed, mask)
-        params = fb.resolve_fb_params(options.pop("params", None), self.num_envs)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: params, reset_mask")
+        mask, seeds, params = vector_reset_args(fb.PARAMETERS, self.num_envs, seed, options)
+        for i in np.flatnonzero(mask):
+            if seeds[i] is not None:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
         self.sim.reset(mask, self._rngs, params)
         self._done[mask] = False
         return self.sim.observe(), self._info()
-
-    def _seed(self, seed, mask: np.ndarray) -> None:
-        if seed is None:
-            return
-        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
-        for i in np.flatnonzero(mask):
-            if seeds[i] is not None:
-                self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
 
     def step(self, actions):
         actions = np.asarray(actions).reshape(self.num_envs, 2)

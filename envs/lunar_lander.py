@@ -28,11 +28,10 @@ from typing import Any, Sequence
 
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from envs.parameters import ParameterSpec, resolve_params
+from envs.parameters import ParameterSpec, resolve_params, vector_reset_args
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "main": ParameterSpec(20.0, (0.0, 100.0), "main engine power, paper units (20 = Gymnasium's 13.0)"),
@@ -209,25 +208,10 @@ class LunarLanderVectorEnv(VectorEnv):
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        options = dict(options or {})
-        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
-        if mask.shape != (self.num_envs,):
-            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
-        params = resolve_params(PARAMETERS, options.pop("params", None), self.num_envs)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: params, reset_mask")
-        seeds = self._seeds(seed)
+        mask, seeds, params = vector_reset_args(PARAMETERS, self.num_envs, seed, options)
         for i in np.flatnonzero(mask):  # episode starts only
             self._reset_one(i, seeds[i], {k: float(v[i]) for k, v in params.items()})
         return self._obs.copy(), self._info()
-
-    def _seeds(self, seed) -> list[int | None]:
-        if seed is None:
-            return [None] * self.num_envs
-        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
-        return [None if s is None else int(s) for s in seeds]
 
     def _reset_one(self, i: int, seed: int | None, params: dict[str, float]) -> None:
         lander = self.landers[i]

@@ -62,3 +62,25 @@ def is_finite_number(x: Any) -> bool:
         return math.isfinite(float(x))
     except (TypeError, ValueError):
         return False
+
+
+def vector_reset_args(specs: Mapping[str, ParameterSpec], n: int, seed, options: Mapping[str, Any] | None):
+    """Parse a batched env's ``reset`` arguments: (reset mask, per-env seeds or None, params arrays).
+
+    ``seed``: None, an int (``seed + i`` for env i) or a sequence of n ints/None;
+    ``options``: ``params`` (see :func:`resolve_params`) and ``reset_mask`` (n bools).
+    """
+    options = dict(options or {})
+    mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
+    if mask.shape != (n,):
+        raise ValueError(f"reset_mask must have shape ({n},), got {mask.shape}")
+    params = resolve_params(specs, options.pop("params", None), n)
+    if options:
+        raise ValueError(f"unknown reset options {sorted(options)}; known: params, reset_mask")
+    if seed is None:
+        seeds = [None] * n
+    else:
+        seeds = [seed + i for i in range(n)] if isinstance(seed, (int, np.integer)) else list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"expected {n} seeds, got {len(seeds)}")
+    return mask, [None if s is None else int(s) for s in seeds], params
