@@ -28,14 +28,14 @@ StepHook = Callable[[dict[str, torch.Tensor], np.ndarray], None]
 
 
 def make_vector_env(domain: Domain, n: int):
-    """The domain's batched env with autoreset DISABLED (its vector_entry_point if it has one)."""
+    """The domain's batched env (its vector_entry_point) with autoreset DISABLED."""
     spec = gymnasium.spec(domain.env_id)
+    if spec.vector_entry_point is None:
+        raise ValueError(f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
+                         "env taking per-sub-env params and reset_mask (see envs/flappy_ball_env.py)")
     kwargs = dict(domain.cfg.get("env_kwargs") or {})
-    if spec.vector_entry_point is not None:
-        return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                                  autoreset_mode=AutoresetMode.DISABLED, **kwargs)
-    return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="sync",
-                              vector_kwargs={"autoreset_mode": AutoresetMode.DISABLED}, **kwargs)
+    return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                              autoreset_mode=AutoresetMode.DISABLED, **kwargs)
 
 
 def _objective(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndarray:
