@@ -25,13 +25,20 @@ def difference_histograms(table, nets: list[Network], domain: Domain):
         for j, ob in enumerate(domain.objectives):
             d = np.concatenate([paired(table, by[(a, s)], by[(b, s)], f"f{j}") for s in seeds])
             ax = axes[r, j]
-            ax.hist(d, bins=60, color="tab:blue", alpha=0.85)
+            ax.hist(d, bins=_bins(d), color="tab:blue", alpha=0.85)
             ax.axvline(0, color="k", linestyle="--", linewidth=1)
             better = "left" if ob["sense"] == "min" else "right"
             ax.set_title(f"{a.upper()} - {b.upper()}: {ob['name']} ({better} is better for {a.upper()})", fontsize=9)
             ax.set_xlabel(f"difference per episode ({len(seeds)} seed pair(s), {len(d)} episodes)", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def _bins(d: np.ndarray):
+    """Unit-wide bins centred on the integers for integer data of small range, else 60 bins."""
+    if len(d) and np.all(d == np.round(d)) and np.ptp(d) <= 80:
+        return np.arange(d.min() - 0.5, d.max() + 1.5)
+    return 60
 
 
 def score_maps(table, nets: list[Network], domain: Domain, objective: int):
