@@ -94,7 +94,8 @@ def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, worke
             idx = [i for i, n in enumerate(nets) if n.arch == arch]
             genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
             per_chunk = max(1, _MAX_SLOTS // len(idx))
-            chunks = _split(tasks, max(workers, -(-tasks.n_tasks // per_chunk)))
+            n_chunks = -(-tasks.n_tasks // per_chunk)
+            chunks = _split(tasks, -(-n_chunks // workers) * workers)  # a multiple of the workers
             submit = pool.submit if pool else (lambda f, *a: _Done(f(*a)))
             futures = [(start, sub, submit(_chunk_rollout, genomes, sub, domain.cfg, arch)) for start, sub in chunks]
             for start, sub, fut in futures:
