@@ -68,14 +68,14 @@ class Trainer:
         total = self.cfg["evolution"]["generations"]
         bar = tqdm(total=total, initial=evo.generation, desc=f"{self.domain.name}/{self.arch}/seed{self.cfg['seed']}",
                    disable=not self.cfg["log"]["progress"], unit="gen", dynamic_ncols=True)
-        stopped, snapshot, saved = False, None, True
+        stopped, snapshot, saved = resumed and self._rule_met(evo), None, True
         previous = signal.signal(signal.SIGTERM, _interrupt)
         try:
             while evo.generation < total and not stopped:
                 gen, stats = self._generation(evo, evaluator, board)
                 history.append(stats)
                 snapshot, saved = checkpoint.dumps(self._state(evo, history)), False
-                stopped = self.cfg["stop_early"] and self.domain.should_stop(gen.scores)
+                stopped = self._rule_met(evo)
                 if stopped or evo.generation % self.cfg["log"]["checkpoint_every"] == 0 or evo.generation == total:
                     checkpoint.write(self.ckpt, snapshot)
                     saved = True
@@ -117,6 +117,11 @@ class Trainer:
         if self.cfg["log"]["tables_every"] and gen.index % self.cfg["log"]["tables_every"] == 0:
             np.savez_compressed(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", **gen.table)
         return gen, {"generation": gen.index, **stats}
+
+    def _rule_met(self, evo: Evolution) -> bool:
+        """The stopping rule holds for the current population (a finished run stays finished)."""
+        pop = evo.algorithm.pop
+        return bool(self.cfg["stop_early"] and pop is not None and self.domain.should_stop(self.domain.to_min(pop.get("F"))))
 
     def _state(self, evo: Evolution, history: list) -> dict[str, Any]:
         return {"config": self.cfg, "evolution": evo, "history": history}

@@ -143,3 +143,15 @@ def test_cskill_has_no_domain_specific_code():
         text = path.read_text().lower()
         for word in ("lunar", "flappy", "box2d", "pymunk"):
             assert word not in text, f"{path.name} mentions {word!r}"
+
+
+def test_stopping_rule_ends_the_run_and_a_rerun_does_not_continue(tmp_path):
+    run = tmp_path / "run"
+    args = ["+domain=fb", "arch=s", "evolution.generations=6", *TINY, f"hydra.run.dir={run}",
+            "domain.stop=[{objective:hits,op:'<=',value:1e9}]"]  # met by anyone after one generation
+    train(*args)
+    assert json.loads((run / "final/summary.json").read_text())["generations"] == 1
+    train(*args)
+    summary = json.loads((run / "final/summary.json").read_text())
+    assert summary["generations"] == 1 and summary["stopped_by_rule"]
+    assert sorted(p.name for p in (run / "tables").iterdir()) == ["gen_00000.npz"]
