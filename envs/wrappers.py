@@ -177,6 +177,7 @@ class _DriveEpisodes(VectorWrapper):
 
     def _start(self, mask: np.ndarray, seed=None, options=None):
         seeds, params, extra = self._next_episodes(mask)
+        mask = mask & self.active  # a sub-env with nothing left to play stays finished (and costs nothing)
         obs, info = self.env.reset(seed=seeds if seeds is not None else seed,
                                    options={**(options or {}), "params": params, "reset_mask": mask})
         return obs, {**info, **extra}

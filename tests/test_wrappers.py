@@ -104,3 +104,14 @@ def test_vector_wrappers_need_disabled_autoreset():
     base = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point")
     with pytest.raises(ValueError, match="DISABLED"):
         PerturbParametersVector(base, schedule=[{}])
+
+
+def test_a_finished_slot_is_not_simulated_while_others_play():
+    slots = [[[Episode({}, 1)]], [[Episode({}, 2), Episode({}, 3)]]]
+    env = GroupEpisodesByTaskVector(vec(2), EpisodeSchedule.from_tasks(slots, NAMES))
+    env.reset()
+    while not env.all_done:
+        env.step(np.ones((2, 2), np.int8))
+    sim = env.unwrapped.sim
+    assert sim.t.tolist() == [500, 500]  # slot 0 froze after its one episode; slot 1 is in its second
+    assert env.cursor.tolist() == [1, 2]
