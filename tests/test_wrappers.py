@@ -110,8 +110,8 @@ def test_a_finished_slot_is_not_simulated_while_others_play():
     slots = [[[Episode({}, 1)]], [[Episode({}, 2), Episode({}, 3)]]]
     env = GroupEpisodesByTaskVector(vec(2), EpisodeSchedule.from_tasks(slots, NAMES))
     env.reset()
-    while not env.all_done:
+    for _ in range(750):
         env.step(np.ones((2, 2), np.int8))
-    sim = env.unwrapped.sim
-    assert sim.t.tolist() == [500, 500]  # slot 0 froze after its one episode; slot 1 is in its second
-    assert env.cursor.tolist() == [1, 2]
+    # slot 0 froze after its one episode (500 steps); slot 1 is 250 steps into its second
+    assert env.unwrapped.sim.t.tolist() == [500, 250]
+    assert env.active.tolist() == [False, True] and env.cursor.tolist() == [1, 1]
