@@ -107,38 +107,43 @@ class LunarLanderEnv(gll.LunarLander):
             self.lander.ResetMassData()
             self._mass_pending = False
 
+    def _throttle(self, action) -> tuple[float, float, float]:
+        """(main power, side power, side direction) of an action, read as Gymnasium does."""
+        if not self.continuous:
+            a = int(action)
+            return (1.0 if a == 2 else 0.0), (1.0 if a in (1, 3) else 0.0), float(a - 2)
+        a = np.clip(action, -1, +1).astype(np.float64)
+        m_power = float((np.clip(a[0], 0.0, 1.0) + 1.0) * 0.5) if a[0] > 0.0 else 0.0
+        s_power = float(np.clip(np.abs(a[1]), 0.5, 1.0)) if np.abs(a[1]) > 0.5 else 0.0
+        return m_power, s_power, float(np.sign(a[1]))
+
     def _engines(self, action) -> tuple[float, float]:
         """Gymnasium's engine impulses with this instance's powers; returns (m_power, s_power)."""
-        self._set_mass()
-        if self.continuous:
-            action = np.clip(action, -1, +1).astype(np.float64)
+        if self._mass_pending:
+            self._set_mass()
+        m_power, s_power, direction = self._throttle(action)
         lander = self.lander
-        tip = (math.sin(lander.angle), math.cos(lander.angle))
-        side = (-tip[1], tip[0])
-        dispersion = (self.np_random.uniform(-1.0, +1.0, size=2) / gll.SCALE).tolist()  # = two scalar draws
-        m_power = 0.0
-        if (self.continuous and action[0] > 0.0) or (not self.continuous and action == 2):
-            m_power = (np.clip(action[0], 0.0, 1.0) + 1.0) * 0.5 if self.continuous else 1.0
-            ox = tip[0] * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * dispersion[0]) + side[0] * dispersion[1]
-            oy = -tip[1] * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * dispersion[0]) - side[1] * dispersion[1]
-            pos = (lander.position[0] + ox, lander.position[1] + oy)
+        angle = lander.angle
+        tip0, tip1 = math.sin(angle), math.cos(angle)
+        side0, side1 = -tip1, tip0
+        d0, d1 = (self.np_random.uniform(-1.0, +1.0, size=2) / gll.SCALE).tolist()  # = two scalar draws
+        if m_power > 0.0:
+            ox = tip0 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * d0) + side0 * d1
+            oy = -tip1 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * d0) - side1 * d1
+            p = lander.position
+            pos = (p[0] + ox, p[1] + oy)
             power = MAIN_SCALE * self.params["main"]
             self._particle(3.5, pos, (ox * power * m_power, oy * power * m_power), m_power)
             lander.ApplyLinearImpulse((-ox * power * m_power, -oy * power * m_power), pos, True)
-        s_power = 0.0
-        if (self.continuous and np.abs(action[1]) > 0.5) or (not self.continuous and action in [1, 3]):
-            if self.continuous:
-                direction, s_power = np.sign(action[1]), np.clip(np.abs(action[1]), 0.5, 1.0)
-            else:
-                direction, s_power = action - 2, 1.0
-            ox = tip[0] * dispersion[0] + side[0] * (3 * dispersion[1] + direction * gll.SIDE_ENGINE_AWAY / gll.SCALE)
-            oy = -tip[1] * dispersion[0] - side[1] * (3 * dispersion[1] + direction * gll.SIDE_ENGINE_AWAY / gll.SCALE)
-            pos = (lander.position[0] + ox - tip[0] * 17 / gll.SCALE,
-                   lander.position[1] + oy + tip[1] * gll.SIDE_ENGINE_HEIGHT / gll.SCALE)
+        if s_power > 0.0:
+            ox = tip0 * d0 + side0 * (3 * d1 + direction * gll.SIDE_ENGINE_AWAY / gll.SCALE)
+            oy = -tip1 * d0 - side1 * (3 * d1 + direction * gll.SIDE_ENGINE_AWAY / gll.SCALE)
+            p = lander.position
+            pos = (p[0] + ox - tip0 * 17 / gll.SCALE, p[1] + oy + tip1 * gll.SIDE_ENGINE_HEIGHT / gll.SCALE)
             power = SIDE_SCALE * self.params["side"]
             self._particle(0.7, pos, (ox * power * s_power, oy * power * s_power), s_power)
             lander.ApplyLinearImpulse((-ox * power * s_power, -oy * power * s_power), pos, True)
-        return float(m_power), float(s_power)
+        return m_power, s_power
 
     def _particle(self, mass: float, pos, impulse, power: float) -> None:
         if self.render_mode is not None:  # decoration only, as in Gymnasium
@@ -233,9 +238,10 @@ class LunarLanderVectorEnv(VectorEnv):
         idx = np.flatnonzero(move)
         m, s = np.zeros(self.num_envs), np.zeros(self.num_envs)
         over, awake = np.zeros(self.num_envs, dtype=bool), np.ones(self.num_envs, dtype=bool)
+        acts = actions.tolist() if actions.ndim == 1 else actions  # plain ints are cheaper to read
         for i in idx:
             lander = self.landers[i]
-            self._raw[i], m[i], s[i] = lander._advance(actions[i])
+            self._raw[i], m[i], s[i] = lander._advance(acts[i])
             over[i], awake[i] = lander.game_over, lander.lander.awake
         state, reward, terminated, shaping = outputs(self._raw[idx], m[idx], s[idx], self._prev[idx], over[idx],
                                                      awake[idx], self._helipad[idx])
