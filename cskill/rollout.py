@@ -118,7 +118,7 @@ class Evaluator(Protocol):
 
     def evaluate(self, genomes: np.ndarray, tasks: TaskSet) -> Table: ...
 
-    def close(self) -> None: ...
+    def close(self, force: bool = False) -> None: ...
 
 
 class LocalEvaluator:
@@ -130,7 +130,7 @@ class LocalEvaluator:
     def evaluate(self, genomes: np.ndarray, tasks: TaskSet) -> Table:
         return rollout(genomes, tasks, self.domain, self.arch)
 
-    def close(self) -> None:
+    def close(self, force: bool = False) -> None:
         pass
 
 
@@ -158,8 +158,12 @@ class ProcessEvaluator:
             part["individual"] = part["individual"] + c[0]
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
-    def close(self) -> None:
-        self.pool.shutdown(cancel_futures=True)
+    def close(self, force: bool = False) -> None:
+        """Shut the workers down; ``force`` (on an interrupt) stops them mid-rollout."""
+        if force:
+            for proc in list(self.pool._processes.values()):
+                proc.terminate()
+        self.pool.shutdown(wait=not force, cancel_futures=True)
 
 
 def make_evaluator(domain: Domain, arch: str, workers: int) -> Evaluator:

@@ -68,7 +68,7 @@ class Trainer:
         total = self.cfg["evolution"]["generations"]
         bar = tqdm(total=total, initial=evo.generation, desc=f"{self.domain.name}/{self.arch}/seed{self.cfg['seed']}",
                    disable=not self.cfg["log"]["progress"], unit="gen", dynamic_ncols=True)
-        stopped, snapshot, saved = resumed and self._rule_met(evo), None, True
+        stopped, snapshot, saved, interrupted = resumed and self._rule_met(evo), None, True, False
         previous = signal.signal(signal.SIGTERM, _interrupt)
         try:
             while evo.generation < total and not stopped:
@@ -82,6 +82,7 @@ class Trainer:
                 bar.set_postfix({k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.endswith("_best")})
                 bar.update(1)
         except KeyboardInterrupt:
+            interrupted = True
             if not saved:  # keep every finished generation; never a half-done one
                 checkpoint.write(self.ckpt, snapshot)
             print(f"\ninterrupted: checkpoint of generation {len(history)} in {self.ckpt}; "
@@ -90,7 +91,7 @@ class Trainer:
         finally:
             signal.signal(signal.SIGTERM, previous)
             bar.close()
-            evaluator.close()
+            evaluator.close(force=interrupted)
         summary = self._finish(evo, history, stopped, board)
         board.close()
         return summary
