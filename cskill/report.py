@@ -25,11 +25,14 @@ def difference_histograms(table, nets: list[Network], domain: Domain):
         for j, ob in enumerate(domain.objectives):
             d = np.concatenate([paired(table, by[(a, s)], by[(b, s)], f"f{j}") for s in seeds])
             ax = axes[r, j]
-            ax.hist(d, bins=_bins(d), color="tab:blue", alpha=0.85)
+            lo, hi = np.percentile(d, [0.5, 99.5])
+            inside = d[(d >= lo) & (d <= hi)]
+            ax.hist(inside, bins=_bins(inside), color="tab:blue", alpha=0.85)
             ax.axvline(0, color="k", linestyle="--", linewidth=1)
             better = "left" if ob["sense"] == "min" else "right"
             ax.set_title(f"{a.upper()} - {b.upper()}: {ob['name']} ({better} is better for {a.upper()})", fontsize=9)
-            ax.set_xlabel(f"difference per episode ({len(seeds)} seed pair(s), {len(d)} episodes)", fontsize=8)
+            ax.set_xlabel(f"difference per episode ({len(seeds)} seed pair(s), {len(d)} episodes; "
+                          f"{len(d) - len(inside)} outside the central 99 % not drawn)", fontsize=7)
     fig.tight_layout()
     return fig
 
