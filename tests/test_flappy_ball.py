@@ -202,3 +202,21 @@ def test_rgb_render_shows_ball_and_hit_pipe():
     red = (frame[..., 0] > 180) & (frame[..., 1] < 80)
     assert red.sum() > 500
     assert (frame[int(env.sim.y[0]), 86] == (250, 200, 30)).all()
+
+
+@pytest.mark.parametrize("suffix", ["gif", "mp4"])
+def test_record_cli_saves_an_episode(tmp_path, suffix):
+    import imageio.v2 as imageio
+
+    from envs.record import main
+
+    out = tmp_path / f"fb.{suffix}"
+    main(["--out", str(out), "--steps", "12", "--param", "gravity=0.6"])
+    if suffix == "gif":
+        frames = imageio.mimread(out)
+        assert len(frames) == 13 and frames[0].shape[:2] == (432, 432)
+    else:
+        reader = imageio.get_reader(out, "ffmpeg")
+        assert reader.count_frames() == 13 and reader.get_data(0).shape[0] >= 432
+    with pytest.raises(SystemExit, match="'gravity'"):
+        main(["--out", str(out), "--param", "gravity=-3"])
