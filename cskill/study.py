@@ -87,38 +87,31 @@ def _split(tasks: TaskSet, n: int) -> list[tuple[int, TaskSet]]:
 def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, workers: int,
                       progress: Callable[[int], None] | None = None) -> Table:
     """Play every network on every test episode (batched per architecture, tasks split over processes)."""
+    jobs = []  # (network indices, first task, task chunk, genomes, arch)
+    for arch in sorted({n.arch for n in nets}):
+        idx = np.array([i for i, n in enumerate(nets) if n.arch == arch])
+        genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
+        n_chunks = -(-tasks.n_tasks // max(1, _MAX_SLOTS // len(idx)))
+        for start, sub in _split(tasks, -(-n_chunks // workers) * workers):  # a multiple of the workers
+            jobs.append((idx, start, sub, genomes, arch))
     parts: list[Table] = []
     pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) if workers > 1 else None
     try:
-        for arch in sorted({n.arch for n in nets}):
-            idx = [i for i, n in enumerate(nets) if n.arch == arch]
-            genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
-            per_chunk = max(1, _MAX_SLOTS // len(idx))
-            n_chunks = -(-tasks.n_tasks // per_chunk)
-            chunks = _split(tasks, -(-n_chunks // workers) * workers)  # a multiple of the workers
-            submit = pool.submit if pool else (lambda f, *a: _Done(f(*a)))
-            futures = [(start, sub, submit(_chunk_rollout, genomes, sub, domain.cfg, arch)) for start, sub in chunks]
-            for start, sub, fut in futures:
-                part = fut.result()
-                part["task"] = part["task"] + start
-                part["network"] = np.asarray(idx)[part.pop("individual")]
-                parts.append(part)
-                if progress:
-                    progress(sub.n_tasks * len(idx))
+        futures = [pool.submit(_chunk_rollout, g, sub, domain.cfg, arch) if pool else None
+                   for _, _, sub, g, arch in jobs]
+        for (idx, start, sub, g, arch), fut in zip(jobs, futures):
+            part = fut.result() if fut else _chunk_rollout(g, sub, domain.cfg, arch)
+            part["task"] = part["task"] + start
+            part["network"] = idx[part.pop("individual")]
+            parts.append(part)
+            if progress:
+                progress(sub.n_tasks * len(idx))
     finally:
         if pool:
             pool.shutdown(cancel_futures=True)
     table = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     order = np.lexsort((table["episode"], table["task"], table["network"]))
     return {k: v[order] for k, v in table.items()}
-
-
-class _Done:
-    def __init__(self, value):
-        self.value = value
-
-    def result(self):
-        return self.value
 
 
 # ------------------------------------------------------------------ statistics
@@ -144,7 +137,7 @@ def wilcoxon(diff: np.ndarray) -> dict[str, float]:
         return {**out, "W_plus": 0.0, "W_minus": 0.0, "effect": 0.0, "p": 1.0}
     ranks = stats.rankdata(np.abs(nz))
     w_plus, w_minus = float(ranks[nz > 0].sum()), float(ranks[nz < 0].sum())
-    p = float(stats.wilcoxon(nz, zero_method="wilcox").pvalue) if len(nz) > 0 else 1.0
+    p = float(stats.wilcoxon(nz, zero_method="wilcox").pvalue)
     return {**out, "W_plus": w_plus, "W_minus": w_minus, "effect": (w_plus - w_minus) / (w_plus + w_minus), "p": p}
 
 
