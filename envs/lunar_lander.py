@@ -45,13 +45,15 @@ MAX_STEPS = 1000
 _W, _H = gll.VIEWPORT_W / gll.SCALE, gll.VIEWPORT_H / gll.SCALE
 
 
-def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shaping: np.ndarray,
-            game_over: np.ndarray, awake: np.ndarray, helipad_y: np.ndarray):
+def outputs(raw: np.ndarray, prev_shaping: np.ndarray, helipad_y: np.ndarray):
     """Gymnasium's state, reward and termination for N landers at once.
 
-    ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2).
+    ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2),
+    main power, side power, game over, awake (see ``LunarLanderEnv._advance``).
     ``prev_shaping`` NaN means "first step" (no shaping reward), as Gymnasium's None.
     """
+    m_power, s_power = raw[:, 8], raw[:, 9]
+    game_over, awake = raw[:, 10] > 0, raw[:, 11] > 0
     state = np.empty((len(raw), 8))
     state[:, 0] = (raw[:, 0] - _W / 2) / (_W / 2)
     state[:, 1] = (raw[:, 1] - (helipad_y + gll.LEG_DOWN / gll.SCALE)) / (_H / 2)
@@ -126,7 +128,8 @@ class LunarLanderEnv(gll.LunarLander):
         angle = lander.angle
         tip0, tip1 = math.sin(angle), math.cos(angle)
         side0, side1 = -tip1, tip0
-        d0, d1 = (self.np_random.uniform(-1.0, +1.0, size=2) / gll.SCALE).tolist()  # = two scalar draws
+        u0, u1 = self._np_random.uniform(-1.0, +1.0, size=2).tolist()  # = Gymnasium's two scalar draws
+        d0, d1 = u0 / gll.SCALE, u1 / gll.SCALE
         if m_power > 0.0:
             ox = tip0 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * d0) + side0 * d1
             oy = -tip1 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * d0) - side1 * d1
@@ -150,24 +153,27 @@ class LunarLanderEnv(gll.LunarLander):
             p = self._create_particle(mass, pos[0], pos[1], power)
             p.ApplyLinearImpulse(impulse, pos, True)
 
-    def _advance(self, action) -> tuple[list[float], float, float]:
-        """Engines, one world step, the raw state: the Box2D part of a step."""
+    def _advance(self, action) -> list[float]:
+        """Engines, one world step, the raw state: the Box2D part of a step.
+
+        Returns pos.x, pos.y, vel.x, vel.y, angle, angular velocity, the two leg
+        contacts, main and side power, game over, awake (12 numbers).
+        """
         m, s = self._engines(action)
         self.world.Step(1.0 / gll.FPS, 6 * 30, 2 * 30)
-        p, v = self.lander.position, self.lander.linearVelocity
-        raw = [p.x, p.y, v.x, v.y, self.lander.angle, self.lander.angularVelocity,
-               1.0 if self.legs[0].ground_contact else 0.0, 1.0 if self.legs[1].ground_contact else 0.0]
-        return raw, m, s
+        lander, legs = self.lander, self.legs
+        p, v = lander.position, lander.linearVelocity
+        return [p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity,
+                1.0 if legs[0].ground_contact else 0.0, 1.0 if legs[1].ground_contact else 0.0,
+                m, s, float(self.game_over), float(lander.awake)]
 
     def step(self, action):
         assert self.lander is not None, "call reset() before step()"
         if not self.continuous and not self.action_space.contains(action):
             raise ValueError(f"{action!r} ({type(action)}) is not a valid action of {self.action_space}")
-        raw, m, s = self._advance(action)
+        raw = np.array([self._advance(action)])
         prev = np.array([np.nan if self.prev_shaping is None else self.prev_shaping])
-        state, reward, terminated, shaping = outputs(
-            np.array([raw]), np.array([m]), np.array([s]), prev, np.array([self.game_over]),
-            np.array([self.lander.awake]), np.array([self.helipad_y]))
+        state, reward, terminated, shaping = outputs(raw, prev, np.array([self.helipad_y]))
         self.prev_shaping = float(shaping[0])
         if self.render_mode == "human":
             self.render()
@@ -209,7 +215,6 @@ class LunarLanderVectorEnv(VectorEnv):
         self._done = np.zeros(n, dtype=bool)
         self._prev = np.full(n, np.nan)
         self._helipad = np.zeros(n)
-        self._raw = np.zeros((n, 8))
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -236,15 +241,10 @@ class LunarLanderVectorEnv(VectorEnv):
             self._reset_one(i, None, {})
         move = ~self._done & ~restart
         idx = np.flatnonzero(move)
-        m, s = np.zeros(self.num_envs), np.zeros(self.num_envs)
-        over, awake = np.zeros(self.num_envs, dtype=bool), np.ones(self.num_envs, dtype=bool)
         acts = actions.tolist() if actions.ndim == 1 else actions  # plain ints are cheaper to read
-        for i in idx:
-            lander = self.landers[i]
-            self._raw[i], m[i], s[i] = lander._advance(acts[i])
-            over[i], awake[i] = lander.game_over, lander.lander.awake
-        state, reward, terminated, shaping = outputs(self._raw[idx], m[idx], s[idx], self._prev[idx], over[idx],
-                                                     awake[idx], self._helipad[idx])
+        landers = self.landers
+        raw = np.array([landers[i]._advance(acts[i]) for i in idx.tolist()]).reshape(len(idx), 12)
+        state, reward, terminated, shaping = outputs(raw, self._prev[idx], self._helipad[idx])
         rewards = np.zeros(self.num_envs)
         term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         self._obs[idx], rewards[idx], term[idx], self._prev[idx] = state, reward, terminated, shaping
