@@ -32,7 +32,7 @@ def make_vector_env(domain: Domain, n: int):
     spec = gymnasium.spec(domain.env_id)
     if spec.vector_entry_point is None:
         raise ValueError(f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
-                         "env taking per-sub-env params and reset_mask (see envs/flappy_ball_env.py)")
+                         "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)")
     kwargs = dict(domain.cfg.get("env_kwargs") or {})
     return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="vector_entry_point",
                               autoreset_mode=AutoresetMode.DISABLED, **kwargs)
