@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import flappy_ball as fb
-from envs.parameters import nominal, vector_reset_args
+from envs.parameters import vector_reset_args
 
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
@@ -157,8 +157,3 @@ class FlappyBallVectorEnv(VectorEnv):
         s = self.sim
         return {"pipes": s.pipes.copy(), "hits": s.hits.copy(),
                 "params": {k: v.copy() for k, v in s.params.items()}}
-
-
-def nominal_params() -> dict[str, float]:
-    """Flappy Ball's nominal parameters."""
-    return nominal(fb.PARAMETERS)

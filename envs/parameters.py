@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -49,19 +48,6 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
                              f"[{lo}, {hi}] ({spec.doc})")
         out[name] = value
     return out
-
-
-def nominal(specs: Mapping[str, ParameterSpec]) -> dict[str, float]:
-    """The nominal value of every parameter."""
-    return {k: float(s.nominal) for k, s in specs.items()}
-
-
-def is_finite_number(x: Any) -> bool:
-    """True for a real finite number."""
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
 
 
 def vector_reset_args(specs: Mapping[str, ParameterSpec], n: int, seed, options: Mapping[str, Any] | None):
