@@ -101,11 +101,11 @@ def test_pipe_hit_then_passed_scores_nothing():
     env = make()
     env.reset(seed=5)
     centre = env.sim.gaps[0, 0]
-    info = _run_to_pipe(env, lambda e: centre - 65 + 10)  # 10 px above the gap's top edge: inside the gap?
-    # centre - 55 is inside the gap (gap top at centre - 65) but the ball (r = 14) overlaps the top pipe
+    info = _run_to_pipe(env, lambda e: centre - 65 + 10)
+    # the centre is 10 px below the gap's top edge, so the ball (r = 14) overlaps the top pipe
     assert info["pipes"] == 0
-    # the ball overlaps for every step the pipe is beside it: (60 + 2 * sqrt(14^2 - 10^2)) / 12 ish steps
-    assert info["hits"] >= 5
+    # it overlaps on every step the pipe is beside it: (60 + 2 * sqrt(14^2 - 10^2)) / vx = 79.6 / vx steps
+    assert info["hits"] >= 79.6 // 12
 
 
 @pytest.mark.parametrize("gap_offset,expect_hit", [(-65 + 14, False), (-65 + 13.9, True), (-65 + 14.1, False)])
