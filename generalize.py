@@ -28,14 +28,13 @@ def main(cfg: DictConfig) -> dict:
     from tqdm import tqdm
 
     from cskill.domain import Domain
-    from cskill.evaluate import expand
     from cskill.study import load_networks, study_tasks
     from cskill import study_run
 
     plain = OmegaConf.to_container(cfg, resolve=True)
     runs = plain["runs"] if isinstance(plain["runs"], list) else [plain["runs"]]
     try:
-        nets = load_networks(expand(runs))
+        nets = load_networks(runs)
     except (FileNotFoundError, ValueError) as err:
         sys.exit(f"error: {err}")
     if not nets:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
@@ -120,15 +121,13 @@ def register() -> None:
     cs.store(group="domain", name="schema", node=DomainConfig)
     cs.store(group="arch", name="schema", node=ArchConfig)
 
-def available(group: str, conf_dir: str) -> list[str]:
+def available(group: str, conf_dir: str | Path) -> list[str]:
     """Names of the YAML files of a config group."""
-    from pathlib import Path
-
     return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
 
 
 
-CONF_DIR = __import__("pathlib").Path(__file__).resolve().parent.parent / "conf"
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 def load_domain_cfg(name: str) -> dict:
@@ -137,7 +136,7 @@ def load_domain_cfg(name: str) -> dict:
 
     path = CONF_DIR / "domain" / f"{name}.yaml"
     if not path.exists():
-        raise ValueError(f"unknown domain {name!r}; available: {available('domain', str(CONF_DIR))}")
+        raise ValueError(f"unknown domain {name!r}; available: {available('domain', CONF_DIR)}")
     cfg = yaml.safe_load(path.read_text())
     cfg.pop("defaults", None)
     cfg.setdefault("env_kwargs", {})

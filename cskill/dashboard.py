@@ -60,6 +60,9 @@ class Dashboard:
     def figure(self, tag: str, fig, step: int) -> None:
         self.writer.add_figure(tag, fig, step, close=True)
 
+    def image(self, tag: str, img: np.ndarray, step: int) -> None:
+        self.writer.add_image(tag, img, step, dataformats="HWC")
+
     def text(self, tag: str, text: str) -> None:
         self.writer.add_text(tag, text, 0)
 

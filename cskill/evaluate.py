@@ -9,27 +9,13 @@ Each episode is its own task (fresh context memory); seeds come from ``--seed``.
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 
 import numpy as np
 
 from cskill.domain import Domain
 from cskill.study import evaluate_networks, load_networks
-
-
-def expand(patterns: list[str]) -> list[str]:
-    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
-    out = []
-    for p in patterns:
-        if glob.has_magic(p):
-            hits = [h for h in sorted(glob.glob(p)) if os.path.exists(os.path.join(h, "final", "network.pt"))]
-            if not hits:
-                raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
-        else:
-            hits = [p]
-        out += [h for h in hits if h not in out]
-    return out
+from envs.parameters import parse_assignments
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -41,18 +27,20 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
     args = ap.parse_args(argv)
     try:
-        nets = load_networks(expand(args.runs))
+        nets = load_networks(args.runs)
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"error: {err}")
     domain = Domain(nets[0].domain)
     point = domain.nominal()
-    for item in args.param:
-        name, _, value = item.partition("=")
-        if name not in domain.names:
-            raise SystemExit(f"error: unknown parameter {name!r}; known: {list(domain.names)}")
-        point[domain.names.index(name)] = float(value)
-    tasks = domain.fixed_tasks(np.repeat(point[None], args.episodes, 0), 1, args.seed)
-    table = evaluate_networks(nets, domain, tasks, args.workers or os.cpu_count() or 1)
+    try:
+        for name, value in parse_assignments(args.param).items():
+            if name not in domain.names:
+                raise ValueError(f"unknown parameter {name!r}; known: {list(domain.names)}")
+            point[domain.names.index(name)] = value
+        tasks = domain.fixed_tasks(np.repeat(point[None], args.episodes, 0), 1, args.seed)
+        table = evaluate_networks(nets, domain, tasks, args.workers or os.cpu_count() or 1)
+    except ValueError as err:  # a bad --param, or a value the environment refuses
+        raise SystemExit(f"error: {err}")
     results = {}
     for i, net in enumerate(nets):
         m = table["network"] == i

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Callable, Mapping, Protocol
+from typing import Any, Mapping, Protocol
 
 import gymnasium
 import multiprocessing as mp
@@ -24,7 +24,6 @@ from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
 
 Table = dict[str, np.ndarray]
-StepHook = Callable[[dict[str, torch.Tensor], np.ndarray], None]
 
 
 def make_vector_env(domain: Domain, n: int):
@@ -48,12 +47,10 @@ def _objective(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndar
     raise ValueError(f"objective source must be 'return', 'length' or 'info:KEY', got {source!r}")
 
 
-def rollout(genomes: np.ndarray, tasks: TaskSet, domain: Domain, arch: str,
-            hook: StepHook | None = None) -> Table:
+def rollout(genomes: np.ndarray, tasks: TaskSet, domain: Domain, arch: str) -> Table:
     """Play every genome on every task; returns the per-episode table.
 
-    ``hook(outputs, active)`` (optional) sees each step's module outputs, e.g. for
-    behaviour analysis. Raises ``FloatingPointError`` if a network outputs NaN.
+    Raises ``FloatingPointError`` if a network outputs NaN.
     """
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     n_obs, n_act = domain.cfg["obs_size"], domain.cfg["n_actions"]
@@ -73,8 +70,6 @@ def rollout(genomes: np.ndarray, tasks: TaskSet, domain: Domain, arch: str,
             if torch.isnan(out["action"]).any():
                 raise FloatingPointError(f"a network of architecture {arch!r} output NaN; "
                                          "check the genomes and the observations for non-finite values")
-            if hook is not None:
-                hook(out, env.active.reshape(P, T))
             obs, _, _, _, info = env.step(domain.map_actions(out["action"].reshape(slots, n_act)))
             done = np.flatnonzero(info["episode_done"])
             if len(done):

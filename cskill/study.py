@@ -8,8 +8,10 @@ network meets exactly the same episodes and results pair up episode by episode.
 
 from __future__ import annotations
 
+import glob
 import itertools
 import json
+import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,10 +44,24 @@ class Network:
         return f"{self.arch}/seed{self.seed}"
 
 
-def load_networks(run_dirs: Sequence[str | Path]) -> list[Network]:
-    """The final network of each run directory (``final/network.pt``), with a clear error if missing."""
+def find_runs(patterns: Sequence[str | Path]) -> list[str]:
+    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
+    out: list[str] = []
+    for p in map(str, patterns):
+        if glob.has_magic(p):
+            hits = [h for h in sorted(glob.glob(p)) if os.path.exists(os.path.join(h, "final", "network.pt"))]
+            if not hits:
+                raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
+        else:
+            hits = [p]
+        out += [h for h in hits if h not in out]
+    return out
+
+
+def load_networks(patterns: Sequence[str | Path]) -> list[Network]:
+    """The final network (``final/network.pt``) of each run directory or glob match, with clear errors."""
     nets = []
-    for run in run_dirs:
+    for run in find_runs(patterns):
         path = Path(run) / "final" / "network.pt"
         if not path.exists():
             raise FileNotFoundError(f"{path} does not exist: is {run} a finished training run?")

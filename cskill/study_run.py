@@ -56,7 +56,7 @@ def _tensorboard(out: Path, figures: list[str]) -> None:
     board = Dashboard(out / "tb")
     for name in figures:
         img = np.asarray(Image.open(out / name).convert("RGB"))
-        board.writer.add_image(f"study/{Path(name).stem}", img, 0, dataformats="HWC")
+        board.image(f"study/{Path(name).stem}", img, 0)
     board.close()
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -70,3 +70,25 @@ def vector_reset_args(specs: Mapping[str, ParameterSpec], n: int, seed, options:
         if len(seeds) != n:
             raise ValueError(f"expected {n} seeds, got {len(seeds)}")
     return mask, [None if s is None else int(s) for s in seeds], params
+
+
+def parse_assignments(items: Sequence[str]) -> dict[str, float]:
+    """Turn ["gravity=0.6", ...] (command-line options) into {"gravity": 0.6, ...}.
+
+    Raises:
+        ValueError: an item that is not NAME=NUMBER.
+
+    Example:
+        >>> parse_assignments(["gravity=0.6", "flap=-8"])
+        {'gravity': 0.6, 'flap': -8.0}
+    """
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise ValueError(f"expected NAME=NUMBER, got {item!r}")
+    return out

@@ -15,6 +15,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 import envs  # noqa: F401
+from envs.parameters import parse_assignments
 
 
 def heuristic(obs: np.ndarray) -> np.ndarray:
@@ -22,17 +23,6 @@ def heuristic(obs: np.ndarray) -> np.ndarray:
     y, vy, vx, _, top, bottom = obs
     centre = top + (1 - top - bottom) / 2
     return np.array([y > centre + 0.02 and vy > 0.45, vx * 9 + 3 < 8], dtype=np.int8)
-
-
-def parse_params(items: list[str]) -> dict[str, float]:
-    """Turn ['gravity=0.6', ...] into {'gravity': 0.6, ...}."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--param needs NAME=VALUE, got {item!r}")
-        out[name] = float(value)
-    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -46,7 +36,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     env = gymnasium.make("cskill/FlappyBall-v0", render_mode="rgb_array")
     try:
-        obs, _ = env.reset(seed=args.seed, options={"params": parse_params(args.param)})
+        obs, _ = env.reset(seed=args.seed, options={"params": parse_assignments(args.param)})
     except ValueError as err:
         raise SystemExit(f"error: {err}")
     rng = np.random.default_rng(args.seed)

@@ -134,6 +134,14 @@ def test_a_small_study_end_to_end(tmp_path):
     ea = EventAccumulator(str(out / "tb"), size_guidance={"images": 0})
     ea.Reload()
     assert {"study/differences", "study/map_hits", "study/trajectories"} <= set(ea.Tags()["images"])
+    from cskill.evaluate import main as evaluate
+
+    scored = evaluate([str(sweep / "fb_cs_seed0"), "--episodes", "2", "--workers", "1", "--param", "gravity=0.5"])
+    assert set(scored[str(sweep / "fb_cs_seed0")]) == {"hits", "pipes"}
+    with pytest.raises(SystemExit, match="'gravity'"):  # outside the env's physical range: refused clearly
+        evaluate([str(sweep / "fb_cs_seed0"), "--episodes", "1", "--workers", "1", "--param", "gravity=-1"])
+    with pytest.raises(SystemExit, match="unknown parameter 'wind'"):
+        evaluate([str(sweep / "fb_cs_seed0"), "--workers", "1", "--param", "wind=1"])
     bad = subprocess.run([sys.executable, "generalize.py", f"runs=[{tmp_path}/nothing]", f"out={out}2"],
                          cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode != 0 and "does not exist" in bad.stderr
