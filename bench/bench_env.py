@@ -50,27 +50,66 @@ def main() -> None:
     print(f"  ratio: {r['ratio']:.1f}x (target >= 20x; vector target >= 1,000,000/s)")
     r = bench_lunar_lander()
     print(f"LunarLander, {r['landers']} landers, random actions, one core:")
-    print(f"  vector env (vector_entry_point): {r['vector_lander_steps_per_s']:>12,.0f} lander-steps/s")
-    print(f"  SyncVectorEnv of single envs:    {r['sync_lander_steps_per_s']:>12,.0f} lander-steps/s")
-    print(f"  ratio: {r['ratio']:.2f}x (target >= 3x)")
+    print(f"  vector env (vector_entry_point):          {r['vector']:>10,.0f} lander-steps/s")
+    print(f"  SyncVectorEnv of cskill/LunarLander-v0:   {r['sync']:>10,.0f} lander-steps/s"
+          f"  ratio {r['ratio']:.2f}x (target >= 3x)")
+    print(f"  SyncVectorEnv of Gymnasium's LunarLander-v3: {r['sync_v3']:>7,.0f} lander-steps/s"
+          f"  ratio {r['vector'] / r['sync_v3']:.2f}x")
+    print(f"  Box2D world.Step alone (same episodes):   {r['box2d_floor']:>10,.0f} lander-steps/s"
+          f"  -> no batched form can beat the first baseline by more than {r['ceiling']:.2f}x")
 
 
-if __name__ == "__main__":
-    main()
 
 
 LL = "cskill/LunarLander-v0"
 
 
+class _TimedWorld:
+    """A Box2D world whose ``Step`` adds its own duration to a shared counter."""
+
+    def __init__(self, world, clock: list[float]):
+        self.world, self.clock = world, clock
+
+    def Step(self, *args):  # noqa: N802 (Box2D's name)
+        start = time.perf_counter()
+        self.world.Step(*args)
+        self.clock[0] += time.perf_counter() - start
+
+
+def _box2d_seconds(n: int, steps: int, acts: np.ndarray) -> float:
+    """Seconds spent inside ``world.Step`` by the batched env on the benchmark's episodes."""
+    from envs.lunar_lander import LunarLanderVectorEnv
+
+    clock = [0.0]
+
+    class Timed(LunarLanderVectorEnv):
+        def _reset_one(self, i, seed, params):
+            super()._reset_one(i, seed, params)
+            world, *rest = self._box2d[i]
+            self._box2d[i] = (_TimedWorld(world, clock), *rest)
+
+    env = Timed(num_envs=n)
+    env.reset(seed=0)
+    for t in range(steps):
+        env.step(acts[t])
+    return clock[0]
+
+
 def bench_lunar_lander(n: int = 64, steps: int = 300) -> dict[str, float]:
-    """Lander-steps per second: the batched LunarLander vs Gymnasium's SyncVectorEnv of single envs."""
+    """Lander-steps per second: the batched LunarLander vs ``SyncVectorEnv`` of single envs.
+
+    Baselines: the project's own single env (the issue's), and Gymnasium's LunarLander-v3
+    (same physics at nominal). ``box2d_floor`` is the rate if everything but Box2D's
+    ``world.Step`` on the same episodes were free: the bound on any batched form.
+    """
     from gymnasium.vector import SyncVectorEnv
 
     acts = np.random.default_rng(0).integers(0, 4, (steps, n))
-    fast_env = gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point")
-    slow_env = SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)])
+    envs_ = {"vector": gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point"),
+             "sync": SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)]),
+             "sync_v3": SyncVectorEnv([lambda: gymnasium.make("LunarLander-v3") for _ in range(n)])}
     rates = {}
-    for name, env in (("vector", fast_env), ("sync", slow_env)):
+    for name, env in envs_.items():
         env.reset(seed=0)
 
         def run(env=env):
@@ -78,5 +117,11 @@ def bench_lunar_lander(n: int = 64, steps: int = 300) -> dict[str, float]:
                 env.step(acts[t])
 
         rates[name] = _rate(run, n * steps)
-    return {"landers": n, "vector_lander_steps_per_s": rates["vector"], "sync_lander_steps_per_s": rates["sync"],
-            "ratio": rates["vector"] / rates["sync"]}
+        env.close()
+    floor = n * steps / _box2d_seconds(n, steps, acts)
+    return {"landers": n, **rates, "ratio": rates["vector"] / rates["sync"], "box2d_floor": floor,
+            "ceiling": floor / rates["sync"]}
+
+
+if __name__ == "__main__":
+    main()

@@ -15,10 +15,12 @@ paper name    nominal  Gymnasium quantity                 value used
 ============  =======  ================================  =======================
 
 At the nominal values every step equals Gymnasium's ``LunarLander-v3`` (tested).
-The batched form steps N landers, each in its own Box2D world, so every lander
-is exactly the single env; pybox2d has no batch interface, so the Box2D calls
-(engines, ``world.Step``, state reads) loop over landers, and the rest (state,
-reward, termination) is vectorized.
+The batched form steps N landers, each in its own Box2D world reset by Gymnasium's
+code, so every lander is exactly the single env. pybox2d has no batch interface:
+the impulses, ``world.Step`` and the state reads loop over landers; the engine
+arithmetic, the dispersion draws (taken ahead in blocks), state, reward and
+termination are vectorized. ``world.Step`` with Gymnasium's 180 velocity and 60
+position iterations is most of the cost (``make bench`` prints its share).
 """
 
 from __future__ import annotations
@@ -45,15 +47,17 @@ MAX_STEPS = 1000
 _W, _H = gll.VIEWPORT_W / gll.SCALE, gll.VIEWPORT_H / gll.SCALE
 
 
-def outputs(raw: np.ndarray, prev_shaping: np.ndarray, helipad_y: np.ndarray):
-    """Gymnasium's state, reward and termination for N landers at once.
+def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shaping: np.ndarray,
+            helipad_y: np.ndarray):
+    """Gymnasium's state, reward and termination for N landers at once (the batched form).
 
     ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2),
-    main power, side power, game over, awake (see ``LunarLanderEnv._advance``).
-    ``prev_shaping`` NaN means "first step" (no shaping reward), as Gymnasium's None.
+    game over, awake (see ``LunarLanderVectorEnv._advance``). ``prev_shaping`` NaN means
+    "first step" (no shaping reward), as Gymnasium's None. Every operation is the one
+    Gymnasium's scalar code does, in the same order, so the results are the same doubles
+    (:meth:`LunarLanderEnv._outputs` is the scalar twin; the equality is tested).
     """
-    m_power, s_power = raw[:, 8], raw[:, 9]
-    game_over, awake = raw[:, 10] > 0, raw[:, 11] > 0
+    game_over, awake = raw[:, 8] > 0, raw[:, 9] > 0
     state = np.empty((len(raw), 8))
     state[:, 0] = (raw[:, 0] - _W / 2) / (_W / 2)
     state[:, 1] = (raw[:, 1] - (helipad_y + gll.LEG_DOWN / gll.SCALE)) / (_H / 2)
@@ -78,7 +82,7 @@ class LunarLanderEnv(gll.LunarLander):
 
     Discrete (4 actions: noop, left engine, main engine, right engine) by default;
     ``continuous=True`` gives Gymnasium's 2-D Box. ``info["params"]`` reports the
-    episode's parameters.
+    episode's parameters. Wind is not supported (``enable_wind=True`` is refused).
 
     Example:
         >>> import gymnasium, envs
@@ -91,6 +95,9 @@ class LunarLanderEnv(gll.LunarLander):
     parameter_specs = PARAMETERS
 
     def __init__(self, render_mode: str | None = None, continuous: bool = False, **kwargs: Any):
+        if kwargs.get("enable_wind"):
+            raise ValueError("cskill/LunarLander does not model wind (the paper varies main, side and mass); "
+                             "use Gymnasium's LunarLander-v3 for wind")
         super().__init__(render_mode=render_mode, continuous=continuous, **kwargs)
         self.params = {k: p.nominal for k, p in PARAMETERS.items()}
         self._mass_pending = False
@@ -102,7 +109,6 @@ class LunarLanderEnv(gll.LunarLander):
         obs, _ = super().reset(seed=seed)
         return obs, {"params": dict(self.params)}
 
-    # -- the per-lander physics, shared with the batched form
     def _set_mass(self) -> None:
         if self._mass_pending:
             self.lander.fixtures[0].density = DENSITY_SCALE * self.params["mass"]
@@ -153,31 +159,55 @@ class LunarLanderEnv(gll.LunarLander):
             p = self._create_particle(mass, pos[0], pos[1], power)
             p.ApplyLinearImpulse(impulse, pos, True)
 
-    def _advance(self, action) -> list[float]:
-        """Engines, one world step, the raw state: the Box2D part of a step.
-
-        Returns pos.x, pos.y, vel.x, vel.y, angle, angular velocity, the two leg
-        contacts, main and side power, game over, awake (12 numbers).
-        """
-        m, s = self._engines(action)
-        self.world.Step(1.0 / gll.FPS, 6 * 30, 2 * 30)
-        lander, legs = self.lander, self.legs
-        p, v = lander.position, lander.linearVelocity
-        return [p.x, p.y, v.x, v.y, lander.angle, lander.angularVelocity,
-                1.0 if legs[0].ground_contact else 0.0, 1.0 if legs[1].ground_contact else 0.0,
-                m, s, float(self.game_over), float(lander.awake)]
+    def _outputs(self, m_power: float, s_power: float):
+        """Gymnasium's state, reward and termination after a world step (scalar twin of :func:`outputs`)."""
+        lander = self.lander
+        pos, vel = lander.position, lander.linearVelocity
+        state = [
+            (pos.x - _W / 2) / (_W / 2),
+            (pos.y - (self.helipad_y + gll.LEG_DOWN / gll.SCALE)) / (_H / 2),
+            vel.x * (_W / 2) / gll.FPS,
+            vel.y * (_H / 2) / gll.FPS,
+            lander.angle,
+            20.0 * lander.angularVelocity / gll.FPS,
+            1.0 if self.legs[0].ground_contact else 0.0,
+            1.0 if self.legs[1].ground_contact else 0.0,
+        ]
+        shaping = (-100 * math.sqrt(state[0] * state[0] + state[1] * state[1])
+                   - 100 * math.sqrt(state[2] * state[2] + state[3] * state[3])
+                   - 100 * abs(state[4]) + 10 * state[6] + 10 * state[7])
+        reward = 0.0 if self.prev_shaping is None else shaping - self.prev_shaping
+        self.prev_shaping = shaping
+        reward = reward - m_power * 0.30 - s_power * 0.03
+        terminated = False
+        if self.game_over or abs(state[0]) >= 1.0:
+            terminated, reward = True, -100.0
+        if not lander.awake:
+            terminated, reward = True, 100.0
+        return np.array(state, dtype=np.float32), reward, terminated
 
     def step(self, action):
         assert self.lander is not None, "call reset() before step()"
         if not self.continuous and not self.action_space.contains(action):
             raise ValueError(f"{action!r} ({type(action)}) is not a valid action of {self.action_space}")
-        raw = np.array([self._advance(action)])
-        prev = np.array([np.nan if self.prev_shaping is None else self.prev_shaping])
-        state, reward, terminated, shaping = outputs(raw, prev, np.array([self.helipad_y]))
-        self.prev_shaping = float(shaping[0])
+        m_power, s_power = self._engines(action)
+        self.world.Step(1.0 / gll.FPS, 6 * 30, 2 * 30)
+        state, reward, terminated = self._outputs(m_power, s_power)
         if self.render_mode == "human":
             self.render()
-        return state[0], float(reward[0]), bool(terminated[0]), False, {"params": dict(self.params)}
+        return state, reward, terminated, False, {"params": dict(self.params)}
+
+
+def _throttles(actions: np.ndarray, continuous: bool):
+    """(main power, side power, side direction) per lander, read as Gymnasium reads one action."""
+    if not continuous:
+        a = actions
+        return (a == 2).astype(np.float64), ((a == 1) | (a == 3)).astype(np.float64), (a - 2).astype(np.float64)
+    a = np.clip(actions, -1, +1).astype(np.float64)
+    m_power = np.where(a[:, 0] > 0.0, (np.clip(a[:, 0], 0.0, 1.0) + 1.0) * 0.5, 0.0)
+    s_abs = np.abs(a[:, 1])
+    s_power = np.where(s_abs > 0.5, np.clip(s_abs, 0.5, 1.0), 0.0)
+    return m_power, s_power, np.sign(a[:, 1])
 
 
 class LunarLanderVectorEnv(VectorEnv):
@@ -187,10 +217,19 @@ class LunarLanderVectorEnv(VectorEnv):
     (scalars or N values per name) and ``options["reset_mask"]``. ``autoreset_mode``:
     NEXT_STEP (default, as a ``SyncVectorEnv`` of single envs) or DISABLED.
     Episodes are truncated at ``max_episode_steps`` (1000, Gymnasium's limit).
+
+    Each lander keeps its own Box2D world, reset by Gymnasium's own code. Per step,
+    everything but Box2D is vectorized: the engine impulses of all landers are computed
+    at once from the state read after the previous step, and each lander's two
+    dispersion draws come from a block of ``draw_block`` steps drawn ahead from its own
+    generator; before the generator is used again (the next reset), it is rewound to
+    exactly where the single env's would be. What is left per lander is a loop over
+    Box2D calls: the impulses, ``world.Step`` and the state reads.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = PARAMETERS
+    draw_block = 128  # steps of dispersion draws taken ahead per lander
 
     def __init__(self, num_envs: int = 1, continuous: bool = False, max_episode_steps: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
@@ -202,6 +241,7 @@ class LunarLanderVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or DISABLED, got {mode}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.num_envs = num_envs
+        self.continuous = continuous
         self.landers = [LunarLanderEnv(continuous=continuous, **kwargs) for _ in range(num_envs)]
         self.max_steps = max_episode_steps or MAX_STEPS
         first = self.landers[0]
@@ -212,10 +252,16 @@ class LunarLanderVectorEnv(VectorEnv):
         n = num_envs
         self._obs = np.zeros((n, 8), dtype=np.float32)
         self._t = np.zeros(n, dtype=np.int64)
-        self._done = np.zeros(n, dtype=bool)
+        self._done = np.ones(n, dtype=bool)
         self._prev = np.full(n, np.nan)
         self._helipad = np.zeros(n)
+        self._pose = np.zeros((n, 3))  # x, y, angle after the last world step: the next step's engine inputs
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
+        self._power = np.zeros((n, 2))  # main, side impulse scales of the episode
+        self._draws = np.zeros((n, self.draw_block, 2))
+        self._cursor = np.zeros(n, dtype=np.int64)
+        self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
+        self._box2d: list[tuple] = [()] * n  # (world, hull, leg, leg, env) of each lander's current episode
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         mask, seeds, params = vector_reset_args(PARAMETERS, self.num_envs, seed, options)
@@ -225,26 +271,50 @@ class LunarLanderVectorEnv(VectorEnv):
 
     def _reset_one(self, i: int, seed: int | None, params: dict[str, float]) -> None:
         lander = self.landers[i]
+        if seed is None:
+            self._sync_generator(i)
         self._obs[i] = lander.reset(seed=seed, options={"params": params})[0]
         self._prev[i] = lander.prev_shaping
         self._helipad[i] = lander.helipad_y
         for k, v in lander.params.items():
             self._params[k][i] = v
+        self._power[i] = MAIN_SCALE * lander.params["main"], SIDE_SCALE * lander.params["side"]
+        hull = lander.lander
+        p = hull.position
+        self._pose[i] = p.x, p.y, hull.angle
+        self._box2d[i] = (lander.world, hull, lander.legs[0], lander.legs[1], lander)
+        self._draw_block(i)
         self._t[i] = 0
         self._done[i] = False
 
+    def _draw_block(self, i: int) -> None:
+        rng = self.landers[i].np_random
+        self._rewind[i] = rng.bit_generator.state
+        self._draws[i] = rng.uniform(-1.0, +1.0, size=(self.draw_block, 2))  # = step-by-step pairs of draws
+        self._cursor[i] = 0
+
+    def _sync_generator(self, i: int) -> None:
+        """Leave lander i's generator where the single env's would be: the used draws only."""
+        if self._rewind[i] is not None:
+            rng = self.landers[i].np_random
+            rng.bit_generator.state = self._rewind[i]
+            rng.uniform(-1.0, +1.0, size=(int(self._cursor[i]), 2))
+            self._rewind[i] = None
+
     def step(self, actions):
         actions = np.asarray(actions)
+        if not self.continuous and (actions.dtype.kind not in "iu" or ((actions < 0) | (actions > 3)).any()):
+            raise ValueError(f"actions must be integers in 0..3, got {actions!r}")
         auto = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
         restart = self._done & auto
         for i in np.flatnonzero(restart):
             self._reset_one(i, None, {})
-        move = ~self._done & ~restart
-        idx = np.flatnonzero(move)
-        acts = actions.tolist() if actions.ndim == 1 else actions  # plain ints are cheaper to read
-        landers = self.landers
-        raw = np.array([landers[i]._advance(acts[i]) for i in idx.tolist()]).reshape(len(idx), 12)
-        state, reward, terminated, shaping = outputs(raw, self._prev[idx], self._helipad[idx])
+        idx = np.flatnonzero(~self._done & ~restart)
+        m_power, s_power, direction = _throttles(actions[idx], self.continuous)
+        self._engines(idx, m_power, s_power, direction)
+        raw = self._advance(idx)
+        state, reward, terminated, shaping = outputs(raw, m_power, s_power, self._prev[idx], self._helipad[idx])
+        self._pose[idx] = raw[:, (0, 1, 4)]
         rewards = np.zeros(self.num_envs)
         term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         self._obs[idx], rewards[idx], term[idx], self._prev[idx] = state, reward, terminated, shaping
@@ -252,6 +322,51 @@ class LunarLanderVectorEnv(VectorEnv):
         trunc[idx] = ~term[idx] & (self._t[idx] >= self.max_steps)
         self._done |= term | trunc
         return self._obs.copy(), rewards, term, trunc, self._info()
+
+    def _engines(self, idx: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, direction: np.ndarray) -> None:
+        """Gymnasium's engine impulses for the landers ``idx``, computed at once, applied per lander."""
+        x, y, angle = self._pose[idx].T
+        tip0 = np.fromiter(map(math.sin, angle.tolist()), float, len(idx))  # math's, as Gymnasium's
+        tip1 = np.fromiter(map(math.cos, angle.tolist()), float, len(idx))
+        side0, side1 = -tip1, tip0
+        u = self._draws[idx, self._cursor[idx]]
+        self._cursor[idx] += 1
+        for i in idx[self._cursor[idx] == self.draw_block]:
+            self._draw_block(i)
+        d0, d1 = u[:, 0] / gll.SCALE, u[:, 1] / gll.SCALE
+        bodies = self._box2d
+        main, side = self._power[idx, 0], self._power[idx, 1]
+        on = np.flatnonzero(m_power > 0.0)
+        if len(on):
+            t0, t1, s0, s1, e0, e1 = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on]
+            ox = t0 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) + s0 * e1
+            oy = -t1 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) - s1 * e1
+            power, mp = main[on], m_power[on]
+            rows = np.stack([-ox * power * mp, -oy * power * mp, x[on] + ox, y[on] + oy], 1).tolist()
+            for j, (ix, iy, px, py) in zip(idx[on].tolist(), rows):
+                bodies[j][1].ApplyLinearImpulse((ix, iy), (px, py), True)
+        on = np.flatnonzero(s_power > 0.0)
+        if len(on):
+            t0, t1, s0, s1, e0, e1, dr = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on], direction[on]
+            ox = t0 * e0 + s0 * (3 * e1 + dr * gll.SIDE_ENGINE_AWAY / gll.SCALE)
+            oy = -t1 * e0 - s1 * (3 * e1 + dr * gll.SIDE_ENGINE_AWAY / gll.SCALE)
+            power, sp = side[on], s_power[on]
+            px = x[on] + ox - t0 * 17 / gll.SCALE
+            py = y[on] + oy + t1 * gll.SIDE_ENGINE_HEIGHT / gll.SCALE
+            rows = np.stack([-ox * power * sp, -oy * power * sp, px, py], 1).tolist()
+            for j, (ix, iy, px_, py_) in zip(idx[on].tolist(), rows):
+                bodies[j][1].ApplyLinearImpulse((ix, iy), (px_, py_), True)
+
+    def _advance(self, idx: np.ndarray) -> np.ndarray:
+        """One world step per lander and the raw state (the rows :func:`outputs` reads)."""
+        dt, rows = 1.0 / gll.FPS, []
+        append = rows.append
+        for world, hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
+            world.Step(dt, 6 * 30, 2 * 30)
+            p, v = hull.position, hull.linearVelocity
+            append((p.x, p.y, v.x, v.y, hull.angle, hull.angularVelocity, leg0.ground_contact,
+                    leg1.ground_contact, env.game_over, hull.awake))
+        return np.array(rows, dtype=np.float64).reshape(len(idx), 10)
 
     def _info(self) -> dict[str, Any]:
         return {"params": {k: v.copy() for k, v in self._params.items()}}

@@ -115,11 +115,15 @@ def test_env_checker_and_render():
     assert frame.shape == (400, 600, 3) and frame.std() > 0
 
 
-def test_vector_equals_sync_vector_of_single_envs_with_autoreset():
-    n = 5
+def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block: int | None = None) -> int:
+    """Step the batched env and a SyncVectorEnv of single envs side by side; return the episode ends."""
+    n, id_ = 5, (CID if continuous else ID)
     params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
-    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
-    ref = SyncVectorEnv([lambda: gymnasium.make(ID) for _ in range(n)])
+    vec = gymnasium.make_vec(id_, num_envs=n, vectorization_mode="vector_entry_point")
+    if draw_block is not None:
+        vec.unwrapped.draw_block = draw_block
+        vec.unwrapped._draws = np.zeros((n, draw_block, 2))
+    ref = SyncVectorEnv([lambda: gymnasium.make(id_) for _ in range(n)])
     ov, _ = vec.reset(seed=7, options={"params": params})
     singles = [ref.envs[i].reset(seed=7 + i, options={"params": {k: v[i] for k, v in params.items()}})[0]
                for i in range(n)]
@@ -127,8 +131,11 @@ def test_vector_equals_sync_vector_of_single_envs_with_autoreset():
     ref._autoreset_envs[:] = False
     rng = np.random.default_rng(0)
     ends = 0
-    for t in range(400):
-        a = rng.choice(4, size=n, p=[.25, .2, .35, .2])
+    for t in range(steps):
+        if continuous:
+            a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        else:
+            a = rng.choice(4, size=n, p=[.25, .2, .35, .2])
         ov, rv, tv, uv, _ = vec.step(a)
         orf, rr, tr, ur, _ = ref.step(a)
         np.testing.assert_array_equal(ov, orf, err_msg=f"step {t}")
@@ -136,7 +143,33 @@ def test_vector_equals_sync_vector_of_single_envs_with_autoreset():
         np.testing.assert_array_equal(tv, tr)
         np.testing.assert_array_equal(uv, ur)
         ends += int(tv.sum() + uv.sum())
-    assert ends >= n  # autoresets happened
+    return ends
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_vector_equals_sync_vector_of_single_envs_with_autoreset(continuous):
+    assert _compare_vector_with_singles(continuous) >= 5  # autoresets happened
+
+
+def test_vector_draws_ahead_yet_leaves_each_generator_where_the_single_env_would():
+    # blocks of 3 steps: many refills and mid-block rewinds before each autoreset's terrain draws
+    assert _compare_vector_with_singles(False, steps=250, draw_block=3) >= 5
+    vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point").unwrapped
+    single = gymnasium.make(ID).unwrapped
+    vec.reset(seed=[4, 5]), single.reset(seed=4)
+    for _ in range(10):
+        vec.step(np.array([2, 0])), single.step(2)
+    vec._sync_generator(0)
+    assert vec.landers[0].np_random.bit_generator.state == single.np_random.bit_generator.state
+
+
+def test_vector_refuses_invalid_actions():
+    vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point")
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="integers in 0..3"):
+        vec.step(np.array([0, 4]))
+    with pytest.raises(ValueError, match="wind"):
+        gymnasium.make(ID, enable_wind=True)
 
 
 def test_vector_truncates_at_the_time_limit():
