@@ -95,7 +95,7 @@ def _box2d_seconds(n: int, steps: int, acts: np.ndarray) -> float:
     return clock[0]
 
 
-def bench_lunar_lander(n: int = 64, steps: int = 300) -> dict[str, float]:
+def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
     """Lander-steps per second: the batched LunarLander vs ``SyncVectorEnv`` of single envs.
 
     Baselines: the project's own single env (the issue's), and Gymnasium's LunarLander-v3

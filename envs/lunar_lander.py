@@ -334,7 +334,6 @@ class LunarLanderVectorEnv(VectorEnv):
         for i in idx[self._cursor[idx] == self.draw_block]:
             self._draw_block(i)
         d0, d1 = u[:, 0] / gll.SCALE, u[:, 1] / gll.SCALE
-        bodies = self._box2d
         main, side = self._power[idx, 0], self._power[idx, 1]
         on = np.flatnonzero(m_power > 0.0)
         if len(on):
@@ -342,9 +341,7 @@ class LunarLanderVectorEnv(VectorEnv):
             ox = t0 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) + s0 * e1
             oy = -t1 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) - s1 * e1
             power, mp = main[on], m_power[on]
-            rows = np.stack([-ox * power * mp, -oy * power * mp, x[on] + ox, y[on] + oy], 1).tolist()
-            for j, (ix, iy, px, py) in zip(idx[on].tolist(), rows):
-                bodies[j][1].ApplyLinearImpulse((ix, iy), (px, py), True)
+            self._impulses(idx[on], -ox * power * mp, -oy * power * mp, x[on] + ox, y[on] + oy)
         on = np.flatnonzero(s_power > 0.0)
         if len(on):
             t0, t1, s0, s1, e0, e1, dr = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on], direction[on]
@@ -353,9 +350,13 @@ class LunarLanderVectorEnv(VectorEnv):
             power, sp = side[on], s_power[on]
             px = x[on] + ox - t0 * 17 / gll.SCALE
             py = y[on] + oy + t1 * gll.SIDE_ENGINE_HEIGHT / gll.SCALE
-            rows = np.stack([-ox * power * sp, -oy * power * sp, px, py], 1).tolist()
-            for j, (ix, iy, px_, py_) in zip(idx[on].tolist(), rows):
-                bodies[j][1].ApplyLinearImpulse((ix, iy), (px_, py_), True)
+            self._impulses(idx[on], -ox * power * sp, -oy * power * sp, px, py)
+
+    def _impulses(self, landers: np.ndarray, ix, iy, px, py) -> None:
+        """Apply impulse (ix, iy) at world point (px, py) to each lander's hull, waking it (as Gymnasium)."""
+        bodies = self._box2d
+        for j, (a, b, c, d) in zip(landers.tolist(), np.stack([ix, iy, px, py], 1).tolist()):
+            bodies[j][1].ApplyLinearImpulse((a, b), (c, d), True)
 
     def _advance(self, idx: np.ndarray) -> np.ndarray:
         """One world step per lander and the raw state (the rows :func:`outputs` reads)."""
