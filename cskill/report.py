@@ -95,9 +95,12 @@ def markdown(domain: Domain, nets: list[Network], comparison: dict, summary: dic
     for arch, s in summary.items():
         cells = [f"{s[ob['name']]['mean']:.3f} +- {s[ob['name']]['std']:.3f}" for ob in domain.objectives]
         lines.append(f"| {arch} | " + " | ".join(cells) + f" | {len(s[domain.obj_names[0]]['per_seed'])} |")
-    lines += ["", "## Paired comparisons (Wilcoxon signed-rank over episodes, pooled over seed pairs)", "",
-              "| pair | objective | median diff | mean diff | effect (rank-biserial) | p | first wins on seeds |",
-              "|---|---|---|---|---|---|---|"]
+    lines += ["", "## Paired comparisons (Wilcoxon signed-rank over episodes, pooled over seed pairs)", ""]
+    if not comparison:
+        lines.append("None: the study has one architecture; give runs of two or more (cs, c, s) to compare them.")
+    else:
+        lines += ["| pair | objective | median diff | mean diff | effect (rank-biserial) | p | first wins on seeds |",
+                  "|---|---|---|---|---|---|---|"]
     for pair, entry in comparison.items():
         for name, e in entry.items():
             p = e["pooled"]

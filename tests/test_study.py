@@ -12,6 +12,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from cskill.behaviour import msd, pca_project
 from cskill.config import load_domain_cfg
 from cskill.domain import Domain
+from cskill.report import markdown
 from cskill.networks import count_params
 from cskill.study import (Network, arch_summary, compare, evaluate_networks, grid_points, network_scores,
                           paired, study_tasks, wilcoxon)
@@ -85,6 +86,10 @@ def test_pairing_scores_and_comparison_on_a_small_table(fb_domain):
     assert pipes["pooled"]["W_minus"] == 0.0 and pipes["first_wins_on"] == 1 and pipes["first_wins_most"]
     summary = arch_summary(table, nets, fb_domain)
     assert summary["cs"]["pipes"]["mean"] == pytest.approx(20.125) and summary["cs"]["pipes"]["std"] == 0.0
+    page = markdown(fb_domain, nets, res, summary, 8, 1.0, None, [])
+    assert "| cs-s | hits | -4.000 |" in page
+    alone = markdown(fb_domain, nets[:1], compare(table, nets[:1], fb_domain), summary, 8, 1.0, None, [])
+    assert "one architecture" in alone and "| cs-s |" not in alone
 
 
 def test_pca_and_msd_against_a_hand_worked_example():
