@@ -31,7 +31,7 @@ def difference_histograms(table, nets: list[Network], domain: Domain):
             ax.axvline(0, color="k", linestyle="--", linewidth=1)
             better = "left" if ob["sense"] == "min" else "right"
             ax.set_title(f"{a.upper()} - {b.upper()}: {ob['name']} ({better} is better for {a.upper()})", fontsize=9)
-            ax.set_xlabel(f"difference per episode ({len(seeds)} seed pair(s), {len(d)} episodes; "
+            ax.set_xlabel(f"difference per episode\n({len(seeds)} seed pair(s), {len(d)} episodes; "
                           f"{len(d) - len(inside)} outside the central 99 % not drawn)", fontsize=7)
     fig.tight_layout()
     return fig
