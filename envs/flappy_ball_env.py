@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import flappy_ball as fb
-from envs.parameters import vector_reset_args
+from envs.parameters import vector_autoreset_mode, vector_reset_args
 
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
@@ -116,10 +116,7 @@ class FlappyBallVectorEnv(VectorEnv):
             raise ValueError(f"Flappy Ball episodes last exactly {fb.EPISODE_STEPS} steps")
         if kwargs:
             raise TypeError(f"unexpected arguments {sorted(kwargs)}")
-        mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or DISABLED, got {mode}")
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.metadata = {**self.metadata, "autoreset_mode": vector_autoreset_mode(autoreset_mode)}
         self.num_envs = num_envs
         self.render_mode = None
         self.single_observation_space = OBS_SPACE

@@ -33,7 +33,7 @@ from gymnasium.envs.box2d import lunar_lander as gll
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from envs.parameters import ParameterSpec, resolve_params, vector_reset_args
+from envs.parameters import ParameterSpec, resolve_params, vector_autoreset_mode, vector_reset_args
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "main": ParameterSpec(20.0, (0.0, 100.0), "main engine power, paper units (20 = Gymnasium's 13.0)"),
@@ -229,19 +229,18 @@ class LunarLanderVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = PARAMETERS
-    draw_block = 128  # steps of dispersion draws taken ahead per lander
 
     def __init__(self, num_envs: int = 1, continuous: bool = False, max_episode_steps: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 **kwargs: Any):
+                 draw_block: int = 128, **kwargs: Any):
         if render_mode is not None:
             raise ValueError("the batched LunarLander does not render; use gymnasium.make for a rendered env")
-        mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or DISABLED, got {mode}")
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.metadata = {**self.metadata, "autoreset_mode": vector_autoreset_mode(autoreset_mode)}
+        if draw_block < 1:
+            raise ValueError(f"draw_block must be >= 1, got {draw_block}")
         self.num_envs = num_envs
         self.continuous = continuous
+        self.draw_block = draw_block  # steps of dispersion draws taken ahead per lander
         self.landers = [LunarLanderEnv(continuous=continuous, **kwargs) for _ in range(num_envs)]
         self.max_steps = max_episode_steps or MAX_STEPS
         first = self.landers[0]
@@ -257,7 +256,6 @@ class LunarLanderVectorEnv(VectorEnv):
         self._helipad = np.zeros(n)
         self._pose = np.zeros((n, 3))  # x, y, angle after the last world step: the next step's engine inputs
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
-        self._power = np.zeros((n, 2))  # main, side impulse scales of the episode
         self._draws = np.zeros((n, self.draw_block, 2))
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
@@ -278,7 +276,6 @@ class LunarLanderVectorEnv(VectorEnv):
         self._helipad[i] = lander.helipad_y
         for k, v in lander.params.items():
             self._params[k][i] = v
-        self._power[i] = MAIN_SCALE * lander.params["main"], SIDE_SCALE * lander.params["side"]
         hull = lander.lander
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
@@ -334,7 +331,7 @@ class LunarLanderVectorEnv(VectorEnv):
         for i in idx[self._cursor[idx] == self.draw_block]:
             self._draw_block(i)
         d0, d1 = u[:, 0] / gll.SCALE, u[:, 1] / gll.SCALE
-        main, side = self._power[idx, 0], self._power[idx, 1]
+        main, side = MAIN_SCALE * self._params["main"][idx], SIDE_SCALE * self._params["side"][idx]
         on = np.flatnonzero(m_power > 0.0)
         if len(on):
             t0, t1, s0, s1, e0, e1 = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on]

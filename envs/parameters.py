@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,14 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
                              f"[{lo}, {hi}] ({spec.doc})")
         out[name] = value
     return out
+
+
+def vector_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """The batched envs' autoreset mode: NEXT_STEP (as a ``SyncVectorEnv``) or DISABLED."""
+    mode = AutoresetMode(mode)
+    if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
+        raise ValueError(f"autoreset_mode must be NEXT_STEP or DISABLED, got {mode}")
+    return mode
 
 
 def vector_reset_args(specs: Mapping[str, ParameterSpec], n: int, seed, options: Mapping[str, Any] | None):

@@ -119,10 +119,8 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
     """Step the batched env and a SyncVectorEnv of single envs side by side; return the episode ends."""
     n, id_ = 5, (CID if continuous else ID)
     params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
-    vec = gymnasium.make_vec(id_, num_envs=n, vectorization_mode="vector_entry_point")
-    if draw_block is not None:
-        vec.unwrapped.draw_block = draw_block
-        vec.unwrapped._draws = np.zeros((n, draw_block, 2))
+    vec = gymnasium.make_vec(id_, num_envs=n, vectorization_mode="vector_entry_point",
+                             **({} if draw_block is None else {"draw_block": draw_block}))
     ref = SyncVectorEnv([lambda: gymnasium.make(id_) for _ in range(n)])
     ov, _ = vec.reset(seed=7, options={"params": params})
     singles = [ref.envs[i].reset(seed=7 + i, options={"params": {k: v[i] for k, v in params.items()}})[0]

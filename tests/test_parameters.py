@@ -28,3 +28,17 @@ def test_vector_reset_args_seeds():
     assert vector_reset_args(PARAMETERS, 2, None, {})[1] == [None, None]
     with pytest.raises(ValueError, match="unknown reset options"):
         vector_reset_args(PARAMETERS, 2, None, {"parms": {}})
+
+
+@pytest.mark.parametrize("env_id", ["cskill/FlappyBall-v0", "cskill/LunarLander-v0"])
+def test_batched_envs_refuse_same_step_autoreset(env_id):
+    import gymnasium
+    from gymnasium.vector import AutoresetMode
+
+    import envs  # noqa: F401
+
+    with pytest.raises(ValueError, match="NEXT_STEP or DISABLED"):
+        gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
+                           autoreset_mode=AutoresetMode.SAME_STEP)
+    vec = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", autoreset_mode="Disabled")
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.DISABLED
