@@ -16,7 +16,6 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from cskill.checkpoint import CheckpointError
 from cskill.config import available, register
 
 CONF = str(Path(__file__).resolve().parent / "conf")
@@ -29,21 +28,40 @@ def _no_domain() -> None:
              f"Pick one with +domain=NAME, e.g.:  python train.py +domain=fb")
 
 
+def _hydra_files() -> dict[str, str]:
+    """What Hydra would have written to .hydra/ (train.py writes it once the run directory is its own)."""
+    hc = HydraConfig.get()
+    return {"hydra.yaml": OmegaConf.to_yaml(hc), "overrides.yaml": OmegaConf.to_yaml(list(hc.overrides.task))}
+
+
+def _fail(message: str, run_dir: Path) -> None:
+    """Exit with a message; a run directory Hydra just made and nobody used is removed again."""
+    if run_dir.is_dir() and not any(run_dir.iterdir()):
+        run_dir.rmdir()
+    sys.exit(f"error: {message}")
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> dict:
     if OmegaConf.is_missing(cfg, "domain"):
         _no_domain()
+    from cskill.checkpoint import CheckpointError
+    from cskill.config import ConfigError
+    from cskill.rundir import RunDirBusy
     from cskill.trainer import Trainer
 
-    plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
     try:
-        summary = Trainer(plain, run_dir).run()
-    except CheckpointError as err:
-        sys.exit(f"error: {err}")
+        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files).run()
+    except (ConfigError, CheckpointError, RunDirBusy) as err:
+        _fail(str(err), run_dir)
     except KeyboardInterrupt:
         sys.exit(130)
-    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}")
+    rule = f"met at generation {summary['rule_met_at']}" if summary["rule_met"] else "not met"
+    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}  (stopping rule {rule})")
+    print(f"validation on {summary['validation']['episodes']} fresh episodes: "
+          + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary["validation"]["scores"].items()))
     print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
     return summary
 

@@ -1,25 +1,31 @@
 # python generalize.py runs=[runs/fb/cs/seed0,runs/fb/c/seed0,runs/fb/s/seed0]   (or runs='runs/sweeps/X/*')
 defaults:
   - study_schema
+  - override hydra/job_logging: stdout
   - _self_
 
 out: runs/study/${now:%Y-%m-%d_%H-%M-%S}
 seed: 12345
 
 hydra:
+  output_subdir: null   # nothing is written before the study has checked its inputs
   run:
-    dir: ${out}
+    dir: .
   job:
     chdir: false
   help:
     app_name: generalize.py
     template: |-
       The generalization study of cskill: final networks on paired test episodes far outside
-      their training ranges, paired statistics, maps and behaviour analysis.
+      their training ranges, seed-level statistics, maps and behaviour analysis.
 
       Usage:
         python generalize.py runs='[runs/fb/cs/seed0,runs/fb/c/seed0,runs/fb/s/seed0]' [out=DIR]
         python generalize.py runs='runs/sweeps/DATE/*' grid_steps=3 episodes=1   (a quick look)
+        python generalize.py runs='runs/sweeps/DATE/*' include_unfinished=true  (runs that missed their rule, apart)
+
+      Only runs whose stopping rule was met are studied unless include_unfinished=true.
+      An interrupted study leaves out/INCOMPLETE; a finished one has no such file.
 
       == Settings and their defaults ==
       $CONFIG

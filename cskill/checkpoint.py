@@ -1,18 +1,25 @@
-"""Atomic, verified checkpoints: a corrupt or mismatched one is refused and never overwritten."""
+"""Atomic, verified checkpoints: a corrupt or mismatched one is refused and never overwritten.
+
+A checkpoint is a header, the SHA-256 of the payload and the pickled state. It is
+written to a temp file unique to its writer, fsynced and renamed over the old one,
+so a crash or a full disk leaves the previous checkpoint intact.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import os
 import pickle
+import uuid
 from pathlib import Path
 from typing import Any, Callable
 
-MAGIC = b"CSKILL-CKPT-1\n"
+MAGIC = b"CSKILL-CKPT-2\n"
+_OLDER = (b"CSKILL-CKPT-1\n",)
 
 
 class CheckpointError(RuntimeError):
-    """A checkpoint that cannot be used; the message says why and what to do."""
+    """A checkpoint that cannot be used or written; the message says why and what to do."""
 
 
 def dumps(state: dict[str, Any]) -> bytes:
@@ -21,24 +28,30 @@ def dumps(state: dict[str, Any]) -> bytes:
     return MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
 
 
-def write(path: Path, data: bytes) -> None:
-    """Write checkpoint bytes atomically (temp file, fsync, rename)."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def save(path: Path, state: dict[str, Any]) -> None:
-    """Write ``state`` atomically with its checksum."""
-    write(path, dumps(state))
+def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
+    """Write bytes atomically through a temp file of this writer; on failure, say so and leave no temp file."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        kept = "the previous one is intact" if path.exists() else "there was none before"
+        raise CheckpointError(f"could not write the {what} {path} ({err.strerror or err}); {kept}. "
+                              "Free some disk space and run the same command again to resume") from err
 
 
 def load(path: Path) -> dict[str, Any]:
     """Read and verify a checkpoint."""
     data = Path(path).read_bytes()
+    if data.startswith(_OLDER):
+        raise CheckpointError(f"{path} was written by an older cskill whose checkpoints this version cannot "
+                              "resume; it was left untouched. Finish that run with the older version, or move "
+                              "the file away to start afresh")
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")
     digest, _, payload = data[len(MAGIC):].partition(b"\n")

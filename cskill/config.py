@@ -1,66 +1,142 @@
-"""Typed Hydra schemas: a misspelt key or a wrong type is refused with its name."""
+"""Typed configuration: Hydra structured schemas, enums for every choice, and value checks.
+
+A misspelt key or a wrong type is refused by Hydra with its name; a value outside
+what it may be (``evolution.population=-4``) is refused by :func:`check_train`
+before any work or file is made. The typed objects travel past ``train.py``:
+the trainer, the evolution and the study read attributes, not string keys.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+class ConfigError(ValueError):
+    """A setting with a value it may not have; the message names the key, the value and what is allowed."""
+
+
+class Choice(Enum):
+    """An enum whose text is its value (so ``${arch}`` in a path reads ``cs``, not ``Arch.cs``)."""
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+class Sense(Choice):
+    """Whether an objective is minimised or maximised (its natural sense)."""
+
+    min = "min"
+    max = "max"
+
+
+Op = Choice("Op", {"<=": "<=", ">=": ">=", "<": "<", ">": ">"})
+Op.__doc__ = "Comparison of a rule: objective OP value."
+
+
+class Selection(Choice):
+    """How the final network is picked from the last population."""
+
+    best_performance_among_safe = "best_performance_among_safe"
+    nearest_origin = "nearest_origin"
+
+
+class Arch(Choice):
+    """Network architectures: Context+Skill, Context only, Skill only, Skill only with about CS's size."""
+
+    cs = "cs"
+    c = "c"
+    s = "s"
+    s_large = "s_large"
+
+
+class Protocol(Choice):
+    """``paper``: only offspring are evaluated, parents keep their scores; ``fair``: parents replayed too."""
+
+    paper = "paper"
+    fair = "fair"
+
+
+class Sampling(Choice):
+    """``per_episode``: a fresh parameter value per episode (the paper); ``per_task``: one per task."""
+
+    per_episode = "per_episode"
+    per_task = "per_task"
+
 
 @dataclass
 class ParameterConfig:
-    """A physical parameter: nominal value, training and generalization ranges, grid steps."""
+    """A physical parameter's ranges (its nominal value and physical bounds come from the env)."""
 
-    nominal: float = MISSING
     train: List[float] = MISSING  # [low, high]
     general: List[float] = MISSING  # [low, high]
     grid_steps: int = 10
+
 
 @dataclass
 class ObjectiveConfig:
     """One objective: where its per-episode value comes from and its sense."""
 
     name: str = MISSING
-    source: str = MISSING  # "return", "length" or "info:KEY" (the final info's value)
-    sense: str = MISSING  # "min" or "max"
+    source: str = MISSING  # "return", "length" or "info:KEY" (the episode's final info)
+    sense: Sense = MISSING
     hv_ref: float = MISSING  # hypervolume reference value (worst value that still counts)
+
+
+@dataclass
+class MetricConfig:
+    """An extra per-episode column of the tables (not optimised), e.g. a part of an objective."""
+
+    name: str = MISSING
+    source: str = MISSING  # as ObjectiveConfig.source
+
 
 @dataclass
 class RuleConfig:
     """objective OP value, e.g. hits <= 0.01, on an individual's mean scores."""
 
     objective: str = MISSING
-    op: str = MISSING  # "<=", ">=", "<", ">"
+    op: Op = MISSING
     value: float = MISSING
+
+
+@dataclass
+class BehaviourConfig:
+    """The behaviour analysis: its task, and which info keys hold positions and obstacles (if any)."""
+
+    task: Dict[str, float] = field(default_factory=dict)
+    position_key: Optional[str] = None  # info[KEY] each step: (x, y)
+    obstacles_key: Optional[str] = None  # reset info[KEY]: rectangles (x0, y0, x1, y1)
+    y_down: bool = False  # screen coordinates (y grows downwards)
+
 
 @dataclass
 class DomainConfig:
-    """Everything about a domain as data (see conf/domain/*.yaml)."""
+    """Everything about a domain as data (see conf/domain/*.yaml); the env supplies spaces and nominal values."""
 
     name: str = MISSING
     env_id: str = MISSING
     env_kwargs: Dict[str, Any] = field(default_factory=dict)
-    obs_size: int = MISSING
-    n_actions: int = MISSING
-    action: str = MISSING  # "threshold" (MultiBinary), "argmax" (Discrete), "tanh" (Box)
     action_labels: List[str] = field(default_factory=list)  # names of the outputs / discrete actions
     parameters: Dict[str, ParameterConfig] = MISSING
     objectives: List[ObjectiveConfig] = MISSING  # [f0 safety, f1 performance]
+    metrics: List[MetricConfig] = field(default_factory=list)
     episodes_per_task: int = 5
-    max_steps: int = 1000  # longest possible episode, a bound for the rollout loop
     general_episodes: int = 3  # episodes per generalization grid point
     stop: List[RuleConfig] = field(default_factory=list)  # all must hold for one individual
     safety: List[RuleConfig] = field(default_factory=list)
-    selection: str = "best_performance_among_safe"  # or "nearest_origin"
-    behaviour_task: Dict[str, float] = field(default_factory=dict)
+    selection: Selection = Selection.best_performance_among_safe
+    behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
 
-@dataclass
-class ArchConfig:
-    """Which network: cs, c, s or s_large."""
-
-    name: str = MISSING
 
 @dataclass
 class EvolutionConfig:
@@ -74,28 +150,41 @@ class EvolutionConfig:
     mutation_eta: float = 20.0
     gene_bound: float = 5.0
     init_std: float = 1.0
-    reevaluate_parents: bool = True
+
+
+@dataclass
+class TasksConfig:
+    """How each generation's training tasks are drawn."""
+
+    sampling: Sampling = Sampling.per_episode
+
 
 @dataclass
 class LogConfig:
-    """What is written and how often."""
+    """What is written and how often (in generations)."""
 
     checkpoint_every: int = 5
     pareto_image_every: int = 25
     tables_every: int = 1
-    progress: bool = True
+    progress: bool = True  # a progress bar on a terminal; a plain line every print_every generations otherwise
+    print_every: int = 10
+
 
 @dataclass
 class TrainConfig:
-    """`python train.py +domain=NAME [arch=cs] [seed=0] [evolution.*=...]`."""
+    """`python train.py +domain=NAME [arch=cs] [protocol=paper] [seed=0] [evolution.*=...]`."""
 
     domain: DomainConfig = MISSING
-    arch: ArchConfig = MISSING
+    arch: Arch = Arch.cs
+    protocol: Protocol = Protocol.paper
+    tasks: TasksConfig = field(default_factory=TasksConfig)
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     log: LogConfig = field(default_factory=LogConfig)
     seed: int = 0
     workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
     stop_early: bool = True
+    validation_episodes: int = 100  # fresh training-range episodes scoring the final network
+
 
 @dataclass
 class StudyConfig:
@@ -108,36 +197,137 @@ class StudyConfig:
     workers: int = 0  # processes (0 = one per core)
     grid_steps: Optional[int] = None  # override the domain's steps per axis (e.g. 3 for a quick look)
     episodes: Optional[int] = None  # override the domain's episodes per grid point
-    behaviour: bool = True  # behaviour analysis when the domain has a behaviour_task
+    include_unfinished: bool = False  # also study runs whose stopping rule was not met (reported apart)
+    behaviour: bool = True  # behaviour analysis when the domain has a behaviour task
     animate: bool = True  # GIF of each network on the behaviour task
     progress: bool = True
+    bootstrap: int = 10000  # resamples of the seed-level bootstrap intervals
 
 
 def register() -> None:
-    """Register the schemas in Hydra's ConfigStore."""
+    """Register the schemas in Hydra's ConfigStore (outside the groups, so they are no choices)."""
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(name="study_schema", node=StudyConfig)
-    cs.store(group="domain", name="schema", node=DomainConfig)
-    cs.store(group="arch", name="schema", node=ArchConfig)
+    cs.store(name="domain_schema", node=DomainConfig)
 
-def available(group: str, conf_dir: str | Path) -> list[str]:
+
+def available(group: str, conf_dir: str | Path = CONF_DIR) -> list[str]:
     """Names of the YAML files of a config group."""
     return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
 
 
+# ------------------------------------------------------------------ plain forms
+def plain(obj: Any) -> Any:
+    """A config object (dataclass, enum, containers) as plain Python: dicts, lists, strings, numbers."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Enum):
+        return obj.value
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [plain(v) for v in obj]
+    return obj
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+def typed(schema: type, data: Any) -> Any:
+    """A plain dict (e.g. from a file) checked against a schema and turned into its typed object."""
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), data))
 
 
-def load_domain_cfg(name: str) -> dict:
-    """A domain's YAML (conf/domain/NAME.yaml) as a plain dict, without Hydra."""
+def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
+    """A domain's YAML (conf/domain/NAME.yaml, with the domains it extends) as a typed config, without Hydra."""
+    return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
+
+
+def _domain_yaml(name: str, conf_dir: Path) -> dict:
     import yaml
 
-    path = CONF_DIR / "domain" / f"{name}.yaml"
+    path = conf_dir / "domain" / f"{name}.yaml"
     if not path.exists():
-        raise ValueError(f"unknown domain {name!r}; available: {available('domain', CONF_DIR)}")
-    cfg = yaml.safe_load(path.read_text())
-    cfg.pop("defaults", None)
-    cfg.setdefault("env_kwargs", {})
-    return cfg
+        raise ValueError(f"unknown domain {name!r}; available: {available('domain', conf_dir)}")
+    data = yaml.safe_load(path.read_text()) or {}
+    merged: dict = {}
+    for parent in data.pop("defaults", []):
+        if isinstance(parent, str) and not parent.startswith(("/", "_self_")):
+            merged = OmegaConf.to_container(OmegaConf.merge(merged, _domain_yaml(parent, conf_dir)))
+    return OmegaConf.to_container(OmegaConf.merge(merged, data))
+
+
+# ---------------------------------------------------------------- value checks
+def _need(errors: list[str], ok: bool, key: str, value: Any, allowed: str) -> None:
+    if not ok:
+        errors.append(f"{key}={value!r}: {allowed}")
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
+    """What is wrong with a domain's values (the env-dependent checks are in :class:`~cskill.domain.Domain`)."""
+    e: list[str] = []
+    for name, p in d.parameters.items():
+        key = f"{prefix}parameters.{name}"
+        for part in ("train", "general"):
+            r = getattr(p, part)
+            _need(e, len(r) == 2 and all(map(_finite, r)) and r[0] <= r[1], f"{key}.{part}", r,
+                  "must be [low, high] with finite low <= high")
+        if len(p.train) == 2 and len(p.general) == 2:
+            _need(e, p.general[0] <= p.train[0] and p.train[1] <= p.general[1], f"{key}.general", p.general,
+                  f"must contain the training range {p.train}")
+        _need(e, p.grid_steps >= 1, f"{key}.grid_steps", p.grid_steps, "must be >= 1")
+    _need(e, len(d.objectives) == 2, f"{prefix}objectives", [o.name for o in d.objectives],
+          "needs exactly 2 objectives (f0 safety, f1 performance)")
+    names = [o.name for o in d.objectives]
+    for i, src in enumerate([o.source for o in d.objectives] + [m.source for m in d.metrics]):
+        _need(e, src in ("return", "length") or (src.startswith("info:") and len(src) > 5),
+              f"{prefix}objectives/metrics[{i}].source", src, "must be 'return', 'length' or 'info:KEY'")
+    for o in d.objectives:
+        _need(e, _finite(o.hv_ref), f"{prefix}objectives.{o.name}.hv_ref", o.hv_ref, "must be finite")
+    for part in ("stop", "safety"):
+        for r in getattr(d, part):
+            _need(e, r.objective in names, f"{prefix}{part}.objective", r.objective, f"must be one of {names}")
+            _need(e, _finite(r.value), f"{prefix}{part}.value", r.value, "must be finite")
+    _need(e, d.episodes_per_task >= 1, f"{prefix}episodes_per_task", d.episodes_per_task, "must be >= 1")
+    _need(e, d.general_episodes >= 1, f"{prefix}general_episodes", d.general_episodes, "must be >= 1")
+    for k, v in d.behaviour.task.items():
+        _need(e, k in d.parameters, f"{prefix}behaviour.task.{k}", v, f"names no parameter of {list(d.parameters)}")
+    return e
+
+
+def check_train(cfg: TrainConfig) -> None:
+    """Refuse a training config with any value it may not have (all problems at once)."""
+    ev, log, e = cfg.evolution, cfg.log, []
+    _need(e, ev.population >= 4 and ev.population % 2 == 0, "evolution.population", ev.population,
+          "must be an even number >= 4 (offspring come in pairs)")
+    _need(e, ev.generations >= 1, "evolution.generations", ev.generations, "must be >= 1")
+    for key in ("crossover_prob", "crossover_prob_var"):
+        v = getattr(ev, key)
+        _need(e, _finite(v) and 0.0 <= v <= 1.0, f"evolution.{key}", v, "is a probability: must be in [0, 1]")
+    for key in ("crossover_eta", "mutation_eta"):
+        v = getattr(ev, key)
+        _need(e, _finite(v) and v >= 0.0, f"evolution.{key}", v, "is a distribution index: must be >= 0")
+    _need(e, _finite(ev.gene_bound) and ev.gene_bound > 0, "evolution.gene_bound", ev.gene_bound,
+          "must be > 0 (genes live in [-bound, bound])")
+    _need(e, _finite(ev.init_std) and ev.init_std > 0, "evolution.init_std", ev.init_std, "must be > 0")
+    _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core, 1 = in-process)")
+    _need(e, cfg.validation_episodes >= 1, "validation_episodes", cfg.validation_episodes, "must be >= 1")
+    for key in ("checkpoint_every", "pareto_image_every", "tables_every", "print_every"):
+        v = getattr(log, key)
+        _need(e, v >= 1, f"log.{key}", v, "must be >= 1 (a number of generations)")
+    e += domain_errors(cfg.domain)
+    if e:
+        raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
+
+
+def check_study(cfg: StudyConfig) -> None:
+    """Refuse a study config with a value it may not have."""
+    e: list[str] = []
+    _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core)")
+    _need(e, cfg.grid_steps is None or cfg.grid_steps >= 1, "grid_steps", cfg.grid_steps, "must be >= 1")
+    _need(e, cfg.episodes is None or cfg.episodes >= 1, "episodes", cfg.episodes, "must be >= 1")
+    _need(e, cfg.bootstrap >= 100, "bootstrap", cfg.bootstrap, "must be >= 100 resamples")
+    if e:
+        raise ConfigError("invalid settings:\n  " + "\n  ".join(e))

@@ -1,4 +1,4 @@
-"""TensorBoard logging: stable tags (train/, time/, pareto/), the config as text, HParams."""
+"""TensorBoard logging: stable tags (train/, eval/, time/, pareto/), the config as text, HParams."""
 
 from __future__ import annotations
 
@@ -9,27 +9,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from pymoo.indicators.hv import HV  # noqa: E402
 from torch.utils.tensorboard import SummaryWriter  # noqa: E402
 
 from cskill.domain import Domain  # noqa: E402
-
-
-def hypervolume(domain: Domain, scores: np.ndarray) -> float:
-    """Hypervolume of natural-sense scores (P, 2) in minimised form, w.r.t. the domain's ``hv_ref``."""
-    return float(HV(ref_point=domain.hv_ref())(domain.to_min(scores)))
-
-
-def generation_stats(domain: Domain, scores: np.ndarray) -> dict[str, float]:
-    """Best and median of each objective, the hypervolume, how many are safe."""
-    stats = {}
-    for j, ob in enumerate(domain.objectives):
-        col = scores[:, j]
-        stats[f"train/{ob['name']}_best"] = float(col.min() if ob["sense"] == "min" else col.max())
-        stats[f"train/{ob['name']}_median"] = float(np.median(col))
-    stats["train/hypervolume"] = hypervolume(domain, scores)
-    stats["train/n_safe"] = int(domain.safe(scores).sum())
-    return stats
 
 
 def pareto_figure(domain: Domain, scores: np.ndarray, generation: int):
@@ -39,8 +21,8 @@ def pareto_figure(domain: Domain, scores: np.ndarray, generation: int):
     ax.scatter(scores[~safe, 0], scores[~safe, 1], s=12, c="tab:gray", label="population")
     ax.scatter(scores[safe, 0], scores[safe, 1], s=14, c="tab:green", label="meets safety rule")
     a, b = domain.objectives
-    ax.set_xlabel(f"{a['name']} ({a['sense']})")
-    ax.set_ylabel(f"{b['name']} ({b['sense']})")
+    ax.set_xlabel(f"{a.name} ({a.sense.value})")
+    ax.set_ylabel(f"{b.name} ({b.sense.value})")
     ax.set_title(f"{domain.name}: generation {generation}")
     ax.legend(fontsize=7)
     fig.tight_layout()

@@ -1,16 +1,35 @@
-"""A domain as data: its parameters, objectives, rules and task sampling (conf/domain/*.yaml)."""
+"""A domain: its typed config (conf/domain/*.yaml) plus what its env says about itself, and task sampling.
+
+The env supplies what it knows (observation size, action space, nominal values and
+physical bounds of its parameters, episode limit); the YAML supplies what is a
+choice of the experiment (ranges, objectives, rules). Objectives have a natural
+sense everywhere outside the optimizer; :meth:`Domain.to_min` and
+:meth:`Domain.from_min` are the one conversion each way.
+"""
 
 from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Any, Mapping
+from enum import Enum
 
+import gymnasium
 import numpy as np
 import torch
+from gymnasium import spaces
 
-_OPS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
-_ACTIONS = ("threshold", "argmax", "tanh")
+import envs  # noqa: F401  (registers the ids)
+from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense, domain_errors
+
+_OPS = {Op["<="]: operator.le, Op[">="]: operator.ge, Op["<"]: operator.lt, Op[">"]: operator.gt}
+
+
+class ActionMap(Enum):
+    """How tanh outputs become env actions, fixed by the env's action space."""
+
+    threshold = "threshold"  # MultiBinary(n): output i > 0 fires
+    argmax = "argmax"  # Discrete(n): the largest output
+    tanh = "tanh"  # Box(n): the outputs themselves
 
 
 @dataclass
@@ -25,44 +44,103 @@ class TaskSet:
     def n_tasks(self) -> int:
         return self.seeds.shape[0]
 
+    @property
+    def n_episodes(self) -> int:
+        return self.seeds.size
+
+    def select(self, start: int, stop: int) -> "TaskSet":
+        """Tasks start..stop-1."""
+        return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop])
+
+    @staticmethod
+    def concat(parts: list["TaskSet"]) -> "TaskSet":
+        """Task sets one after the other."""
+        return TaskSet(parts[0].names, np.concatenate([p.params for p in parts]),
+                       np.concatenate([p.seeds for p in parts]))
+
 
 class Domain:
-    """Helpers over one domain config (a plain dict, so it travels to worker processes)."""
+    """One domain: typed config, the env's facts, tasks, action mapping, objective senses and rules."""
 
-    def __init__(self, cfg: Mapping[str, Any]):
-        self.cfg = dict(cfg)
-        self.name = cfg["name"]
-        self.env_id = cfg["env_id"]
-        self.names = tuple(cfg["parameters"])
-        self.objectives = list(cfg["objectives"])
-        if len(self.objectives) != 2:
-            raise ValueError(f"domain {self.name!r} needs exactly 2 objectives (safety, performance), "
-                             f"got {len(self.objectives)}")
-        for ob in self.objectives:
-            if ob["sense"] not in ("min", "max"):
-                raise ValueError(f"objective {ob['name']!r}: sense must be 'min' or 'max', got {ob['sense']!r}")
-        if cfg["action"] not in _ACTIONS:
-            raise ValueError(f"domain {self.name!r}: action must be one of {_ACTIONS}, got {cfg['action']!r}")
-        self.obj_names = [ob["name"] for ob in self.objectives]
-        self.sign = np.array([1.0 if ob["sense"] == "min" else -1.0 for ob in self.objectives])
-        for rule in list(cfg.get("stop", [])) + list(cfg.get("safety", [])):
-            if rule["objective"] not in self.obj_names or rule["op"] not in _OPS:
-                raise ValueError(f"bad rule {dict(rule)}: objective must be one of {self.obj_names}, "
-                                 f"op one of {list(_OPS)}")
+    def __init__(self, cfg: DomainConfig):
+        errors = domain_errors(cfg, "")
+        if errors:
+            raise ConfigError(f"domain {cfg.name!r}: " + "; ".join(errors))
+        self.cfg, self.name, self.env_id = cfg, cfg.name, cfg.env_id
+        self._read_env()
+        self.names = tuple(self.specs)
+        self.objectives = list(cfg.objectives)
+        self.obj_names = [o.name for o in self.objectives]
+        self.metric_names = [m.name for m in cfg.metrics]
+        self.sign = np.array([1.0 if o.sense is Sense.min else -1.0 for o in self.objectives])
+        self._check_parameters()
+
+    def _read_env(self) -> None:
+        try:
+            spec = gymnasium.spec(self.env_id)
+        except gymnasium.error.Error as err:
+            raise ConfigError(f"domain {self.name!r}: unknown env id {self.env_id!r} ({err})") from err
+        env = gymnasium.make(self.env_id, **self.cfg.env_kwargs)
+        try:
+            obs, act = env.observation_space, env.action_space
+            self.specs = dict(getattr(env.unwrapped, "parameter_specs", None) or {})
+        finally:
+            env.close()
+        if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
+            raise ConfigError(f"{self.env_id}: cskill needs a flat Box observation space, got {obs}")
+        self.n_obs = int(obs.shape[0])
+        if isinstance(act, spaces.MultiBinary) and np.ndim(act.n) == 0:
+            self.action, self.n_act = ActionMap.threshold, int(act.n)
+        elif isinstance(act, spaces.Discrete):
+            self.action, self.n_act = ActionMap.argmax, int(act.n)
+        elif isinstance(act, spaces.Box) and len(act.shape) == 1:
+            self.action, self.n_act = ActionMap.tanh, int(act.shape[0])
+        else:
+            raise ConfigError(f"{self.env_id}: cskill maps tanh outputs to MultiBinary(n), Discrete(n) or a "
+                              f"flat Box, not {act}")
+        if not self.specs:
+            raise ConfigError(f"{self.env_id} declares no parameter_specs; cskill varies physical parameters")
+        if not spec.max_episode_steps:
+            raise ConfigError(f"{self.env_id} is registered without max_episode_steps; cskill needs the "
+                              "longest possible episode to bound its rollouts")
+        self.max_steps = int(spec.max_episode_steps)
+
+    def _check_parameters(self) -> None:
+        given, known = set(self.cfg.parameters), set(self.specs)
+        if given != known:
+            raise ConfigError(f"domain {self.name!r}: parameters {sorted(given)} must be the env's "
+                              f"{sorted(known)}")
+        for name, p in self.cfg.parameters.items():
+            lo, hi = self.specs[name].bounds
+            if not lo <= p.general[0] <= p.train[0] <= self.specs[name].nominal <= p.train[1] <= p.general[1] <= hi:
+                raise ConfigError(f"domain {self.name!r}: parameter {name!r} needs physical low {lo} <= general "
+                                  f"low <= train low <= nominal {self.specs[name].nominal} <= train high <= "
+                                  f"general high <= physical high {hi}; got train {p.train}, general {p.general}")
 
     # ---------------------------------------------------------------- tasks
     def nominal(self) -> np.ndarray:
-        """Nominal parameter vector."""
-        return np.array([self.cfg["parameters"][n]["nominal"] for n in self.names], dtype=np.float64)
+        """Nominal parameter vector (the env's)."""
+        return np.array([self.specs[n].nominal for n in self.names], dtype=np.float64)
 
-    def training_tasks(self, rng: np.random.Generator) -> TaskSet:
-        """One task per parameter: it drawn uniformly in its training range, the others nominal."""
-        n, e = len(self.names), self.cfg["episodes_per_task"]
+    def training_tasks(self, rng: np.random.Generator, sampling: Sampling = Sampling.per_episode) -> TaskSet:
+        """One task per parameter, it alone varied in its training range, the others nominal.
+
+        ``per_episode`` (the paper): a fresh value for each of the task's episodes;
+        ``per_task``: one value for all its episodes. Either way the episode seeds are
+        shared by all tasks: episode e of every task has seed e of the generation.
+        """
+        n, e = len(self.names), self.cfg.episodes_per_task
         params = np.tile(self.nominal(), (n, e, 1))
         for t, name in enumerate(self.names):
-            params[t, :, t] = rng.uniform(*self.cfg["parameters"][name]["train"])
-        seeds = rng.integers(0, 2**31 - 1, size=(n, e))
+            lo, hi = self.cfg.parameters[name].train
+            params[t, :, t] = rng.uniform(lo, hi, size=e if sampling is Sampling.per_episode else None)
+        seeds = np.tile(rng.integers(0, 2**31 - 1, size=e), (n, 1))
         return TaskSet(self.names, params, seeds)
+
+    def validation_tasks(self, rng: np.random.Generator, episodes: int, sampling: Sampling) -> TaskSet:
+        """Fresh training-range task sets, drawn as in training, until at least ``episodes`` episodes."""
+        per_set = len(self.names) * self.cfg.episodes_per_task
+        return TaskSet.concat([self.training_tasks(rng, sampling) for _ in range(-(-episodes // per_set))])
 
     def fixed_tasks(self, points: np.ndarray, episodes: int, seed: int) -> TaskSet:
         """Tasks at given parameter points (rows), ``episodes`` seeded episodes each."""
@@ -72,54 +150,64 @@ class Domain:
 
     # ------------------------------------------------------------- actions
     def map_actions(self, out: torch.Tensor) -> np.ndarray:
-        """Controller outputs (tanh) -> env actions, by the domain's ``action`` rule."""
-        kind = self.cfg["action"]
-        if kind == "threshold":
+        """Controller outputs (tanh) -> env actions, by the env's action space."""
+        if self.action is ActionMap.threshold:
             return (out > 0).to(torch.int8).numpy()
-        if kind == "argmax":
+        if self.action is ActionMap.argmax:
             return out.argmax(-1).numpy()
         return out.numpy().astype(np.float32)
 
     # ----------------------------------------------------------- objectives
     def to_min(self, scores: np.ndarray) -> np.ndarray:
-        """Natural-sense scores (.., 2) -> pymoo's all-minimised form (the only sign flip)."""
+        """Natural-sense scores (.., 2) -> pymoo's all-minimised form."""
         return scores * self.sign
+
+    def from_min(self, F: np.ndarray) -> np.ndarray:
+        """pymoo's minimised form -> natural-sense scores."""
+        return F * self.sign
+
+    def best(self, scores: np.ndarray, j: int) -> float:
+        """The best value of objective j in its own sense."""
+        col = scores[:, j]
+        return float(col.min() if self.objectives[j].sense is Sense.min else col.max())
 
     def hv_ref(self) -> np.ndarray:
         """Hypervolume reference point in minimised form."""
-        return self.to_min(np.array([ob["hv_ref"] for ob in self.objectives], dtype=np.float64))
+        return self.to_min(np.array([o.hv_ref for o in self.objectives], dtype=np.float64))
 
     def rule_mask(self, scores: np.ndarray, rules) -> np.ndarray:
         """Which rows of natural-sense mean scores (P, 2) satisfy all rules (none: all True)."""
         ok = np.ones(len(scores), dtype=bool)
         for rule in rules:
-            col = self.obj_names.index(rule["objective"])
-            ok &= _OPS[rule["op"]](scores[:, col], rule["value"])
+            ok &= _OPS[rule.op](scores[:, self.obj_names.index(rule.objective)], rule.value)
         return ok
 
     def safe(self, scores: np.ndarray) -> np.ndarray:
         """Rows meeting the safety rule."""
-        return self.rule_mask(scores, self.cfg.get("safety", []))
+        return self.rule_mask(scores, self.cfg.safety)
 
-    def should_stop(self, scores: np.ndarray) -> bool:
-        """The stopping rule: some individual meets all its conditions."""
-        rules = self.cfg.get("stop", [])
-        return bool(rules) and bool(self.rule_mask(scores, rules).any())
+    def meets_stop(self, scores: np.ndarray) -> np.ndarray:
+        """Rows meeting every condition of the stopping rule (none when the domain has no rule)."""
+        if not self.cfg.stop:
+            return np.zeros(len(scores), dtype=bool)
+        return self.rule_mask(scores, self.cfg.stop)
 
     def select_final(self, scores: np.ndarray) -> int:
         """Index of the final network among rows of natural-sense scores (P, 2).
 
         ``best_performance_among_safe``: the best f1 among rows meeting the safety
         rule; when none does, the best f0 (ties: best f1). ``nearest_origin``: the
-        row nearest the origin in minimised form, each objective scaled by its range.
+        row nearest the ideal point after pymoo's normalization of each objective to
+        [0, 1] over the rows (what ``pymoo.mcdm.CompromiseProgramming`` means to do;
+        its ``_do`` returns None in pymoo 0.6.2).
         """
         F = self.to_min(scores)
-        if self.cfg["selection"] == "nearest_origin":
+        if self.cfg.selection is Selection.nearest_origin:
+            from pymoo.util.normalization import normalize
+
             span = np.ptp(F, axis=0)
-            span[span == 0] = 1.0
-            return int(np.argmin(np.linalg.norm((F - F.min(0)) / span, axis=1)))
-        if self.cfg["selection"] != "best_performance_among_safe":
-            raise ValueError(f"unknown selection rule {self.cfg['selection']!r}")
+            N = normalize(F, xl=F.min(0), xu=F.min(0) + np.where(span > 0, span, 1.0))
+            return int(np.argmin(np.linalg.norm(N, axis=1)))
         safe = np.flatnonzero(self.safe(scores))
         if len(safe):
             return int(safe[np.argmin(F[safe, 1])])

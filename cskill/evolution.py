@@ -1,10 +1,18 @@
 """NSGA-II through pymoo's ask/tell on one float32 genome matrix.
 
 pymoo never sees a module: it proposes genomes, the evaluator returns the
-per-episode table, and the fitness (means, in minimised form) goes back to pymoo.
-With ``reevaluate_parents`` (the default) parents and offspring are played on the
-same fresh episodes each generation, so survivors cannot live on older, luckier
-draws; it doubles the cost of a generation.
+per-episode table, and the fitness (means, in minimised form) goes back to pymoo
+through the algorithm's own evaluator. Two protocols:
+
+- ``paper`` (the paper's and the authors' DEAP loop): only the offspring are
+  played; parents keep the scores of the episodes they were evaluated on when born.
+  This is pymoo's own loop, exactly (tested against ``algorithm.next()``).
+- ``fair``: parents are replayed with the offspring on the same fresh episodes
+  and get those scores, so survivors cannot live on older, luckier draws; it
+  doubles the cost of a generation.
+
+Either way the stopping rule is checked on the individuals evaluated this
+generation, on this generation's episodes.
 """
 
 from __future__ import annotations
@@ -13,14 +21,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.core.evaluator import Evaluator as PymooEvaluator
 from pymoo.core.problem import Problem
+from pymoo.core.termination import NoTermination
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.problems.static import StaticProblem
 
+from cskill.config import EvolutionConfig, Protocol, Sampling
 from cskill.domain import Domain
-from cskill.rollout import Evaluator, Table, fitness
+from cskill.evaluation import Evaluator, Table, mean_scores
+
+ROLE_PARENT, ROLE_OFFSPRING = 0, 1
 
 
 @dataclass
@@ -28,56 +39,64 @@ class Generation:
     """What one generation produced."""
 
     index: int
-    table: Table  # per-episode table of everything evaluated this generation
-    X: np.ndarray  # survivors' genomes (P, n)
-    scores: np.ndarray  # survivors' mean (f0, f1), natural sense, on this generation's episodes
+    table: Table  # per-episode table of everything evaluated this generation (with its role column)
+    evaluated: np.ndarray  # mean (f0, f1) of each evaluated individual on this generation's episodes, natural
+    scores: np.ndarray  # survivors' scores (natural sense) as the protocol defines them
     steps: int  # environment steps played
 
 
 class Evolution:
-    """Holds the pymoo algorithm; ``step(evaluator)`` runs one generation."""
+    """The pymoo algorithm and the generation counter; ``step(evaluator, ...)`` runs one generation.
 
-    def __init__(self, evo_cfg, domain: Domain, n_params: int, seed: int):
-        self.domain, self.seed, self.n = domain, seed, n_params
-        self.reevaluate = evo_cfg["reevaluate_parents"]
-        b = evo_cfg["gene_bound"]
-        self.problem = Problem(n_var=n_params, n_obj=2, xl=-b, xu=b)
-        init = np.random.default_rng([seed, 0x1A17]).normal(0.0, evo_cfg["init_std"],
-                                                            (evo_cfg["population"], n_params))
+    Holds no domain or evaluator, so a checkpoint of it is only pymoo's state.
+    """
+
+    def __init__(self, cfg: EvolutionConfig, n_params: int, seed: int):
+        self.seed = seed
+        self.problem = Problem(n_var=n_params, n_obj=2, xl=-cfg.gene_bound, xu=cfg.gene_bound)
+        init = np.random.default_rng([seed, 0x1A17]).normal(0.0, cfg.init_std, (cfg.population, n_params))
         self.algorithm = NSGA2(
-            pop_size=evo_cfg["population"],
+            pop_size=cfg.population,
             sampling=init,  # N(0, std), unclipped, as in the authors' code
-            crossover=SBX(prob=evo_cfg["crossover_prob"], prob_var=evo_cfg["crossover_prob_var"],
-                          eta=evo_cfg["crossover_eta"], prob_exch=0.5),
-            mutation=PM(prob=1.0, prob_var=1.0 / n_params, eta=evo_cfg["mutation_eta"]),
+            crossover=SBX(prob=cfg.crossover_prob, prob_var=cfg.crossover_prob_var, eta=cfg.crossover_eta,
+                          prob_exch=0.5),
+            mutation=PM(prob=1.0, prob_var=1.0 / n_params, eta=cfg.mutation_eta),
             eliminate_duplicates=False,
         )
-        self.algorithm.setup(self.problem, termination=("n_gen", 10**9), seed=seed, verbose=False)
+        self.algorithm.setup(self.problem, termination=NoTermination(), seed=seed, verbose=False)
         self.generation = 0
 
-    def step(self, evaluator: Evaluator) -> Generation:
-        """Ask, evaluate (parents too, by default), tell."""
+    def step(self, evaluator: Evaluator, domain: Domain, arch: str, protocol: Protocol,
+             sampling: Sampling) -> Generation:
+        """Ask, evaluate (the offspring; with ``fair`` the parents too), tell."""
         alg = self.algorithm
         off = alg.ask()
-        parents = alg.pop if (self.reevaluate and alg.pop is not None and self.generation > 0) else None
+        parents = alg.pop if (protocol is Protocol.fair and self.generation > 0) else None
         X_off = off.get("X").astype(np.float32)
         X = X_off if parents is None else np.vstack([parents.get("X").astype(np.float32), X_off])
-        tasks = self.domain.training_tasks(np.random.default_rng([self.seed, self.generation]))
-        table = evaluator.evaluate(X, tasks)
-        F = self.domain.to_min(fitness(table, len(X)))
+        tasks = domain.training_tasks(np.random.default_rng([self.seed, self.generation]), sampling)
+        table = evaluator.evaluate(arch, X, tasks)
+        evaluated = mean_scores(table, len(X))
+        F = domain.to_min(evaluated)
+        n_par = len(X) - len(off)
         if parents is not None:
-            parents.set("F", F[:len(parents)])
-        PymooEvaluator().eval(StaticProblem(self.problem, F=F[len(X) - len(off):]), off)
+            parents.set("F", F[:n_par])
+        alg.evaluator.eval(StaticProblem(self.problem, F=F[n_par:]), off)
         alg.tell(infills=off)
-        table["role"] = np.where(table["individual"] < len(X) - len(off), 0, 1).astype(np.int8)
-        gen = Generation(self.generation, table, alg.pop.get("X").astype(np.float32),
-                         self.domain.to_min(alg.pop.get("F")), int(table["length"].sum()))
+        table["role"] = np.where(table["individual"] < n_par, ROLE_PARENT, ROLE_OFFSPRING).astype(np.int8)
+        gen = Generation(self.generation, table, evaluated, self.scores(domain), int(table["length"].sum()))
         self.generation += 1
         return gen
 
-    def pareto_front(self) -> tuple[np.ndarray, np.ndarray]:
-        """Genomes and natural-sense scores of the current non-dominated front."""
-        pop = self.algorithm.pop
-        rank = pop.get("rank")
-        front = rank == 0
-        return pop.get("X")[front].astype(np.float32), self.domain.to_min(pop.get("F")[front])
+    def genomes(self) -> np.ndarray:
+        """The current population's genomes (P, n_params), float32."""
+        return self.algorithm.pop.get("X").astype(np.float32)
+
+    def scores(self, domain: Domain) -> np.ndarray:
+        """The current population's scores in their natural sense (P, 2)."""
+        return domain.from_min(self.algorithm.pop.get("F"))
+
+    def pareto_front(self, domain: Domain) -> tuple[np.ndarray, np.ndarray]:
+        """Genomes and natural-sense scores of the non-dominated members (pymoo's ``algorithm.opt``)."""
+        opt = self.algorithm.opt
+        return opt.get("X").astype(np.float32), domain.from_min(opt.get("F"))

@@ -1,7 +1,9 @@
-"""One training run: generations, logs, tables, checkpoints, resume, and the final network."""
+"""One training run: generations, logs, tables, checkpoints, resume, the final network and its validation."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import signal
 import sys
@@ -10,30 +12,30 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 import yaml
 from tqdm import tqdm
 
 from cskill import checkpoint
-from cskill.dashboard import Dashboard, generation_stats, pareto_figure
+from cskill.config import TrainConfig, check_train, plain
+from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
+from cskill.evaluation import Evaluator, make_evaluator, mean_scores
 from cskill.evolution import Evolution, Generation
-from cskill.networks import count_params, genome_to_module
-from cskill.rollout import make_evaluator
+from cskill.metrics import generation_stats
+from cskill.network_file import save_network
+from cskill.networks import count_params
+from cskill.rundir import RunLock
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
-FREE_KEYS = {"evolution.generations", "workers", "stop_early", "domain.action_labels", "domain.behaviour_task",
-             "domain.general_episodes"}
+FREE_KEYS = {"evolution.generations", "workers", "stop_early", "validation_episodes", "domain.action_labels",
+             "domain.general_episodes", "domain.metrics"}
+_VALIDATION_STREAM = 0x7A11D
 
 
 def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
-    return (key in FREE_KEYS or key.startswith("log.") or key.startswith("domain.behaviour_task.")
+    return (key in FREE_KEYS or key.startswith(("log.", "domain.behaviour.", "domain.metrics"))
             or key.endswith((".general", ".grid_steps")))
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -45,121 +47,202 @@ def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-class Trainer:
-    """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.pkl``."""
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
 
-    def __init__(self, cfg: dict[str, Any], run_dir: Path):
-        self.cfg, self.run_dir = cfg, Path(run_dir)
-        self.domain = Domain(cfg["domain"])
-        self.arch = cfg["arch"]["name"]
-        self.n_params = count_params(self.arch, cfg["domain"]["obs_size"], cfg["domain"]["n_actions"])
+
+class Trainer:
+    """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.pkl``.
+
+    The config is checked and the checkpoint read before anything is written; the run
+    directory is then locked (one writer) for the whole run.
+    """
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, hydra_files: dict[str, str] | None = None):
+        check_train(cfg)
+        self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
+        self.plain = plain(cfg)
+        self.domain = Domain(cfg.domain)
+        self.arch = cfg.arch.value
+        self.n_params = count_params(self.arch, self.domain.n_obs, self.domain.n_act)
         self.ckpt = self.run_dir / "checkpoint.pkl"
-        (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
 
     # ------------------------------------------------------------------ run
     def run(self) -> dict[str, Any]:
         """Evolve to the stopping rule or the generation limit; save and return the final summary."""
-        evo, history, resumed = self._start()
-        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.cfg, sort_keys=False))
-        board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if resumed else None)
-        if not resumed:
-            board.text("config", "```\n" + yaml.safe_dump(self.cfg, sort_keys=False) + "\n```")
-        evaluator = make_evaluator(self.domain, self.arch, self.cfg["workers"])
-        total = self.cfg["evolution"]["generations"]
-        bar = tqdm(total=total, initial=evo.generation, desc=f"{self.domain.name}/{self.arch}/seed{self.cfg['seed']}",
-                   disable=not self.cfg["log"]["progress"], unit="gen", dynamic_ncols=True)
-        stopped, snapshot, saved, interrupted = resumed and self._rule_met(evo), None, True, False
+        state = self._read_checkpoint()
+        with RunLock(self.run_dir):
+            self._write_config()
+            return self._run(state)
+
+    def _read_checkpoint(self) -> dict[str, Any] | None:
+        if not self.ckpt.exists():
+            return None
+        state = checkpoint.load(self.ckpt)
+        checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
+        return state
+
+    def _write_config(self) -> None:
+        (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.plain, sort_keys=False))
+        if self.hydra_files:
+            (self.run_dir / ".hydra").mkdir(exist_ok=True)
+            for name, text in self.hydra_files.items():
+                (self.run_dir / ".hydra" / name).write_text(text)
+
+    def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
+        cfg = self.cfg
+        if state is None:
+            evo, history, stop_at = Evolution(cfg.evolution, self.n_params, cfg.seed), [], None
+        else:
+            evo, history, stop_at = state["evolution"], state["history"], state["stop_generation"]
+        print(f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
+              f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
+              "run the same command again to resume)", flush=True)
+        board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if state else None)
+        if state is None:
+            board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
+            board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
+        evaluator = make_evaluator(self.domain, cfg.workers)
+        progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
+        finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
+        snapshot, saved, interrupted = None, True, False
         previous = signal.signal(signal.SIGTERM, _interrupt)
         try:
-            while evo.generation < total and not stopped:
+            while evo.generation < cfg.evolution.generations and not finished():
                 gen, stats = self._generation(evo, evaluator, board)
                 history.append(stats)
-                snapshot, saved = checkpoint.dumps(self._state(evo, history)), False
-                stopped = self._rule_met(evo)
-                if stopped or evo.generation % self.cfg["log"]["checkpoint_every"] == 0 or evo.generation == total:
-                    checkpoint.write(self.ckpt, snapshot)
+                if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
+                    stop_at = gen.index
+                snapshot, saved = checkpoint.dumps(self._state(evo, history, stop_at)), False
+                if finished() or evo.generation % cfg.log.checkpoint_every == 0 \
+                        or evo.generation == cfg.evolution.generations:
+                    checkpoint.write_atomic(self.ckpt, snapshot)
                     saved = True
-                bar.set_postfix({k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.endswith("_best")})
-                bar.update(1)
+                progress.update(stats)
         except KeyboardInterrupt:
             interrupted = True
             if not saved:  # keep every finished generation; never a half-done one
-                checkpoint.write(self.ckpt, snapshot)
+                checkpoint.write_atomic(self.ckpt, snapshot)
             print(f"\ninterrupted: checkpoint of generation {len(history)} in {self.ckpt}; "
                   "run the same command again to resume", file=sys.stderr)
             raise
         finally:
             signal.signal(signal.SIGTERM, previous)
-            bar.close()
-            evaluator.close(force=interrupted)
-        summary = self._finish(evo, history, stopped, board)
-        board.close()
+            progress.close()
+            if interrupted:
+                evaluator.close(force=True)
+        try:
+            summary = self._finish(evo, history, stop_at, board, evaluator)
+        finally:
+            evaluator.close()
+            board.close()
         return summary
 
-    def _start(self) -> tuple[Evolution, list, bool]:
-        if self.ckpt.exists():
-            state = checkpoint.load(self.ckpt)
-            checkpoint.check_compatible(flatten(state["config"]), flatten(self.cfg), is_free)
-            return state["evolution"], state["history"], True
-        evo = Evolution(self.cfg["evolution"], self.domain, self.n_params, self.cfg["seed"])
-        return evo, [], False
-
-    def _generation(self, evo: Evolution, evaluator, board: Dashboard) -> tuple[Generation, dict]:
-        start = time.perf_counter()
-        gen = evo.step(evaluator)
+    def _generation(self, evo: Evolution, evaluator: Evaluator, board: Dashboard) -> tuple[Generation, dict]:
+        cfg, start = self.cfg, time.perf_counter()
+        gen = evo.step(evaluator, self.domain, self.arch, cfg.protocol, cfg.tasks.sampling)
         seconds = time.perf_counter() - start
-        stats = generation_stats(self.domain, gen.scores)
+        stats = generation_stats(self.domain, gen.scores, gen.evaluated)
         stats["time/generation_s"] = seconds
         stats["time/rollout_steps_per_s"] = gen.steps / seconds
+        stats["time/env_steps"] = gen.steps
         board.scalars(stats, gen.index)
-        every = self.cfg["log"]["pareto_image_every"]
-        if every and gen.index % every == 0:
+        if gen.index % cfg.log.pareto_image_every == 0:
             board.figure("pareto/population", pareto_figure(self.domain, gen.scores, gen.index), gen.index)
-        if self.cfg["log"]["tables_every"] and gen.index % self.cfg["log"]["tables_every"] == 0:
-            np.savez_compressed(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", **gen.table)
+        if gen.index % cfg.log.tables_every == 0:
+            buf = io.BytesIO()
+            np.savez_compressed(buf, **gen.table, protocol=cfg.protocol.value, sampling=cfg.tasks.sampling.value)
+            checkpoint.write_atomic(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", buf.getvalue(), "table")
         return gen, {"generation": gen.index, **stats}
 
-    def _rule_met(self, evo: Evolution) -> bool:
-        """The stopping rule holds for the current population (a finished run stays finished)."""
-        pop = evo.algorithm.pop
-        return bool(self.cfg["stop_early"] and pop is not None and self.domain.should_stop(self.domain.to_min(pop.get("F"))))
-
-    def _state(self, evo: Evolution, history: list) -> dict[str, Any]:
-        return {"config": self.cfg, "evolution": evo, "history": history}
+    def _state(self, evo: Evolution, history: list, stop_at: int | None) -> dict[str, Any]:
+        return {"config": self.plain, "evolution": evo, "history": history, "stop_generation": stop_at}
 
     # --------------------------------------------------------------- final
-    def _finish(self, evo: Evolution, history: list, stopped: bool, board: Dashboard) -> dict[str, Any]:
-        pop = evo.algorithm.pop
-        X = pop.get("X").astype(np.float32)
-        scores = self.domain.to_min(pop.get("F"))
-        best = self.domain.select_final(scores)
+    def _finish(self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard,
+                evaluator: Evaluator) -> dict[str, Any]:
+        cfg, d = self.cfg, self.domain
+        X, scores = evo.genomes(), evo.scores(d)
+        best = d.select_final(scores)
         final = self.run_dir / "final"
         final.mkdir(exist_ok=True)
-        d = self.cfg["domain"]
-        net = genome_to_module(X[best], self.arch, d["obs_size"], d["n_actions"])
-        names = self.domain.obj_names
-        result = {name: float(scores[best, j]) for j, name in enumerate(names)}
-        torch.save({"state_dict": net.state_dict(), "arch": self.arch, "n_obs": d["obs_size"],
-                    "n_act": d["n_actions"], "genome": torch.from_numpy(X[best]), "scores": result,
-                    "domain": d, "seed": self.cfg["seed"], "generation": evo.generation}, final / "network.pt")
-        front_X, front_scores = evo.pareto_front()
-        np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=np.array(names))
-        np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=np.array(names))
-        summary = {"domain": self.domain.name, "arch": self.arch, "seed": self.cfg["seed"],
-                   "generations": evo.generation, "stopped_by_rule": bool(stopped), "final": result,
-                   "final_is_safe": bool(self.domain.safe(scores[best:best + 1])[0]),
-                   "wall_time_s": float(sum(h["time/generation_s"] for h in history))}
+        result = {name: float(scores[best, j]) for j, name in enumerate(d.obj_names)}
+        save_network(final / "network.pt", X[best], self.arch, d.n_obs, d.n_act, cfg.domain, cfg.seed,
+                     evo.generation, result)
+        front_X, front_scores = evo.pareto_front(d)
+        names = np.array(d.obj_names)
+        np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=names)
+        np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=names)
+        validation = self._validate(X[best], evaluator)
+        summary = {"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
+                   "sampling": cfg.tasks.sampling.value, "n_params": self.n_params, "generations": evo.generation,
+                   "rule_met": stop_at is not None, "rule_met_at": stop_at,
+                   "stopped_by_rule": stop_at is not None and cfg.stop_early,
+                   "final": result, "final_scores_are": _scores_are(cfg), "final_is_safe": bool(d.safe(scores[best:best + 1])[0]),
+                   "validation": validation,
+                   "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
+                   "env_steps": int(sum(h["time/env_steps"] for h in history))}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
-        board.hparams({"domain": self.domain.name, "arch": self.arch, "seed": self.cfg["seed"]},
-                      {f"final/{k}": v for k, v in result.items()})
+        _write_curve(final / "curve.csv", history)
+        board.hparams({"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
+                       "sampling": cfg.tasks.sampling.value},
+                      {**{f"final/{k}": v for k, v in result.items()},
+                       **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()}})
         return summary
 
+    def _validate(self, genome: np.ndarray, evaluator: Evaluator) -> dict[str, Any]:
+        """The final network on fresh training-range episodes drawn as in training (new seeds)."""
+        d, cfg = self.domain, self.cfg
+        rng = np.random.default_rng([cfg.seed, _VALIDATION_STREAM])
+        tasks = d.validation_tasks(rng, cfg.validation_episodes, cfg.tasks.sampling)
+        table = evaluator.evaluate(self.arch, genome[None], tasks)
+        means = mean_scores(table, 1)[0]
+        cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
+        cols.update({m: table[m] for m in d.metric_names})
+        return {"episodes": int(len(table["f0"])), "seed_stream": [cfg.seed, _VALIDATION_STREAM],
+                "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
+                "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}
 
-def load_network(path: str | Path):
-    """Load a saved final network as a plain ``nn.Module`` (``ContextSkillNet``)."""
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=False)
-        net = genome_to_module(blob["genome"], blob["arch"], blob["n_obs"], blob["n_act"])
-    except (OSError, KeyError, RuntimeError, ValueError) as err:
-        raise ValueError(f"{path} is not a readable cskill network ({err})") from err
-    return net
+
+def _scores_are(cfg: TrainConfig) -> str:
+    if cfg.protocol.value == "paper":
+        return "means over the episodes each individual was evaluated on when born (paper protocol)"
+    return "means over the last generation's episodes, parents replayed (fair protocol)"
+
+
+def _write_curve(path: Path, history: list[dict]) -> None:
+    """The per-generation numbers as a small CSV (a learning curve)."""
+    if not history:
+        return
+    keys = list(history[0])
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([k.replace("/", "_") for k in keys])
+        for h in history:
+            w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])
+
+
+class _Progress:
+    """A progress bar on a terminal; a plain line every ``log.print_every`` generations when output is a file."""
+
+    def __init__(self, cfg: TrainConfig, start: int, label: str):
+        self.total, self.every, self.label, self.start = cfg.evolution.generations, cfg.log.print_every, label, start
+        self.bar = None
+        self.lines = cfg.log.progress and not sys.stderr.isatty()
+        if cfg.log.progress and sys.stderr.isatty():
+            self.bar = tqdm(total=self.total, initial=start, desc=label, unit="gen", dynamic_ncols=True)
+
+    def update(self, stats: dict) -> None:
+        best = {k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")}
+        if self.bar is not None:
+            self.bar.set_postfix(best)
+            self.bar.update(1)
+        elif self.lines and (stats["generation"] % self.every == 0 or stats["generation"] + 1 == self.total):
+            text = ", ".join(f"{k} {v}" for k, v in best.items())
+            print(f"{self.label} generation {stats['generation'] + 1}/{self.total}: {text} "
+                  f"({stats['time/generation_s']:.2f} s)", flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -12,20 +12,21 @@ from gymnasium.envs.registration import register, registry
 if "cskill/FlappyBall-v0" not in registry:
     register(
         id="cskill/FlappyBall-v0",
-        entry_point="envs.flappy_ball_env:FlappyBallEnv",
-        vector_entry_point="envs.flappy_ball_env:FlappyBallVectorEnv",
+        entry_point="envs.flappy_ball.env:FlappyBallEnv",
+        vector_entry_point="envs.flappy_ball.env:FlappyBallVectorEnv",
+        max_episode_steps=500,
     )
 if "cskill/LunarLander-v0" not in registry:
     register(
         id="cskill/LunarLander-v0",
-        entry_point="envs.lunar_lander:LunarLanderEnv",
-        vector_entry_point="envs.lunar_lander:LunarLanderVectorEnv",
+        entry_point="envs.lunar_lander.env:LunarLanderEnv",
+        vector_entry_point="envs.lunar_lander.vector:LunarLanderVectorEnv",
         max_episode_steps=1000,
     )
     register(
         id="cskill/LunarLanderContinuous-v0",
-        entry_point="envs.lunar_lander:LunarLanderEnv",
-        vector_entry_point="envs.lunar_lander:LunarLanderVectorEnv",
+        entry_point="envs.lunar_lander.env:LunarLanderEnv",
+        vector_entry_point="envs.lunar_lander.vector:LunarLanderVectorEnv",
         max_episode_steps=1000,
         kwargs={"continuous": True},
     )

@@ -27,7 +27,7 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
             naming the parameter and its range.
 
     Example:
-        >>> from envs.flappy_ball import PARAMETERS
+        >>> from envs.flappy_ball.sim import PARAMETERS
         >>> resolve_params(PARAMETERS, {"gravity": 0.5}, 2)["gravity"]
         array([0.5, 0.5])
     """
@@ -49,6 +49,22 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
                              f"[{lo}, {hi}] ({spec.doc})")
         out[name] = value
     return out
+
+
+def check_num_envs(num_envs: Any) -> int:
+    """A batched env's ``num_envs``: a positive integer."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    return int(num_envs)
+
+
+def single_reset_params(options: Mapping[str, Any] | None) -> Mapping[str, Any] | None:
+    """The ``params`` of a single env's ``reset`` options; any other key is refused (as the vector envs do)."""
+    options = dict(options or {})
+    params = options.pop("params", None)
+    if options:
+        raise ValueError(f"unknown reset options {sorted(options)}; known: params")
+    return params
 
 
 def vector_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
@@ -85,7 +101,7 @@ def parse_assignments(items: Sequence[str]) -> dict[str, float]:
     """Turn ["gravity=0.6", ...] (command-line options) into {"gravity": 0.6, ...}.
 
     Raises:
-        ValueError: an item that is not NAME=NUMBER.
+        ValueError: an item that is not NAME=NUMBER with a finite number.
 
     Example:
         >>> parse_assignments(["gravity=0.6", "flap=-8"])
@@ -100,4 +116,19 @@ def parse_assignments(items: Sequence[str]) -> dict[str, float]:
             sep = ""
         if not sep or not name.strip():
             raise ValueError(f"expected NAME=NUMBER, got {item!r}")
+        if not np.isfinite(out[name.strip()]):
+            raise ValueError(f"{name.strip()} = {value.strip()} is not a finite number")
     return out
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1, with a message naming the bad value."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value

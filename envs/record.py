@@ -15,7 +15,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 import envs  # noqa: F401
-from envs.parameters import parse_assignments
+from envs.parameters import parse_assignments, positive_int
 
 
 def heuristic(obs: np.ndarray) -> np.ndarray:
@@ -30,9 +30,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default="flappy_ball.gif", help="output file (.gif or .mp4)")
     ap.add_argument("--seed", type=int, default=0, help="episode seed")
     ap.add_argument("--param", action="append", default=[], help="physical parameter NAME=VALUE (repeatable)")
-    ap.add_argument("--steps", type=int, default=500, help="steps to record (an episode is 500)")
+    ap.add_argument("--steps", type=positive_int, default=500, help="steps to record (an episode is 500)")
     ap.add_argument("--policy", choices=["heuristic", "random"], default="heuristic")
-    ap.add_argument("--fps", type=int, default=30)
+    ap.add_argument("--fps", type=positive_int, default=30)
     args = ap.parse_args(argv)
     env = gymnasium.make("cskill/FlappyBall-v0", render_mode="rgb_array")
     try:

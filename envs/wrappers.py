@@ -116,6 +116,8 @@ class EpisodeSchedule:
 
     ``params[s, e]`` and ``seeds[s, e]`` are episode e of slot s, ``task[s, e]`` its
     task id (a slot may play several tasks in turn); slot s plays ``n_episodes[s]``.
+    ``given[s, e, j]`` says whether parameter j is set (False: the env's nominal value);
+    every given value goes to the env, which refuses non-finite ones.
     """
 
     names: tuple[str, ...]
@@ -123,6 +125,7 @@ class EpisodeSchedule:
     seeds: np.ndarray  # (slots, episodes) int64
     task: np.ndarray  # (slots, episodes) int64
     n_episodes: np.ndarray = field(default=None)  # (slots,) int64
+    given: np.ndarray = field(default=None)  # (slots, episodes, len(names)) bool; default: all set
 
     def __post_init__(self):
         s, e = self.seeds.shape
@@ -131,13 +134,18 @@ class EpisodeSchedule:
                              f"seeds {self.seeds.shape}, task {self.task.shape}, names {self.names}")
         if self.n_episodes is None:
             self.n_episodes = np.full(s, e, dtype=np.int64)
+        if self.given is None:
+            self.given = np.ones(self.params.shape, dtype=bool)
+        elif self.given.shape != self.params.shape:
+            raise ValueError(f"given has shape {self.given.shape}, params {self.params.shape}")
 
     @classmethod
     def from_tasks(cls, slots: Sequence[Sequence[Sequence[Episode]]], names: Sequence[str]) -> "EpisodeSchedule":
-        """Build from, per slot, a list of tasks (lists of episodes); missing params stay nominal (NaN)."""
+        """Build from, per slot, a list of tasks (lists of episodes); parameters an episode omits stay nominal."""
         flat = [[(ti, ep) for ti, task in enumerate(tasks) for ep in task] for tasks in slots]
         e = max(len(f) for f in flat)
-        params = np.full((len(slots), e, len(names)), np.nan)
+        params = np.zeros((len(slots), e, len(names)))
+        given = np.zeros(params.shape, dtype=bool)
         seeds = np.zeros((len(slots), e), dtype=np.int64)
         task = np.zeros((len(slots), e), dtype=np.int64)
         for s, eps in enumerate(flat):
@@ -145,10 +153,11 @@ class EpisodeSchedule:
                 unknown = set(ep.params) - set(names)
                 if unknown:
                     raise ValueError(f"unknown parameter(s) {sorted(unknown)}; known: {list(names)}")
-                params[s, j] = [ep.params.get(n, np.nan) for n in names]
+                params[s, j] = [ep.params.get(n, 0.0) for n in names]
+                given[s, j] = [n in ep.params for n in names]
                 seeds[s, j] = ep.seed if ep.seed is not None else 0
                 task[s, j] = ti
-        return cls(tuple(names), params, seeds, task, np.array([len(f) for f in flat], dtype=np.int64))
+        return cls(tuple(names), params, seeds, task, np.array([len(f) for f in flat], dtype=np.int64), given)
 
 
 class _DriveEpisodes(VectorWrapper):
@@ -218,8 +227,9 @@ class PerturbParametersVector(_DriveEpisodes):
     def _next_episodes(self, mask):
         drawn = [self._source(self._rng) if m else {} for m in mask]
         names = sorted({k for d in drawn for k in d})
-        params = {k: np.array([d.get(k, np.nan) for d in drawn]) for k in names}
-        return None, _fill_nominal(self.env, params), {}
+        params = {k: np.array([float(d.get(k, 0.0)) for d in drawn]) for k in names}
+        given = {k: np.array([k in d for d in drawn]) for k in names}
+        return None, _fill_nominal(self.env, params, given), {}
 
 
 class GroupEpisodesByTaskVector(_DriveEpisodes):
@@ -260,17 +270,22 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         prev = sch.task[rows, np.maximum(e - 1, 0)]
         start = mask & self.active & ((self.cursor == 0) | (task != prev))
         params = {n: sch.params[rows, e, j] for j, n in enumerate(sch.names)}
+        given = {n: sch.given[rows, e, j] for j, n in enumerate(sch.names)}
         seeds = [int(s) for s in sch.seeds[rows, e]]
-        return seeds, _fill_nominal(self.env, params), {"task_start": start, "task": task, "episode": e.copy(),
+        return seeds, _fill_nominal(self.env, params, given), {"task_start": start, "task": task, "episode": e.copy(),
                                                         "active": self.active.copy()}
 
     def _no_start(self):
         return {"task_start": np.zeros(self.num_envs, dtype=bool), "active": self.active.copy()}
 
 
-def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Replace NaN (= not set) by the parameter's nominal value."""
+def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray],
+                  given: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Parameters not given take the env's nominal value; given ones pass unchanged (NaN included: the env refuses it)."""
     specs = getattr(env.unwrapped, "parameter_specs", None)
     if specs is None:
         raise TypeError(f"{env.unwrapped} declares no parameter_specs; it cannot be perturbed")
-    return {k: np.where(np.isnan(v), specs[k].nominal, v) for k, v in params.items()}
+    unknown = sorted(set(params) - set(specs))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown}; known: {sorted(specs)}")
+    return {k: np.where(given[k], v, specs[k].nominal) for k, v in params.items()}

@@ -1,15 +1,26 @@
-"""Shared fixtures: the domain configs as plain dicts."""
+"""Shared fixtures: the domains as typed configs; test tiers (``-m "not e2e"`` skips the subprocess runs)."""
 
 import pytest
 import torch
 
-from cskill.config import load_domain_cfg as domain_cfg
+from cskill.config import load_domain
 
 torch.set_num_threads(1)
 
 
-@pytest.fixture
+def pytest_configure(config):
+    config.addinivalue_line("markers", "e2e: end-to-end runs of train.py / generalize.py in subprocesses (slow)")
+
+
+@pytest.fixture(scope="session")
 def fb_domain():
     from cskill.domain import Domain
 
-    return Domain(domain_cfg("fb"))
+    return Domain(load_domain("fb"))
+
+
+@pytest.fixture(scope="session")
+def ll_domain():
+    from cskill.domain import Domain
+
+    return Domain(load_domain("ll"))

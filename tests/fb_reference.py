@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.flappy_ball import draw_course
+from envs.flappy_ball.sim import draw_course
 
 
 def overlaps(cx: float, cy: float, r: float, x0: float, y0: float, x1: float, y1: float) -> bool:

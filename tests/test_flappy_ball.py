@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import envs  # noqa: F401  (registers the ids)
-from envs import flappy_ball as fb
+from envs.flappy_ball import sim as fb
 from tests.fb_reference import ReferenceBall, overlaps
 
 ID = "cskill/FlappyBall-v0"

@@ -3,9 +3,10 @@
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode
 
 import envs  # noqa: F401
+from tests.helpers import sync_vector
 
 ID = "cskill/FlappyBall-v0"
 
@@ -20,13 +21,10 @@ def test_vector_equals_single_envs_with_autoreset():
     n, seed = 6, 11
     params = {"flap": np.linspace(-21, -3, n), "gravity": np.linspace(0.25, 1.75, n)}
     vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
-    ref = SyncVectorEnv([lambda: gymnasium.make(ID) for _ in range(n)])
+    ref = sync_vector(ID, n, params)
     obs_v, info_v = vec.reset(seed=seed, options={"params": params})
-    singles = [ref.envs[i].reset(seed=seed + i, options={"params": {k: v[i] for k, v in params.items()}})
-               for i in range(n)]
-    np.testing.assert_array_equal(obs_v, np.stack([o for o, _ in singles]))
-    ref._autoreset_envs[:] = False
-    ref._observations = np.stack([o for o, _ in singles])
+    obs_r, _ = ref.reset(seed=seed)
+    np.testing.assert_array_equal(obs_v, obs_r)
     rng = np.random.default_rng(0)
     for t in range(1100):  # two autoresets (NEXT_STEP, with nominal parameters as for a single env)
         a = (rng.random((n, 2)) < [0.15, 0.4]).astype(np.int8)

@@ -4,10 +4,9 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from gymnasium.vector import SyncVectorEnv
 
 import envs  # noqa: F401
-from envs import lunar_lander as ll
+from tests.helpers import sync_vector
 
 ID, CID = "cskill/LunarLander-v0", "cskill/LunarLanderContinuous-v0"
 
@@ -121,12 +120,9 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
     params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
     vec = gymnasium.make_vec(id_, num_envs=n, vectorization_mode="vector_entry_point",
                              **({} if draw_block is None else {"draw_block": draw_block}))
-    ref = SyncVectorEnv([lambda: gymnasium.make(id_) for _ in range(n)])
+    ref = sync_vector(id_, n, params)
     ov, _ = vec.reset(seed=7, options={"params": params})
-    singles = [ref.envs[i].reset(seed=7 + i, options={"params": {k: v[i] for k, v in params.items()}})[0]
-               for i in range(n)]
-    np.testing.assert_array_equal(ov, np.stack(singles))
-    ref._autoreset_envs[:] = False
+    np.testing.assert_array_equal(ov, ref.reset(seed=7)[0])
     rng = np.random.default_rng(0)
     ends = 0
     for t in range(steps):
@@ -164,7 +160,7 @@ def test_vector_draws_ahead_yet_leaves_each_generator_where_the_single_env_would
 def test_vector_refuses_invalid_actions():
     vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
-    with pytest.raises(ValueError, match="integers in 0..3"):
+    with pytest.raises(ValueError, match="in 0..3"):
         vec.step(np.array([0, 4]))
     with pytest.raises(ValueError, match="wind"):
         gymnasium.make(ID, enable_wind=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from envs.flappy_ball import PARAMETERS
+from envs.flappy_ball.sim import PARAMETERS
 from envs.parameters import parse_assignments, resolve_params, vector_reset_args
 
 

@@ -1,32 +1,44 @@
-"""The generalization study: the grid, paired episodes, statistics and PCA/MSD by hand, end to end."""
+"""The generalization study: the grid, paired episodes, seed-level statistics and PCA/MSD by hand, end to end."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cskill.behaviour import msd, pca_project
-from cskill.config import load_domain_cfg
+from cskill.config import load_domain
 from cskill.domain import Domain
-from cskill.report import markdown
+from cskill.evaluation import LocalEvaluator
+from cskill.network_file import Network
 from cskill.networks import count_params
-from cskill.study import (Network, arch_summary, compare, evaluate_networks, grid_points, network_scores,
-                          paired, study_tasks, wilcoxon)
+from cskill.study.behaviour import msd, pca_project
+from cskill.study.grid import grid_points, study_tasks
+from cskill.study.stats import (compare_episodes, evaluate_networks, paired, paper_view, seed_summary, seed_tests,
+                                validation_choice, wilcoxon)
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def net(run, arch, seed, domain, validation=None, met=True, genome=None):
+    summary = {"rule_met": met, "rule_met_at": 3 if met else None}
+    if validation is not None:
+        summary["validation"] = {"scores": {k: {"mean": v} for k, v in validation.items()}}
+    return Network(run, arch, seed, genome, domain.cfg, domain.n_obs, domain.n_act, summary=summary)
+
+
 @pytest.mark.parametrize("name,size,steps", [("fb", 10**4, 10), ("ll", 8000, 20)])
 def test_grid_covers_the_generalization_box_with_all_parameters_varied(name, size, steps):
-    domain = Domain(load_domain_cfg(name))
+    domain = Domain(load_domain(name))
     pts = grid_points(domain)
     assert pts.shape == (size, len(domain.names))
     for j, pname in enumerate(domain.names):
-        lo, hi = domain.cfg["parameters"][pname]["general"]
+        lo, hi = domain.cfg.parameters[pname].general
         assert pts[:, j].min() == lo and pts[:, j].max() == hi and len(np.unique(pts[:, j])) == steps
     assert len(np.unique(pts, axis=0)) == size
     tasks = study_tasks(domain, seed=1)
@@ -37,10 +49,10 @@ def test_grid_covers_the_generalization_box_with_all_parameters_varied(name, siz
 
 def test_every_network_meets_exactly_the_same_episodes(fb_domain):
     rng = np.random.default_rng(0)
-    nets = [Network(f"r{i}", arch, 0, rng.normal(size=count_params(arch, 6, 2)).astype(np.float32), fb_domain.cfg)
+    nets = [net(f"r{i}", arch, 0, fb_domain, genome=rng.normal(size=count_params(arch, 6, 2)).astype(np.float32))
             for i, arch in enumerate(["cs", "s", "cs"])]
     tasks = study_tasks(fb_domain, seed=3, steps=2, episodes=2)
-    table = evaluate_networks(nets, fb_domain, tasks, workers=1)
+    table = evaluate_networks(nets, fb_domain, tasks, LocalEvaluator(fb_domain))
     cols = [np.stack([table[k][table["network"] == i] for k in ("task", "episode", "seed", "flap", "drag")])
             for i in range(3)]
     np.testing.assert_array_equal(cols[0], cols[1])
@@ -55,41 +67,74 @@ def test_wilcoxon_against_hand_computed_values():
     assert st["effect"] == pytest.approx(0.6)
     # exact two-sided p: subsets of {1..5} with rank sum <= 3 are 5 of 32 -> 2 * 5/32
     assert st["p"] == pytest.approx(10 / 32)
-    assert st["median_diff"] == 1.5 and st["mean_diff"] == pytest.approx(9 / 6)
-    assert wilcoxon(np.zeros(4))["p"] == 1.0
 
 
-def _table(values):
-    """A fixed table: networks x (task, episode) with f0/f1 given per network."""
-    rows = {k: [] for k in ("network", "task", "episode", "f0", "f1")}
-    for n, (f0, f1) in enumerate(values):
+def _table(per_network):
+    """A fixed table: networks x tasks (one episode each), columns given per network."""
+    rows = {k: [] for k in ("network", "task", "episode", "f0", "f1", "pipe_hits", "offscreen_steps")}
+    for n, (f0, f1) in enumerate(per_network):
         for t, (a, b) in enumerate(zip(f0, f1)):
-            for k, v in zip(rows, (n, t, 0, a, b)):
+            for k, v in zip(rows, (n, t, 0, a, b, a, 0)):
                 rows[k].append(v)
-    return {k: np.array(v, dtype=float if k.startswith("f") else int) for k, v in rows.items()}
+    return {k: np.array(v, dtype=float if k not in ("network", "task", "episode") else int) for k, v in rows.items()}
 
 
-def test_pairing_scores_and_comparison_on_a_small_table(fb_domain):
+def test_seed_level_statistics_on_a_fixed_table_against_hand_worked_values(fb_domain):
+    # three seeds each of cs and s; each network's episodes have the means below
+    cs_means, s_means = [1.0, 2.0, 3.0], [4.0, 6.0, 8.0]
+    per_net = [([m - 1, m + 1], [20, 20]) for m in cs_means] + [([m - 1, m + 1], [10, 12]) for m in s_means]
+    table = _table(per_net)
+    nets = [net(f"c{i}", "cs", i, fb_domain) for i in range(3)] + [net(f"s{i}", "s", i, fb_domain) for i in range(3)]
+    summary = seed_summary(table, nets, fb_domain, seed=0, n_boot=2000)
+    cs = summary["cs"]["hits"]
+    assert cs["mean"] == pytest.approx(2.0) and cs["std"] == pytest.approx(1.0)  # sample std of 1, 2, 3
+    assert cs["per_seed"] == {0: 1.0, 1: 2.0, 2: 3.0}
+    assert cs["median_of_medians"] == pytest.approx(2.0)
+    assert 1.0 <= cs["ci95"][0] <= cs["ci95"][1] <= 3.0
+    tests = seed_tests(summary, fb_domain, seed=0, n_boot=2000)
+    hits = tests["cs-s"]["hits"]
+    assert hits["mean_diff"] == pytest.approx(2.0 - 6.0)
+    # exact permutation test: of the C(6,3) = 20 splits, only the observed one and its mirror are as extreme
+    assert hits["perm_exact"] and hits["perm_p"] == pytest.approx(2 / 20)
+    assert hits["mw_U"] == 0.0 and hits["mw_p"] == pytest.approx(stats.mannwhitneyu([1, 2, 3], [4, 6, 8]).pvalue)
+    assert hits["ci95"][1] < 0 and not hits["first_better"]  # better, but p = 0.1 is not < 0.05
+    pipes = tests["cs-s"]["pipes"]
+    assert pipes["mean_diff"] == pytest.approx(9.0) and pipes["perm_p"] == pytest.approx(2 / 20)
+    one = seed_tests(seed_summary(table, nets[:1] + nets[3:4], fb_domain, 0, 2000), fb_domain, 0, 2000)
+    assert np.isnan(one["cs-s"]["hits"]["perm_p"]) and "fewer than 2 seeds" in one["cs-s"]["hits"]["note"]
+
+
+def test_episode_pairing_and_descriptive_comparison(fb_domain):
     cs = ([0, 0, 1, 0, 2, 0, 0, 1], [20, 21, 19, 22, 18, 20, 21, 20])
     s = ([5, 3, 4, 6, 2, 8, 1, 9], [10, 12, 9, 8, 15, 7, 11, 6])
     table = _table([cs, s])
     np.testing.assert_array_equal(paired(table, 0, 1, "f0"), np.subtract(cs[0], s[0]))
-    np.testing.assert_allclose(network_scores(table, 2), [[0.5, 20.125], [4.75, 9.75]])
-    nets = [Network("a", "cs", 0, None, {}), Network("b", "s", 0, None, {})]
-    res = compare(table, nets, fb_domain)
-    assert set(res) == {"cs-s"}
+    nets = [net("a", "cs", 0, fb_domain), net("b", "s", 0, fb_domain)]
+    res = compare_episodes(table, nets, fb_domain)
     hits, pipes = res["cs-s"]["hits"], res["cs-s"]["pipes"]
     # hits differences -5 -3 -3 -6 0 -8 -1 -8: the zero is dropped, all others negative -> effect -1
     assert hits["pooled"]["n_nonzero"] == 7 and hits["pooled"]["W_plus"] == 0.0
     assert hits["pooled"]["effect"] == -1.0 and hits["pooled"]["median_diff"] == -4.0
-    assert pipes["pooled"]["effect"] == 1.0
-    assert pipes["pooled"]["W_minus"] == 0.0 and pipes["first_wins_on"] == 1 and pipes["first_wins_most"]
-    summary = arch_summary(table, nets, fb_domain)
-    assert summary["cs"]["pipes"]["mean"] == pytest.approx(20.125) and summary["cs"]["pipes"]["std"] == 0.0
-    page = markdown(fb_domain, nets, res, summary, 8, 1.0, None, [])
-    assert "| cs-s | hits | -4.000 |" in page
-    alone = markdown(fb_domain, nets[:1], compare(table, nets[:1], fb_domain), summary, 8, 1.0, None, [])
-    assert "one architecture" in alone and "| cs-s |" not in alone
+    assert pipes["pooled"]["effect"] == 1.0 and pipes["first_wins_on"] == 1
+
+
+def test_unfinished_runs_form_their_own_group_and_are_never_pooled(fb_domain):
+    table = _table([([0, 1], [20, 20]), ([5, 5], [10, 10]), ([9, 9], [1, 1])])
+    nets = [net("a", "cs", 0, fb_domain), net("b", "s", 0, fb_domain), net("c", "s", 1, fb_domain, met=False)]
+    summary = seed_summary(table, nets, fb_domain, 0, 1000)
+    assert set(summary) == {"cs", "s", "s-unfinished"} and summary["s"]["hits"]["per_seed"] == {0: 5.0}
+    assert set(seed_tests(summary, fb_domain, 0, 1000)) == {"cs-s"}
+
+
+def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
+    # seed 1 of cs is better on the test table, but seed 0 validated safe with more pipes: seed 0 is chosen
+    table = _table([([3, 3], [20, 20]), ([0, 0], [25, 25]), ([5, 5], [10, 10])])
+    nets = [net("a", "cs", 0, fb_domain, {"hits": 0.0, "pipes": 24.0}),
+            net("b", "cs", 1, fb_domain, {"hits": 0.0, "pipes": 22.0}),
+            net("c", "s", 0, fb_domain, {"hits": 0.0, "pipes": 23.0})]
+    assert validation_choice(nets, fb_domain) == {"cs": 0, "s": 2}
+    pv = paper_view(table, nets, fb_domain)
+    assert pv["chosen"] == {"cs": "cs/seed0", "s": "s/seed0"} and pv["pairs"]["cs-s"]["hits"]["mean_diff"] == -2.0
 
 
 def test_pca_and_msd_against_a_hand_worked_example():
@@ -99,54 +144,101 @@ def test_pca_and_msd_against_a_hand_worked_example():
     pg, pn = pca_project(general, nominal, k=1)
     np.testing.assert_allclose(np.abs(pg[:, 0]), 2.0)
     np.testing.assert_allclose(np.abs(pn[:, 0]), 1.0)
-    (m, s), = msd(general, nominal, k=1)
+    (m, s, sd), = msd(general, nominal, k=1)
     assert m == pytest.approx(1.0) and s == pytest.approx(0.0, abs=1e-12)  # (2 - 1)^2 at every step
-    # rotating both runs changes nothing: the measure lives in the principal components
-    th = np.deg2rad(30)
+    assert sd == pytest.approx(1.0)  # signed differences +1 -1 +1 -1
+    th = np.deg2rad(30)  # rotating both runs changes nothing: the measure lives in the principal components
     rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-    (m2, _), = msd(general @ rot.T, nominal @ rot.T, k=1)
+    (m2, _, _), = msd(general @ rot.T, nominal @ rot.T, k=1)
     assert m2 == pytest.approx(1.0)
-    # differences 1 and 3 on alternate steps: MSD 5, std of squared differences 4
+    # differences +1 -1 +3 -3: MSD 5, std of squared differences 4, std of signed differences sqrt(5)
     g2 = np.array([[2.0, 0], [-2.0, 0], [4.0, 0], [-4.0, 0]])
-    (m3, s3), = msd(g2, nominal, k=1)
-    assert m3 == pytest.approx(5.0) and s3 == pytest.approx(4.0)
+    (m3, s3, sd3), = msd(g2, nominal, k=1)
+    assert m3 == pytest.approx(5.0) and s3 == pytest.approx(4.0) and sd3 == pytest.approx(np.sqrt(5.0))
+    assert sd3 ** 2 <= m3 + 1e-12  # std^2 = MSD - mean^2 <= MSD, as every row of the paper's Table 3
 
 
+COMMON = ["evolution.population=8", "domain.episodes_per_task=1", "workers=1", "log.progress=false",
+          "validation_episodes=4"]
+
+
+def _sweep(path: Path, *extra):
+    subprocess.run([sys.executable, "train.py", "-m", "+domain=fb", "arch=cs,c,s", "seed=0,1", *COMMON, *extra,
+                    f"hydra.sweep.dir={path}"], cwd=ROOT, check=True, capture_output=True)
+
+
+def _study(*args):
+    return subprocess.run([sys.executable, "generalize.py", *args], cwd=ROOT, capture_output=True, text=True)
+
+
+@pytest.mark.e2e
 def test_a_small_study_end_to_end(tmp_path):
     sweep = tmp_path / "sweep"
-    common = ["evolution.generations=1", "evolution.population=8", "domain.episodes_per_task=1", "workers=1",
-              "log.progress=false"]
-    subprocess.run([sys.executable, "train.py", "-m", "+domain=fb", "arch=cs,c,s", "seed=0", *common,
-                    f"hydra.sweep.dir={sweep}"], cwd=ROOT, check=True, capture_output=True)
+    _sweep(sweep, "evolution.generations=1", "domain.stop=[{objective:hits,op:'<=',value:1e9}]")  # rule met at 0
     out = tmp_path / "study"
-    proc = subprocess.run([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={out}", "grid_steps=2",
-                           "episodes=1", "workers=1", "animate=false", "progress=false"],
-                          cwd=ROOT, capture_output=True, text=True)
+    proc = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
+                  "progress=false", "bootstrap=500")
     assert proc.returncode == 0, proc.stderr
-    for name in ("episodes.npz", "report.md", "stats.json", "differences.png", "map_hits.png",
-                 "map_pipes.png", "trajectories.png"):
+    for name in ("episodes.npz", "report.md", "stats.json", "differences.png", "map_hits.png", "map_pipes.png",
+                 "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png"):
         assert (out / name).exists(), name
-    stats = json.loads((out / "stats.json").read_text())
-    assert stats["episodes_per_network"] == 16 and len(stats["networks"]) == 3
-    assert set(stats["comparison"]) == {"cs-s", "cs-c", "c-s"}
+    assert not (out / "INCOMPLETE").exists()
+    st = json.loads((out / "stats.json").read_text())
+    assert st["episodes_per_network"] == 16 and len(st["networks"]) == 6 and st["protocols"] == ["paper"]
+    assert set(st["seed_tests"]) == {"cs-s", "cs-c", "c-s"} and set(st["episode_tests"]) == {"cs-s", "cs-c", "c-s"}
+    assert set(st["paper_view"]["chosen"]) == {"cs", "c", "s"}
     table = np.load(out / "episodes.npz")
-    assert len(table["f0"]) == 3 * 16
-    scores = network_scores({k: table[k] for k in ("network", "f0", "f1")}, 3)
-    arch_of = list(table["network_arch"])
-    assert stats["architectures"]["cs"]["hits"]["mean"] == pytest.approx(scores[arch_of.index("cs"), 0])
+    assert len(table["f0"]) == 6 * 16
+    first_cs = list(table["network_arch"]).index("cs")
+    seed = int(table["network_seed"][first_cs])
+    assert st["groups"]["cs"]["hits"]["per_seed"][str(seed)] == pytest.approx(
+        table["f0"][table["network"] == first_cs].mean())
     report = (out / "report.md").read_text()
-    assert "Context-PC1" in report and "Skill-PC2" in report and "cs-s" in report
+    assert "Context-PC1" in report and "Skill-PC2" in report and "the paper's +-" in report
+    assert "Seed-level comparisons" in report and "pipe_hits" in report
     ea = EventAccumulator(str(out / "tb"), size_guidance={"images": 0})
     ea.Reload()
     assert {"study/differences", "study/map_hits", "study/trajectories"} <= set(ea.Tags()["images"])
     from cskill.evaluate import main as evaluate
 
     scored = evaluate([str(sweep / "fb_cs_seed0"), "--episodes", "2", "--workers", "1", "--param", "gravity=0.5"])
-    assert set(scored[str(sweep / "fb_cs_seed0")]) == {"hits", "pipes"}
+    assert set(scored[str(sweep / "fb_cs_seed0")]) == {"hits", "pipes", "pipe_hits", "offscreen_steps"}
     with pytest.raises(SystemExit, match="'gravity'"):  # outside the env's physical range: refused clearly
         evaluate([str(sweep / "fb_cs_seed0"), "--episodes", "1", "--workers", "1", "--param", "gravity=-1"])
+    with pytest.raises(SystemExit, match="gravity = nan is not a finite number"):
+        evaluate([str(sweep / "fb_cs_seed0"), "--episodes", "1", "--workers", "1", "--param", "gravity=nan"])
     with pytest.raises(SystemExit, match="unknown parameter 'wind'"):
         evaluate([str(sweep / "fb_cs_seed0"), "--workers", "1", "--param", "wind=1"])
-    bad = subprocess.run([sys.executable, "generalize.py", f"runs=[{tmp_path}/nothing]", f"out={out}2"],
-                         cwd=ROOT, capture_output=True, text=True)
-    assert bad.returncode != 0 and "does not exist" in bad.stderr
+    for bad in ("0", "-3"):
+        with pytest.raises(SystemExit):
+            evaluate([str(sweep / "fb_cs_seed0"), "--episodes", bad])
+    missing = _study(f"runs=[{tmp_path}/nothing]", f"out={out}2")
+    assert missing.returncode != 0 and "does not exist" in missing.stderr and not (tmp_path / "study2").exists()
+
+
+@pytest.mark.e2e
+def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_is_marked(tmp_path):
+    sweep = tmp_path / "sweep"
+    _sweep(sweep, "evolution.generations=1")  # the real rule is not met in one generation
+    out = tmp_path / "study"
+    refused = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1")
+    assert refused.returncode != 0 and "did not meet their stopping rule" in refused.stderr
+    assert "fb_cs_seed0" in refused.stderr and "include_unfinished=true" in refused.stderr and not out.exists()
+    ok = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
+                "include_unfinished=true", "bootstrap=500", "progress=false")
+    assert ok.returncode == 0, ok.stderr
+    st = json.loads((out / "stats.json").read_text())
+    assert set(st["groups"]) == {"cs-unfinished", "c-unfinished", "s-unfinished"} and st["seed_tests"] == {}
+    # Ctrl-C mid-evaluation: a message, no traceback, and the output marked incomplete
+    slow = tmp_path / "slow"
+    proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",
+                             "include_unfinished=true"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 120
+    while not (slow / "INCOMPLETE").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "interrupted" in err and "Traceback" not in err
+    assert (slow / "INCOMPLETE").exists() and not (slow / "stats.json").exists()

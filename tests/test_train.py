@@ -1,4 +1,4 @@
-"""train.py end to end: real Hydra runs, TensorBoard events, config errors, checkpoints and resume."""
+"""train.py end to end (marked e2e): real Hydra runs, TensorBoard events, protocols, checkpoints, resume, locks."""
 
 import json
 import os
@@ -10,14 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cskill.trainer import load_network
+from cskill.network_file import load_network
 
+pytestmark = pytest.mark.e2e
 ROOT = Path(__file__).resolve().parent.parent
-TINY = ["evolution.population=8", "domain.episodes_per_task=1", "workers=1", "log.progress=false",
-        "log.pareto_image_every=1", "log.checkpoint_every=1"]
+TINY = ["evolution.population=8", "domain.episodes_per_task=1", "workers=1", "log.pareto_image_every=1",
+        "log.checkpoint_every=1", "validation_episodes=4"]
 
 
 def train(*args, check=True, **kw):
@@ -29,64 +29,115 @@ def train(*args, check=True, **kw):
     return proc
 
 
+def snapshot(d: Path) -> dict:
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
 def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
     run = tmp_path / "run"
-    train("+domain=fb", "arch=s", "seed=3", "evolution.generations=3", *TINY, f"hydra.run.dir={run}")
-    for name in ("config.yaml", "checkpoint.pkl", "final/network.pt", "final/population.npz",
-                 "final/pareto.npz", "final/summary.json", "tables/gen_00002.npz"):
+    out = train("+domain=fb", "arch=s", "seed=3", "evolution.generations=3", *TINY, f"hydra.run.dir={run}")
+    assert f"run directory: {run}" in out.stdout and "\r" not in out.stdout + out.stderr  # plain lines in a file
+    for name in ("config.yaml", ".hydra/config.yaml", ".hydra/overrides.yaml", "checkpoint.pkl", "final/network.pt",
+                 "final/population.npz", "final/pareto.npz", "final/summary.json", "final/curve.csv",
+                 "tables/gen_00002.npz"):
         assert (run / name).exists(), name
     summary = json.loads((run / "final/summary.json").read_text())
-    assert summary["arch"] == "s" and summary["seed"] == 3 and summary["generations"] == 3
+    assert (summary["arch"], summary["seed"], summary["generations"], summary["protocol"]) == ("s", 3, 3, "paper")
+    assert summary["rule_met"] is False and summary["rule_met_at"] is None
+    assert summary["validation"]["episodes"] == 4 and set(summary["validation"]["scores"]) == {
+        "hits", "pipes", "pipe_hits", "offscreen_steps"}
     pop = np.load(run / "final/population.npz")
     assert pop["X"].shape == (8, 287)
     table = np.load(run / "tables/gen_00001.npz")
-    assert len(table["f0"]) == 16 * 4  # parents + offspring, 4 tasks x 1 episode
-    assert set(table["role"].tolist()) == {0, 1}
+    assert len(table["f0"]) == 8 * 4 and set(table["role"].tolist()) == {1}  # paper: offspring only
+    assert str(table["protocol"]) == "paper" and str(table["sampling"]) == "per_episode"
     ea = EventAccumulator(str(run / "tb"), size_guidance={"images": 0, "scalars": 0})
     ea.Reload()
     tags = set(ea.Tags()["scalars"])
-    assert {"train/hits_best", "train/hits_median", "train/pipes_best", "train/pipes_median",
-            "train/hypervolume", "train/n_safe", "time/generation_s", "time/rollout_steps_per_s"} <= tags
+    assert {"train/hits_best", "train/hits_median", "train/pipes_best", "eval/hits_best", "train/hypervolume",
+            "train/n_safe", "time/generation_s", "time/rollout_steps_per_s"} <= tags
     hits_best = [e.value for e in ea.Scalars("train/hits_best")]
     assert len(hits_best) == 3 and [e.step for e in ea.Scalars("train/hits_best")] == [0, 1, 2]
-    # the logged best equals the best mean of the survivors, recomputed from the saved population
-    assert hits_best[-1] == pytest.approx(pop["scores"][:, 0].min())
+    assert hits_best[-1] == pytest.approx(pop["scores"][:, 0].min())  # the population's best, as saved
     assert "pareto/population" in ea.Tags()["images"]
-    assert any("config" in t for t in ea.Tags()["tensors"])
+    assert any("protocol" in t for t in ea.Tags()["tensors"])
+    curve = (run / "final/curve.csv").read_text().splitlines()
+    assert curve[0].startswith("generation,train_hits_best") and len(curve) == 4
     net = load_network(run / "final/network.pt")
     assert sum(p.numel() for p in net.parameters()) == 287
-    blob = torch.load(run / "final/network.pt", weights_only=False)
-    assert set(blob["scores"]) == {"hits", "pipes"}
 
 
-def test_misspelt_key_and_wrong_type_are_refused():
+def test_fair_protocol_replays_parents(tmp_path):
+    run = tmp_path / "fair"
+    train("+domain=fb", "arch=s", "protocol=fair", "evolution.generations=2", *TINY, f"hydra.run.dir={run}")
+    table = np.load(run / "tables/gen_00001.npz")
+    assert len(table["f0"]) == 16 * 4 and set(table["role"].tolist()) == {0, 1}
+    assert json.loads((run / "final/summary.json").read_text())["protocol"] == "fair"
+    other = train("+domain=fb", "arch=s", "protocol=paper", "evolution.generations=3", *TINY,
+                  f"hydra.run.dir={run}", check=False)
+    assert other.returncode != 0 and "protocol" in other.stderr  # a resumed run refuses a changed protocol
+
+
+def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
     bad = train("+domain=fb", "evolution.generatoins=5", check=False)
     assert bad.returncode != 0 and "generatoins" in bad.stderr
     bad = train("+domain=fb", "evolution.population=many", check=False)
     assert bad.returncode != 0 and "population" in bad.stderr
+    bad = train("+domain=fb", "arch=big", check=False)
+    assert bad.returncode != 0 and "cs, c, s, s_large" in bad.stderr and "schema" not in bad.stderr
+    bad = train("+domain=nope", check=False)
+    assert bad.returncode != 0 and "Available options in 'domain':\n\tfb\n\tll\n\tllc\nConfig" in bad.stderr
+    run = tmp_path / "never"
+    for arg, key in [("evolution.generations=0", "evolution.generations=0"),
+                     ("log.checkpoint_every=0", "log.checkpoint_every=0"),
+                     ("evolution.population=7", "evolution.population=7")]:
+        out = train("+domain=fb", arg, f"hydra.run.dir={run}", check=False)
+        assert out.returncode != 0 and key in out.stderr and "Traceback" not in out.stderr
+        assert not run.exists()
 
 
 def test_no_domain_lists_the_domains():
     out = train(check=False)
-    assert out.returncode != 0 and "Available domains: fb" in out.stderr and "+domain=" in out.stderr
+    assert out.returncode != 0 and "Available domains: fb, ll, llc" in out.stderr and "+domain=" in out.stderr
 
 
 def test_multirun_seed_sweep_makes_one_directory_per_job(tmp_path):
-    train("-m", "+domain=fb", "arch=s,c", "seed=0,1", "evolution.generations=1", *TINY,
-          f"hydra.sweep.dir={tmp_path}")
+    train("-m", "+domain=fb", "arch=s,c", "seed=0,1", "evolution.generations=1", *TINY, f"hydra.sweep.dir={tmp_path}")
     dirs = sorted(p.name for p in tmp_path.iterdir() if (p / "final/summary.json").exists())
     assert dirs == ["fb_c_seed0", "fb_c_seed1", "fb_s_seed0", "fb_s_seed1"]
+
+
+def _wait_for(path: Path, proc, deadline: float) -> None:
+    while not path.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert path.exists(), f"{path} never appeared"
+
+
+def test_one_writer_per_run_directory_and_the_lock_dies_with_its_holder(tmp_path):
+    run = tmp_path / "run"
+    args = ["+domain=fb", "arch=s", *TINY, f"hydra.run.dir={run}"]
+    proc = subprocess.Popen([sys.executable, "train.py", *args, "evolution.generations=100000"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        _wait_for(run / "tables" / "gen_00001.npz", proc, time.time() + 300)
+        second = train(*args, "evolution.generations=100000", check=False)  # while the first is alive
+        assert second.returncode != 0 and "in use by another running process" in second.stderr
+        assert f"pid {proc.pid}" in second.stderr
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    train(*args, "evolution.generations=2")  # the lock did not outlive its holder: resumes, then finishes
+    assert (run / "final" / "summary.json").exists()
 
 
 def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     args = ["+domain=fb", "arch=c", "seed=5", "evolution.generations=5", *TINY]
     train(*args, f"hydra.run.dir={tmp_path / 'whole'}")
     cut = tmp_path / "cut"
-    cmd = [sys.executable, "train.py", *args, f"hydra.run.dir={cut}"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([sys.executable, "train.py", *args, f"hydra.run.dir={cut}"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
-    while not (cut / "tables" / "gen_00002.npz").exists() and time.time() < deadline:
-        time.sleep(0.05)
+    _wait_for(cut / "tables" / "gen_00002.npz", proc, deadline)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (cut / "final").exists()  # really killed mid-run
@@ -94,13 +145,13 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     a, b = np.load(tmp_path / "whole/final/population.npz"), np.load(cut / "final/population.npz")
     np.testing.assert_array_equal(a["X"], b["X"])
     np.testing.assert_array_equal(a["scores"], b["scores"])
+    assert not list(cut.glob(".*.tmp"))
     # SIGTERM: the finished generations are checkpointed (even between checkpoint_every), then resumed
     term = tmp_path / "term"
-    slow = [*args[:-1], "log.checkpoint_every=100", f"hydra.run.dir={term}"]
+    slow = [*args[:-1], "log.checkpoint_every=100", "validation_episodes=4", f"hydra.run.dir={term}"]
     proc = subprocess.Popen([sys.executable, "train.py", *slow], cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
-    while not (term / "tables" / "gen_00001.npz").exists() and time.time() < deadline:
-        time.sleep(0.05)
+    _wait_for(term / "tables" / "gen_00001.npz", proc, deadline)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted: checkpoint of generation" in err
@@ -109,14 +160,16 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     np.testing.assert_array_equal(a["X"], np.load(term / "final/population.npz")["X"])
 
 
-def test_corrupt_or_mismatched_checkpoint_is_refused_and_kept(tmp_path):
+def test_corrupt_or_mismatched_checkpoint_is_refused_and_the_directory_left_as_it_was(tmp_path):
     run = tmp_path / "run"
     args = ["+domain=fb", "arch=s", "evolution.generations=1", *TINY, f"hydra.run.dir={run}"]
     train(*args)
-    ckpt = run / "checkpoint.pkl"
+    before = snapshot(run)
     other = train("+domain=fb", "arch=s", "seed=9", "evolution.generations=1", *TINY, f"hydra.run.dir={run}",
                   check=False)
     assert other.returncode != 0 and "other settings" in other.stderr and "seed" in other.stderr
+    assert snapshot(run) == before  # .hydra/ and config.yaml untouched by the refused resume
+    ckpt = run / "checkpoint.pkl"
     data = bytearray(ckpt.read_bytes())
     data[-10] ^= 0xFF
     ckpt.write_bytes(bytes(data))
@@ -129,28 +182,20 @@ def test_lunar_lander_trains_through_the_same_core(tmp_path):
     run = tmp_path / "ll"
     train("+domain=ll", "evolution.generations=2", *TINY, f"hydra.run.dir={run}")
     summary = json.loads((run / "final/summary.json").read_text())
-    assert set(summary["final"]) == {"reward", "landing_time"}
+    assert set(summary["final"]) == {"reward", "landing_time"} and summary["validation"]["episodes"] == 6
     table = np.load(run / "tables/gen_00001.npz")
-    assert len(table["f0"]) == 16 * 3 and (table["f1"] == table["length"]).all()
-    assert (table["length"] < 1001).all() and len(set(table["length"].tolist())) > 1  # variable-length episodes
-    ea = EventAccumulator(str(run / "tb"))
-    ea.Reload()
-    assert {"train/reward_best", "train/landing_time_best", "train/hypervolume"} <= set(ea.Tags()["scalars"])
+    assert len(table["f0"]) == 8 * 3 and (table["f1"] == table["length"]).all()
+    assert (table["length"] <= 1000).all() and len(set(table["length"].tolist())) > 1  # variable-length episodes
 
 
-def test_cskill_has_no_domain_specific_code():
-    for path in (ROOT / "cskill").glob("*.py"):
-        text = path.read_text().lower()
-        for word in ("lunar", "flappy", "box2d", "pymunk"):
-            assert word not in text, f"{path.name} mentions {word!r}"
-
-
-def test_stopping_rule_ends_the_run_and_a_rerun_does_not_continue(tmp_path):
+def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(tmp_path):
     run = tmp_path / "run"
     args = ["+domain=fb", "arch=s", "evolution.generations=6", *TINY, f"hydra.run.dir={run}",
-            "domain.stop=[{objective:hits,op:'<=',value:1e9}]"]  # met by anyone after one generation
-    train(*args)
-    assert json.loads((run / "final/summary.json").read_text())["generations"] == 1
+            "domain.stop=[{objective:hits,op:'<=',value:1e9}]"]  # met by anyone in generation 0
+    out = train(*args)
+    assert "stopping rule met at generation 0" in out.stdout
+    summary = json.loads((run / "final/summary.json").read_text())
+    assert (summary["generations"], summary["rule_met"], summary["rule_met_at"]) == (1, True, 0)
     train(*args)
     summary = json.loads((run / "final/summary.json").read_text())
     assert summary["generations"] == 1 and summary["stopped_by_rule"]

@@ -28,7 +28,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pmb
 
-from envs.parameters import ParameterSpec, resolve_params
+from envs.parameters import ParameterSpec
 
 SCREEN = 432
 BALL_X = 86
@@ -88,7 +88,9 @@ class FlappyBallSim:
         self.n_spawned = np.zeros(n, dtype=np.int64)
         self.n_passed = np.zeros(n, dtype=np.int64)
         self.n_removed = np.zeros(n, dtype=np.int64)
-        self.hits = np.zeros(n, dtype=np.int64)
+        self.hits = np.zeros(n, dtype=np.int64)  # pipe_hits + OFFSCREEN_HITS * offscreen_steps
+        self.pipe_hits = np.zeros(n, dtype=np.int64)  # steps touching a pipe
+        self.offscreen_steps = np.zeros(n, dtype=np.int64)  # steps found off-screen
         self.pipes = np.zeros(n, dtype=np.int64)
         self.t = np.zeros(n, dtype=np.int64)
         self._rows = np.arange(n)
@@ -145,7 +147,8 @@ class FlappyBallSim:
             self.gaps[i] = gaps
         for arr, value in ((self.vy, -5.0), (self.vx, 5.0), (self.last_dy, 0.0), (self.track, 0.0)):
             arr[idx] = value
-        for arr in (self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipes, self.t):
+        for arr in (self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipe_hits, self.offscreen_steps,
+                    self.pipes, self.t):
             arr[idx] = 0
         self.hit[idx] = False
         self._prepare(mask)
@@ -161,6 +164,7 @@ class FlappyBallSim:
         self.n_spawned += due
         off = m & ((self.y + RADIUS > SCREEN) | (self.y - RADIUS < 0))
         self.hits += OFFSCREEN_HITS * off
+        self.offscreen_steps += off
         self.y -= np.where(off, self.last_dy, 0.0)
         on_screen = (self._k >= self.n_removed[:, None]) & (self._k < self.n_spawned[:, None])
         self.hit |= on_screen & off[:, None]
@@ -211,6 +215,7 @@ class FlappyBallSim:
         touched[self._id_ball[pos[known]]] = True
         touched &= reach
         self.hits += touched
+        self.pipe_hits += touched
         self.hit[self._rows[touched], kc[touched]] = True
 
     # --------------------------------------------------------- observation
@@ -237,7 +242,3 @@ class FlappyBallSim:
         return [(float(SCREEN + PIPE_PERIOD * k - self.track[i]), float(self.gaps[i, k] - PIPE_GAP / 2),
                  bool(self.hit[i, k])) for k in ks]
 
-
-def resolve_fb_params(params: Mapping[str, Any] | None, n: int) -> dict[str, np.ndarray]:
-    """Validate Flappy Ball parameters and broadcast them to n balls."""
-    return resolve_params(PARAMETERS, params, n)

@@ -11,8 +11,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from envs import flappy_ball as fb
-from envs.parameters import vector_autoreset_mode, vector_reset_args
+from envs import actions as check_actions
+from envs.flappy_ball import sim as fb
+from envs.parameters import (check_num_envs, resolve_params, single_reset_params, vector_autoreset_mode,
+                             vector_reset_args)
 
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
@@ -22,8 +24,8 @@ class FlappyBallEnv(gym.Env):
     """Flappy Ball with per-episode physics: ``reset(options={"params": {...}})``.
 
     Actions: ``MultiBinary(2)`` = (flap, forward). Reward per step: pipes passed
-    clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters),
-    ``params`` and ``position`` (distance along the course, y); the reset info
+    clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters; hits =
+    ``pipe_hits`` + 5 x ``offscreen_steps``, both reported too), ``params`` and ``position`` (distance along the course, y); the reset info
     also has ``obstacles``, the course's pipe rectangles in the same frame. Episodes last exactly 500 steps (truncated, never terminated).
 
     Example:
@@ -46,11 +48,13 @@ class FlappyBallEnv(gym.Env):
         self.sim = fb.FlappyBallSim(1)
         self._all = np.ones(1, dtype=bool)
         self._renderer = None
+        self._started = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        params = fb.resolve_fb_params((options or {}).get("params"), 1)
+        params = resolve_params(fb.PARAMETERS, single_reset_params(options), 1)
         self.sim.reset(self._all, [self.np_random], params)
+        self._started = True
         if self.render_mode == "human":
             self.render()
         return self.sim.observe()[0], {**self._info(), "obstacles": self._obstacles()}
@@ -65,7 +69,9 @@ class FlappyBallEnv(gym.Env):
         return np.concatenate([upper, lower]).astype(np.float64)
 
     def step(self, action):
-        a = np.asarray(action).reshape(1, 2)
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = check_actions.binary(action, (2,)).reshape(1, 2)
         reward = float(self.sim.step(a, self._all)[0])
         truncated = bool(self.sim.t[0] >= fb.EPISODE_STEPS)
         if self.render_mode == "human":
@@ -74,7 +80,8 @@ class FlappyBallEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         s = self.sim
-        return {"pipes": int(s.pipes[0]), "hits": int(s.hits[0]),
+        return {"pipes": int(s.pipes[0]), "hits": int(s.hits[0]), "pipe_hits": int(s.pipe_hits[0]),
+                "offscreen_steps": int(s.offscreen_steps[0]),
                 "params": {k: float(v[0]) for k, v in s.params.items()},
                 "position": (float(fb.BALL_X + s.track[0]), float(s.y[0]))}
 
@@ -82,7 +89,7 @@ class FlappyBallEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        from envs.flappy_ball_render import FlappyBallRenderer
+        from envs.flappy_ball.render import FlappyBallRenderer
 
         if self._renderer is None:
             self._renderer = FlappyBallRenderer(self.render_mode, self.metadata["render_fps"])
@@ -117,7 +124,7 @@ class FlappyBallVectorEnv(VectorEnv):
         if kwargs:
             raise TypeError(f"unexpected arguments {sorted(kwargs)}")
         self.metadata = {**self.metadata, "autoreset_mode": vector_autoreset_mode(autoreset_mode)}
-        self.num_envs = num_envs
+        self.num_envs = num_envs = check_num_envs(num_envs)
         self.render_mode = None
         self.single_observation_space = OBS_SPACE
         self.single_action_space = ACTION_SPACE
@@ -126,6 +133,7 @@ class FlappyBallVectorEnv(VectorEnv):
         self.sim = fb.FlappyBallSim(num_envs)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._done = np.zeros(num_envs, dtype=bool)
+        self._started = False
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -135,13 +143,16 @@ class FlappyBallVectorEnv(VectorEnv):
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
         self.sim.reset(mask, self._rngs, params)
         self._done[mask] = False
+        self._started = True
         return self.sim.observe(), self._info()
 
     def step(self, actions):
-        actions = np.asarray(actions).reshape(self.num_envs, 2)
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        actions = check_actions.binary(actions, (self.num_envs, 2))
         restart = self._done if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP else np.zeros_like(self._done)
         if restart.any():
-            self.sim.reset(restart, self._rngs, fb.resolve_fb_params(None, self.num_envs))
+            self.sim.reset(restart, self._rngs, resolve_params(fb.PARAMETERS, None, self.num_envs))
         live = ~self._done | restart
         move = live & ~restart
         rewards = np.where(move, self.sim.step(actions, move), 0.0)
@@ -152,5 +163,6 @@ class FlappyBallVectorEnv(VectorEnv):
 
     def _info(self) -> dict[str, Any]:
         s = self.sim
-        return {"pipes": s.pipes.copy(), "hits": s.hits.copy(),
+        return {"pipes": s.pipes.copy(), "hits": s.hits.copy(), "pipe_hits": s.pipe_hits.copy(),
+                "offscreen_steps": s.offscreen_steps.copy(),
                 "params": {k: v.copy() for k, v in s.params.items()}}

@@ -18,19 +18,17 @@ import gymnasium
 import numpy as np
 import torch
 
-import envs  # noqa: F401
-from cskill.domain import Domain
-from cskill.networks import genome_to_module
-from cskill.study import Network
+from cskill.domain import ActionMap, Domain
+from cskill.network_file import Network
 
 
 def play(net: Network, domain: Domain, params: dict, seed: int, frames: bool = False) -> dict:
     """One episode with fresh memory; returns module outputs, actions, positions (if the env reports them)."""
-    cfg = domain.cfg
-    module = genome_to_module(net.genome, net.arch, cfg["obs_size"], cfg["n_actions"])
-    env = gymnasium.make(domain.env_id, render_mode="rgb_array" if frames else None, **cfg.get("env_kwargs", {}))
+    beh = domain.cfg.behaviour
+    module = net.module()
+    env = gymnasium.make(domain.env_id, render_mode="rgb_array" if frames else None, **domain.cfg.env_kwargs)
     obs, info = env.reset(seed=seed, options={"params": params})
-    rec = {"context": [], "skill": [], "action": [], "position": [], "frames": [], "info0": info}
+    rec = {"context": [], "skill": [], "action": [], "path": [], "frames": [], "info0": info}
     module.reset_memory()
     done = False
     with torch.no_grad():
@@ -44,8 +42,8 @@ def play(net: Network, domain: Domain, params: dict, seed: int, frames: bool = F
             if frames:
                 rec["frames"].append(env.render())
             obs, _, term, trunc, info = env.step(action)
-            if "position" in info:
-                rec["position"].append(info["position"])
+            if beh.position_key and beh.position_key in info:
+                rec["path"].append(info[beh.position_key])
             done = term or trunc
     rec["final_info"] = info
     env.close()
@@ -61,31 +59,29 @@ def pca_project(a: np.ndarray, b: np.ndarray, k: int = 2) -> tuple[np.ndarray, n
     return (a - mean) @ comps.T, (b - mean) @ comps.T
 
 
-def msd(general: np.ndarray, nominal: np.ndarray, k: int = 2) -> list[tuple[float, float]]:
-    """(MSD, std of the squared differences) per principal component, over the common steps."""
+def msd(general: np.ndarray, nominal: np.ndarray, k: int = 2) -> list[tuple[float, float, float]]:
+    """(MSD, std of the squared differences, std of the signed differences) per principal component."""
     n = min(len(general), len(nominal))
     pg, pn = pca_project(general[:n], nominal[:n], k)
-    sq = (pg - pn) ** 2
-    return [(float(sq[:, c].mean()), float(sq[:, c].std())) for c in range(sq.shape[1])]
+    diff = pg - pn
+    sq = diff ** 2
+    return [(float(sq[:, c].mean()), float(sq[:, c].std()), float(diff[:, c].std())) for c in range(sq.shape[1])]
 
 
 def action_label(action, domain: Domain) -> str:
     """A readable name of one env action (for threshold actions: which outputs fired)."""
-    labels = domain.cfg.get("action_labels") or [f"out{i}" for i in range(domain.cfg["n_actions"])]
-    if domain.cfg["action"] == "threshold":
+    labels = domain.cfg.action_labels or [f"out{i}" for i in range(domain.n_act)]
+    if domain.action is ActionMap.threshold:
         fired = [labels[i] for i, a in enumerate(np.atleast_1d(action)) if a]
         return "+".join(fired) if fired else "none"
-    if domain.cfg["action"] == "argmax":
+    if domain.action is ActionMap.argmax:
         return labels[int(action)]
     return "continuous"
 
 
-def analyse(nets: list[Network], domain: Domain, seed: int, out: Path, animate: bool) -> dict:
+def analyse(chosen: dict[str, Network], domain: Domain, seed: int, out: Path, animate: bool) -> dict:
     """Table 3, action counts, a trajectory figure and animations for one network per architecture."""
-    task = dict(domain.cfg["behaviour_task"])
-    chosen = {}
-    for n in sorted(nets, key=lambda n: n.seed):
-        chosen.setdefault(n.arch, n)
+    task = dict(domain.cfg.behaviour.task)
     rows, actions, runs = [], {}, {}
     for arch, net in chosen.items():
         general = play(net, domain, task, seed, frames=animate)
@@ -93,8 +89,8 @@ def analyse(nets: list[Network], domain: Domain, seed: int, out: Path, animate: 
         runs[arch] = general
         for module in ("context", "skill"):
             if len(general[module]):
-                for c, (m, s) in enumerate(msd(general[module], nominal[module]), 1):
-                    rows.append((arch, f"{module.capitalize()}-PC{c}", m, s))
+                for c, (m, s, sd) in enumerate(msd(general[module], nominal[module]), 1):
+                    rows.append((arch, f"{module.capitalize()}-PC{c}", m, s, sd))
         labels = [action_label(a, domain) for a in general["action"]]
         actions[arch] = {lab: labels.count(lab) for lab in sorted(set(labels))}
         if animate and general["frames"]:
@@ -107,9 +103,10 @@ def analyse(nets: list[Network], domain: Domain, seed: int, out: Path, animate: 
 
 def tables_md(result: dict) -> tuple[str, str]:
     """The Table 3 layout and the action counts as Markdown."""
-    t = ["| network | PC | MSD | STD |", "|---|---|---|---|"]
-    t += [f"| {arch.upper()} ({result['chosen'][arch]}) | {pc} | {m:.3f} | +-{s:.3f} |"
-          for arch, pc, m, s in result["rows"]]
+    t = ["| network | PC | MSD | STD of squared diff. | STD of signed diff. (the paper's +-) |",
+         "|---|---|---|---|---|"]
+    t += [f"| {arch.upper()} ({result['chosen'][arch]}) | {pc} | {m:.3f} | +-{s:.3f} | +-{sd:.3f} |"
+          for arch, pc, m, s, sd in result["rows"]]
     labels = sorted({lab for c in result["actions"].values() for lab in c})
     a = ["| network | " + " | ".join(labels) + " | outcome |", "|---|" + "---|" * (len(labels) + 1)]
     for arch, counts in result["actions"].items():
@@ -119,25 +116,31 @@ def tables_md(result: dict) -> tuple[str, str]:
 
 
 def trajectory_figure(result: dict, domain: Domain):
-    """Each architecture's path on the behaviour task, over the obstacles the env reports at reset."""
+    """Each architecture's path on the behaviour task, over the obstacles the env reports at reset (or None)."""
     import matplotlib.pyplot as plt
 
+    beh = domain.cfg.behaviour
+    if not beh.position_key:
+        return None
     fig, ax = plt.subplots(figsize=(11, 3.2), dpi=90)
     first = next(iter(result["runs"].values()))
-    for x0, y0, x1, y1 in np.asarray(first["info0"].get("obstacles", np.zeros((0, 4)))):
+    obstacles = np.asarray(first["info0"].get(beh.obstacles_key, np.zeros((0, 4))) if beh.obstacles_key
+                           else np.zeros((0, 4)))
+    for x0, y0, x1, y1 in obstacles:
         ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.5))
     xmax = 0.0
     for arch, run in result["runs"].items():
-        pos = np.asarray(run["position"])
+        pos = np.asarray(run["path"])
         if len(pos):
             ax.plot(pos[:, 0], pos[:, 1], label=arch.upper(), linewidth=1.2)
             xmax = max(xmax, pos[:, 0].max())
     ax.set_xlim(0, xmax + 50)
-    obstacles = np.asarray(first["info0"].get("obstacles", np.zeros((0, 4))))
-    ax.set_ylim(float(obstacles[:, 3].max()) if len(obstacles) else ax.get_ylim()[1], 0)
-    ax.set_xlabel("distance along the course")
-    ax.set_ylabel("height (screen y, down)")
-    ax.set_title(f"{domain.name}: behaviour task {domain.cfg['behaviour_task']}", fontsize=9)
+    if beh.y_down:
+        top = float(obstacles[:, 3].max()) if len(obstacles) else ax.get_ylim()[1]
+        ax.set_ylim(top, 0)
+    ax.set_xlabel(f"{beh.position_key}[0]")
+    ax.set_ylabel(f"{beh.position_key}[1]" + (" (downwards)" if beh.y_down else ""))
+    ax.set_title(f"{domain.name}: behaviour task {dict(beh.task)}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig

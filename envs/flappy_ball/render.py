@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from envs import flappy_ball as fb
+from envs.flappy_ball import sim as fb
 
 SKY, PIPE, PIPE_HIT, BALL, TEXT = (135, 206, 235), (40, 160, 60), (200, 40, 40), (250, 200, 30), (20, 20, 20)
 

@@ -1,5 +1,0 @@
-defaults:
-  - schema
-  - _self_
-
-name: s_large

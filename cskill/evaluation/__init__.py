@@ -1,0 +1,7 @@
+"""Evaluation: the batched rollout engine and the evaluators that run it (one interface for training and study)."""
+
+from cskill.evaluation.engine import Table, mean_scores, rollout
+from cskill.evaluation.evaluators import Evaluator, LocalEvaluator, ProcessEvaluator, make_evaluator, plan
+
+__all__ = ["Evaluator", "LocalEvaluator", "ProcessEvaluator", "Table", "make_evaluator", "mean_scores", "plan",
+           "rollout"]

@@ -1,0 +1,115 @@
+"""The rollout engine: a whole population on all tasks through one vector env.
+
+Slot ``p * T + t`` of the vector env plays task t's episodes for individual p, so
+every individual meets exactly the same episodes. Context memory is zeroed at the
+first step of each task (``info["task_start"]``) and carried through its episodes.
+The result is the per-episode table: one row per (individual, task, episode).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium.vector import AutoresetMode
+
+from cskill.domain import Domain, TaskSet
+from cskill.networks import PopulationNet
+from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
+
+Table = dict[str, np.ndarray]
+RESERVED = ("individual", "task", "episode", "f0", "f1", "length", "seed", "role", "network")
+
+
+def make_vector_env(domain: Domain, n: int):
+    """The domain's batched env (its vector_entry_point) with autoreset DISABLED."""
+    spec = gymnasium.spec(domain.env_id)
+    if spec.vector_entry_point is None:
+        raise ValueError(f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
+                         "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)")
+    return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                              autoreset_mode=AutoresetMode.DISABLED, **domain.cfg.env_kwargs)
+
+
+def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndarray:
+    """The per-episode value of an objective or metric source for the sub-envs ``idx`` that just finished."""
+    if source == "return":
+        return info["episode_return"][idx]
+    if source == "length":
+        return info["episode_length"][idx].astype(np.float64)
+    return np.asarray(info["final_info"][source[5:]])[idx].astype(np.float64)
+
+
+def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> Table:
+    """Play every genome on every task; returns the per-episode table.
+
+    Raises ``FloatingPointError`` if a network outputs NaN.
+    """
+    P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
+    slots = P * T
+    schedule = EpisodeSchedule(tasks.names, np.tile(tasks.params, (P, 1, 1)), np.tile(tasks.seeds, (P, 1)),
+                               np.tile(np.arange(T)[:, None], (P, E)))
+    env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
+    net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
+    sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
+    columns = ["f0", "f1", *domain.metric_names]
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}
+    try:
+        obs, info = env.reset()
+        net.reset(None, T)
+        limit = E * domain.max_steps + 1
+        with torch.no_grad():
+            for _ in range(limit):
+                net.reset(torch.from_numpy(info["task_start"]).reshape(P, T), T)
+                out = net.step(torch.from_numpy(np.asarray(obs, dtype=np.float32)).reshape(P, T, domain.n_obs))
+                if torch.isnan(out["action"]).any():
+                    raise FloatingPointError(f"a network of architecture {arch!r} output NaN; "
+                                             "check the genomes and the observations for non-finite values")
+                obs, _, _, _, info = env.step(domain.map_actions(out["action"].reshape(slots, domain.n_act)))
+                done = np.flatnonzero(info["episode_done"])
+                if len(done):
+                    rows["slot"].append(done)
+                    rows["episode"].append(env.cursor[done] - 1)
+                    rows["length"].append(info["episode_length"][done])
+                    for col, src in zip(columns, sources):
+                        rows[col].append(episode_values(info, src, done))
+                if env.all_done:
+                    break
+            else:
+                raise RuntimeError(f"episodes did not end within {limit} steps; is max_episode_steps "
+                                   f"({domain.max_steps}) right for {domain.env_id}?")
+    finally:
+        env.close()
+    return _table(rows, tasks, T)
+
+
+def _table(rows: dict[str, list[np.ndarray]], tasks: TaskSet, T: int) -> Table:
+    cat = {k: np.concatenate(v) for k, v in rows.items()}
+    slot = cat.pop("slot")
+    table = {"individual": slot // T, "task": slot % T, **cat}
+    table = sort_table(table, "individual")
+    table["seed"] = tasks.seeds[table["task"], table["episode"]]
+    for j, name in enumerate(tasks.names):
+        table[name] = tasks.params[table["task"], table["episode"], j]
+    return table
+
+
+def sort_table(table: Table, by: str) -> Table:
+    """Rows ordered by (``by``, task, episode)."""
+    order = np.lexsort((table["episode"], table["task"], table[by]))
+    return {k: v[order] for k, v in table.items()}
+
+
+def concat_tables(parts: list[Table]) -> Table:
+    """Tables with the same columns, one after the other."""
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def mean_scores(table: Table, n: int, by: str = "individual", columns=("f0", "f1")) -> np.ndarray:
+    """Mean of each column for each ``by`` index 0..n-1 over its episodes: (n, len(columns)), natural sense."""
+    count = np.bincount(table[by], minlength=n)
+    if (count == 0).any():
+        raise ValueError(f"{by} {np.flatnonzero(count == 0)[:5].tolist()} have no episodes")
+    return np.stack([np.bincount(table[by], table[c], minlength=n) / count for c in columns], axis=1)

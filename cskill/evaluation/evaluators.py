@@ -1,0 +1,110 @@
+"""Evaluators: where rollouts run (this process, worker processes), behind one interface.
+
+Training and the generalization study both call ``evaluator.evaluate(arch, genomes,
+tasks)``. Work is cut into jobs of contiguous individuals (one slice per worker, so
+each pays the per-step overheads once) and, when there are many tasks, contiguous
+task slices (bounding the slots of one vector env); the job count is a multiple of
+the workers. Every job is the same function, :func:`play`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable, Protocol
+
+import numpy as np
+import torch
+
+from cskill.domain import Domain, TaskSet
+from cskill.evaluation.engine import Table, concat_tables, rollout, sort_table
+
+MAX_SLOTS = 4096  # sub-envs of one vector env (memory bound)
+Progress = Callable[[int], None] | None
+
+
+class Evaluator(Protocol):
+    """What training and the study need from an evaluation engine (local, processes, or distributed)."""
+
+    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table: ...
+
+    def close(self, force: bool = False) -> None: ...
+
+
+def plan(n_genomes: int, n_tasks: int, workers: int, max_slots: int = MAX_SLOTS) -> list[tuple[slice, slice]]:
+    """Jobs (individuals, tasks) covering everything: one individual slice per worker, tasks cut to fit."""
+    pops = [c for c in np.array_split(np.arange(n_genomes), min(workers, n_genomes)) if len(c)]
+    k = min(n_tasks, -(-max(len(c) for c in pops) * n_tasks // max_slots))
+    while (len(pops) * k) % workers and k < n_tasks:
+        k += 1
+    bounds = np.linspace(0, n_tasks, k + 1).astype(int)
+    return [(slice(int(c[0]), int(c[-1]) + 1), slice(int(a), int(b)))
+            for c in pops for a, b in zip(bounds, bounds[1:]) if b > a]
+
+
+def play(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice]) -> Table:
+    """One job: a slice of the genomes on a slice of the tasks, indices made global."""
+    pop, sub = job
+    part = rollout(domain, arch, genomes[pop], tasks.select(sub.start, sub.stop))
+    part["individual"] = part["individual"] + pop.start
+    part["task"] = part["task"] + sub.start
+    return part
+
+
+def _gather(parts: list[Table]) -> Table:
+    return sort_table(concat_tables(parts), "individual")
+
+
+class LocalEvaluator:
+    """Evaluates in this process (one torch thread, as the workers)."""
+
+    def __init__(self, domain: Domain):
+        self.domain = domain
+        torch.set_num_threads(1)
+
+    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
+        parts = []
+        for job in plan(len(genomes), tasks.n_tasks, 1):
+            parts.append(play(self.domain, arch, genomes, tasks, job))
+            if progress:
+                progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
+        return _gather(parts)
+
+    def close(self, force: bool = False) -> None:
+        pass
+
+
+def _init_worker() -> None:
+    torch.set_num_threads(1)
+
+
+class ProcessEvaluator:
+    """Jobs on worker processes (spawned, one torch thread each)."""
+
+    def __init__(self, domain: Domain, workers: int):
+        self.domain, self.workers = domain, workers
+        self.pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
+
+    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
+        jobs = plan(len(genomes), tasks.n_tasks, self.workers)
+        futures = [self.pool.submit(play, self.domain, arch, genomes, tasks, job) for job in jobs]
+        parts = []
+        for job, fut in zip(jobs, futures):
+            parts.append(fut.result())
+            if progress:
+                progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
+        return _gather(parts)
+
+    def close(self, force: bool = False) -> None:
+        """Shut the workers down; ``force`` (on an interrupt) stops them mid-rollout."""
+        if force:
+            for proc in list(self.pool._processes.values()):
+                proc.terminate()
+        self.pool.shutdown(wait=not force, cancel_futures=True)
+
+
+def make_evaluator(domain: Domain, workers: int) -> Evaluator:
+    """``workers`` processes (0 = one per core; 1 = in this process)."""
+    n = workers or os.cpu_count() or 1
+    return LocalEvaluator(domain) if n == 1 else ProcessEvaluator(domain, n)

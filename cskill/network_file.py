@@ -1,0 +1,108 @@
+"""Final networks on disk: tensors plus plain metadata, loadable with ``torch.load(weights_only=True)``.
+
+A ``network.pt`` holds the genome and the module's ``state_dict`` (tensors), the
+architecture, sizes, the domain config (plain dicts, lists, strings, numbers), the
+seed, the generation and the scores. Nothing in it runs code when loaded; anything
+that is not such a file is refused with a message naming it. Files of cskill 0.1
+(same tensors, an older domain layout) are read and their domain upgraded.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cskill.checkpoint import write_atomic
+from cskill.config import DomainConfig, plain, typed
+from cskill.networks import ContextSkillNet, count_params, genome_to_module
+
+FORMAT = "cskill-network/2"
+_V1_DROPPED = ("obs_size", "n_actions", "action", "max_steps")
+
+
+class NetworkFileError(ValueError):
+    """A file that is not a readable cskill network; the message names it."""
+
+
+@dataclass
+class Network:
+    """A frozen final network of one run, with where it came from."""
+
+    run: str
+    arch: str
+    seed: int
+    genome: np.ndarray
+    domain: DomainConfig
+    n_obs: int
+    n_act: int
+    scores: dict[str, float] = field(default_factory=dict)
+    generation: int = 0
+    summary: dict[str, Any] = field(default_factory=dict)  # the run's final/summary.json, when there is one
+
+    @property
+    def label(self) -> str:
+        return f"{self.arch}/seed{self.seed}"
+
+    def module(self) -> ContextSkillNet:
+        """The network as a plain ``nn.Module``."""
+        return genome_to_module(self.genome, self.arch, self.n_obs, self.n_act)
+
+
+def save_network(path: Path, genome: np.ndarray, arch: str, n_obs: int, n_act: int, domain: DomainConfig,
+                 seed: int, generation: int, scores: dict[str, float]) -> None:
+    """Write a network file atomically."""
+    net = genome_to_module(genome, arch, n_obs, n_act)
+    blob = {"format": FORMAT, "genome": torch.as_tensor(genome, dtype=torch.float32).clone(),
+            "state_dict": net.state_dict(), "arch": arch, "n_obs": int(n_obs), "n_act": int(n_act),
+            "domain": plain(domain), "seed": int(seed), "generation": int(generation),
+            "scores": {k: float(v) for k, v in scores.items()}}
+    buf = io.BytesIO()
+    torch.save(blob, buf)
+    write_atomic(Path(path), buf.getvalue(), what="network file")
+
+
+def _upgrade_v1_domain(d: dict) -> dict:
+    """A cskill 0.1 domain dict in today's layout (the env now supplies sizes, actions and nominal values)."""
+    d = {k: v for k, v in d.items() if k not in _V1_DROPPED}
+    d["parameters"] = {n: {k: v for k, v in p.items() if k != "nominal"} for n, p in d["parameters"].items()}
+    task = d.pop("behaviour_task", None) or {}
+    if task and "behaviour" not in d:
+        d["behaviour"] = {"task": task}
+    return d
+
+
+def read_network(path: Path, run: str | None = None, summary: dict | None = None) -> Network:
+    """Read a network file (never running code from it); :class:`NetworkFileError` names a bad one."""
+    path = Path(path)
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise NetworkFileError(f"{path} does not exist: is {path.parent.parent} a finished training run?") from None
+    except Exception as err:  # an unpickling error, a zip error, anything that is not our format
+        raise NetworkFileError(f"{path} is not a cskill network file (it cannot be read safely: "
+                               f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
+    try:
+        if not isinstance(blob, dict) or not isinstance(blob.get("genome"), torch.Tensor):
+            raise KeyError("genome")
+        domain = blob["domain"] if blob.get("format") == FORMAT else _upgrade_v1_domain(dict(blob["domain"]))
+        net = Network(str(run if run is not None else path.parent.parent), str(blob["arch"]), int(blob["seed"]),
+                      blob["genome"].numpy().astype(np.float32), typed(DomainConfig, domain),
+                      int(blob["n_obs"]), int(blob["n_act"]), dict(blob.get("scores", {})),
+                      int(blob.get("generation", 0)), dict(summary or {}))
+        need = count_params(net.arch, net.n_obs, net.n_act)
+    except Exception as err:
+        raise NetworkFileError(f"{path} is not a readable cskill network ({type(err).__name__}: {err})") from None
+    if net.genome.shape != (need,) or not np.isfinite(net.genome).all():
+        raise NetworkFileError(f"{path}: its genome has shape {net.genome.shape} (architecture {net.arch!r} needs "
+                               f"{need}) or non-finite genes")
+    return net
+
+
+def load_network(path: str | Path) -> ContextSkillNet:
+    """Load a saved final network as a plain ``nn.Module`` (``ContextSkillNet``)."""
+    return read_network(Path(path)).module()

@@ -1,0 +1,23 @@
+"""The study's test grid: every combination of equally spaced values over the generalization ranges."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from cskill.domain import Domain, TaskSet
+
+
+def grid_points(domain: Domain, steps: int | None = None) -> np.ndarray:
+    """All combinations of ``steps`` equally spaced values per parameter over its ``general`` range."""
+    axes = []
+    for name in domain.names:
+        p = domain.cfg.parameters[name]
+        axes.append(np.linspace(p.general[0], p.general[1], steps or p.grid_steps))
+    return np.array(list(itertools.product(*axes)), dtype=np.float64)
+
+
+def study_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None) -> TaskSet:
+    """The study's paired test episodes: one task (fresh memory) per grid point."""
+    return domain.fixed_tasks(grid_points(domain, steps), episodes or domain.cfg.general_episodes, seed)

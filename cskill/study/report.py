@@ -1,0 +1,189 @@
+"""The study's figures (difference histograms, score maps) and its Markdown summary."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cskill.domain import Domain  # noqa: E402
+from cskill.network_file import Network  # noqa: E402
+from cskill.study.stats import columns, groups_of, paired  # noqa: E402
+
+# (pair name, [(network a, network b), ...], what the pairs are)
+PairSet = list[tuple[str, list[tuple[int, int]], str]]
+
+
+def difference_histograms(table, domain: Domain, pairs: PairSet):
+    """The paper's Figures 3-5: per pair (rows) and objective (columns), the per-episode differences."""
+    rows = max(len(pairs), 1)
+    fig, axes = plt.subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False, dpi=90)
+    for r, (name, nets, what) in enumerate(pairs):
+        a, b = (x.upper() for x in name.split("-"))
+        for j, ob in enumerate(domain.objectives):
+            d = np.concatenate([paired(table, ia, ib, f"f{j}") for ia, ib in nets])
+            ax = axes[r, j]
+            lo, hi = np.percentile(d, [0.5, 99.5])
+            inside = d[(d >= lo) & (d <= hi)]
+            ax.hist(inside, bins=_bins(inside), color="tab:blue", alpha=0.85)
+            ax.axvline(0, color="k", linestyle="--", linewidth=1)
+            side = "left" if ob.sense.value == "min" else "right"
+            ax.set_title(f"{a} - {b}: {ob.name} ({side} is better for {a})", fontsize=9)
+            ax.set_xlabel(f"difference per episode\n({what}, {len(d)} episodes; "
+                          f"{len(d) - len(inside)} outside the central 99 % not drawn)", fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _bins(d: np.ndarray):
+    """Unit-wide bins centred on the integers for integer data of small range, else 60 bins."""
+    if len(d) and np.all(d == np.round(d)) and np.ptp(d) <= 80:
+        return np.arange(d.min() - 0.5, d.max() + 1.5)
+    return 60
+
+
+def score_maps(table, nets: list[Network], domain: Domain, column: str, name: str, sense: str):
+    """Mean of one column for each group (averaged over seeds) over every pair of parameter axes."""
+    names = domain.names
+    groups = groups_of(nets)
+    axis_pairs = list(itertools.combinations(range(len(names)), 2))
+    fig, axes = plt.subplots(len(groups), len(axis_pairs), figsize=(3.1 * len(axis_pairs), 3.0 * len(groups)),
+                             squeeze=False, dpi=80, layout="constrained")
+    values = table[column]
+    lo, hi = np.percentile(values, [2, 98])
+    for r, (g, idx) in enumerate(groups.items()):
+        mask = np.isin(table["network"], idx)
+        for c, (i, j) in enumerate(axis_pairs):
+            xi, xj = table[names[i]][mask], table[names[j]][mask]
+            ui, uj = np.unique(xi), np.unique(xj)
+            ii, jj = np.searchsorted(ui, xi), np.searchsorted(uj, xj)
+            total = np.zeros((len(uj), len(ui)))
+            count = np.zeros_like(total)
+            np.add.at(total, (jj, ii), values[mask])
+            np.add.at(count, (jj, ii), 1)
+            ax = axes[r, c]
+            im = ax.imshow(total / np.maximum(count, 1), origin="lower", aspect="auto", vmin=lo, vmax=hi,
+                           cmap="viridis_r" if sense == "min" else "viridis", extent=(ui[0], ui[-1], uj[0], uj[-1]))
+            _mark_training_box(ax, domain, names[i], names[j])
+            ax.set_xlabel(names[i], fontsize=8)
+            ax.set_ylabel(names[j], fontsize=8)
+            ax.set_title(f"{g.upper()} ({len(idx)} seeds): {name}", fontsize=9)
+    fig.colorbar(im, ax=axes, shrink=0.6, label=f"mean {name} ({sense})")
+    return fig
+
+
+def _mark_training_box(ax, domain: Domain, x: str, y: str) -> None:
+    (x0, x1), (y0, y1) = domain.cfg.parameters[x].train, domain.cfg.parameters[y].train
+    ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="w", linewidth=1)
+
+
+def _f(x: float) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.3f}"
+
+
+def _p(x: float) -> str:
+    return "n/a" if x is None or np.isnan(x) else f"{x:.3g}"
+
+
+def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | None, figures: list[str]) -> str:
+    """The study's summary page from its stats (see :func:`cskill.study.pipeline.run`)."""
+    lines = [f"# Generalization study: {domain.name}", "",
+             f"{len(nets)} networks x {st['episodes_per_network']} paired test episodes (all parameters varied at "
+             f"once over the generalization ranges); {st['total_seconds']:.0f} s. Training protocol of the runs: "
+             f"{', '.join(st['protocols']) or 'unknown'}.", ""]
+    lines += _networks(nets, domain) + _groups(st, domain) + _seed_tests(st) + _paper_view(st)
+    lines += _episodes(st)
+    if behaviour:
+        lines += ["", "## Behaviour analysis (the paper's Table 3 layout)", "",
+                  f"Networks: {', '.join(behaviour['chosen'].values())}.", "", behaviour["table_md"], "",
+                  "Action use on the behaviour task:", "", behaviour["actions_md"]]
+    lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
+    return "\n".join(lines) + "\n"
+
+
+def _networks(nets: list[Network], domain: Domain) -> list[str]:
+    names = domain.obj_names
+    out = ["## Networks", "", "| network | group | rule met at | " + " | ".join(f"validation {n}" for n in names)
+           + " | run |", "|---|---|---|" + "---|" * len(names) + "---|"]
+    from cskill.study.runs import group
+
+    for n in nets:
+        at = n.summary.get("rule_met_at")
+        met = "not met" if at is None else str(at)
+        val = n.summary.get("validation", {}).get("scores", {})
+        cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
+        out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | `{n.run}` |")
+    return out
+
+
+def _groups(st: dict, domain: Domain) -> list[str]:
+    cols = [name for _, name in columns(domain)]
+    senses = {ob.name: ob.sense.value for ob in domain.objectives}
+    out = ["", "## Scores per group (each network's mean over the test grid; across seeds: mean +- std "
+           "[95 % bootstrap interval of the mean], and the median of the networks' medians)", "",
+           "| group | seeds | " + " | ".join(f"{c} ({senses.get(c, 'metric')})" for c in cols) + " |",
+           "|---|---|" + "---|" * len(cols)]
+    for g, s in st["groups"].items():
+        cells = []
+        for c in cols:
+            e = s[c]
+            ci = "" if np.isnan(e["ci95"][0]) else f" [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}]"
+            cells.append(f"{e['mean']:.3f} +- {e['std']:.3f}{ci}; median {e['median_of_medians']:.2f}")
+        out.append(f"| {g} | {len(s[cols[0]]['per_seed'])} | " + " | ".join(cells) + " |")
+    return out
+
+
+def _seed_tests(st: dict) -> list[str]:
+    out = ["", "## Seed-level comparisons (the unit is the training seed)", ""]
+    if not st["seed_tests"]:
+        return out + ["None: give runs of two or more architectures (cs, c, s) to compare them."]
+    out += ["Per-seed means of the first group against the second: difference of means with a 95 % bootstrap "
+            "interval, exact permutation test on the difference of means, Mann-Whitney U.", "",
+            "| pair | column | mean diff | 95 % interval | permutation p | Mann-Whitney U (p) | first better |",
+            "|---|---|---|---|---|---|---|"]
+    for pair, entry in st["seed_tests"].items():
+        for name, e in entry.items():
+            ci = f"[{_f(e['ci95'][0])}, {_f(e['ci95'][1])}]"
+            out.append(f"| {pair} | {name} | {e['mean_diff']:.3f} | {ci} | {_p(e['perm_p'])} | "
+                       f"{_f(e['mw_U'])} ({_p(e['mw_p'])}) | {'yes' if e['first_better'] else 'no'} |")
+    return out
+
+
+def _paper_view(st: dict) -> list[str]:
+    pv = st["paper_view"]
+    out = ["", "## The paper's view (one network per architecture, chosen by its validation score)", ""]
+    if not pv["pairs"]:
+        return out + ["No pair: needs runs of two architectures with validation scores."]
+    out += [f"Chosen: {', '.join(f'{g}: {lab}' for g, lab in pv['chosen'].items())}. Per-episode differences "
+            "(Wilcoxon signed-rank, descriptive).", "",
+            "| pair | objective | median diff | mean diff | effect (rank-biserial) | p |", "|---|---|---|---|---|---|"]
+    for pair, entry in pv["pairs"].items():
+        for name, p in entry.items():
+            out.append(f"| {pair} | {name} | {p['median_diff']:.3f} | {p['mean_diff']:.3f} | {p['effect']:+.3f} "
+                       f"| {p['p']:.2g} |")
+    return out
+
+
+def _episodes(st: dict) -> list[str]:
+    out = ["", "## Per-episode comparisons of same-seed networks (descriptive; Wilcoxon pooled over seed pairs)", ""]
+    if not st["episode_tests"]:
+        return out + ["None: the study has one architecture; give runs of two or more (cs, c, s) to compare them."]
+    out += ["| pair | objective | median diff | mean diff | effect (rank-biserial) | p | first wins on seeds |",
+            "|---|---|---|---|---|---|---|"]
+    for pair, entry in st["episode_tests"].items():
+        for name, e in entry.items():
+            p = e["pooled"]
+            out.append(f"| {pair} | {name} | {p['median_diff']:.3f} | {p['mean_diff']:.3f} | {p['effect']:+.3f} "
+                       f"| {p['p']:.2g} | {e['first_wins_on']}/{len(e['seeds'])} |")
+    return out
+
+
+def save(fig, path: Path) -> None:
+    """Save a figure as PNG and close it."""
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)

@@ -1,0 +1,55 @@
+"""The networks a study tests: run directories (or globs) -> final networks with their run summaries."""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+from pathlib import Path
+from typing import Sequence
+
+from cskill.network_file import Network, read_network
+
+UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
+
+
+def find_runs(patterns: Sequence[str | Path]) -> list[str]:
+    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
+    out: list[str] = []
+    for p in map(str, patterns):
+        if glob.has_magic(p):
+            hits = [h for h in sorted(glob.glob(p)) if os.path.exists(os.path.join(h, "final", "network.pt"))]
+            if not hits:
+                raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
+        else:
+            hits = [p]
+        out += [h for h in hits if h not in out]
+    return out
+
+
+def rule_met(net: Network) -> bool:
+    """Did the network's run meet its stopping rule (from its final/summary.json)?"""
+    return bool(net.summary.get("rule_met", net.summary.get("stopped_by_rule", False)))
+
+
+def group(net: Network) -> str:
+    """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its rule was not met."""
+    return net.arch if rule_met(net) else net.arch + UNFINISHED
+
+
+def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:
+    """The final network of each run; runs whose stopping rule was not met are refused unless asked for."""
+    nets = []
+    for run in find_runs(patterns):
+        summary_path = Path(run) / "final" / "summary.json"
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+        nets.append(read_network(Path(run) / "final" / "network.pt", run=str(run), summary=summary))
+    names = {n.domain.name for n in nets}
+    if len(names) > 1:
+        raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")
+    unfinished = [n.run for n in nets if not rule_met(n)]
+    if unfinished and not include_unfinished:
+        raise ValueError(f"{len(unfinished)} run(s) did not meet their stopping rule: {', '.join(unfinished)}. "
+                         "The study uses finished runs only; pass include_unfinished=true to study them too "
+                         "(they are then reported as their own groups, never pooled with finished ones)")
+    return nets

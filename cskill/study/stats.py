@@ -1,0 +1,217 @@
+"""The study's statistics: the training seed is the unit of replication; per-episode tests are descriptive.
+
+- Per group (architecture; runs that missed their rule form their own group):
+  each network's mean and median over the test grid, then across seeds the mean,
+  the standard deviation and a bootstrap interval of the mean.
+- Per pair of architectures: an exact permutation test on the difference of the
+  per-seed means, Mann-Whitney U, and a bootstrap interval of the difference
+  (all scipy's own).
+- Per-episode Wilcoxon signed-rank tests between networks of the same training
+  seed (descriptive: the episodes of one network are not independent samples of
+  its architecture).
+- The paper's view: one network per architecture, chosen before testing by its
+  validation score (fresh training-range episodes), never by its test score.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import numpy as np
+from scipy import stats
+
+from cskill.domain import Domain, TaskSet
+from cskill.evaluation import Evaluator, Table
+from cskill.evaluation.engine import concat_tables, sort_table
+from cskill.network_file import Network
+from cskill.study.runs import UNFINISHED, group
+
+PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"))
+_EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
+
+
+def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluator,
+                      progress=None) -> Table:
+    """Play every network on every test episode, batched per architecture; the table's ``network`` column."""
+    parts = []
+    for arch in sorted({n.arch for n in nets}):
+        idx = np.array([i for i, n in enumerate(nets) if n.arch == arch])
+        genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
+        part = evaluator.evaluate(arch, genomes, tasks, progress)
+        part["network"] = idx[part.pop("individual")]
+        parts.append(part)
+    return sort_table(concat_tables(parts), "network")
+
+
+def columns(domain: Domain) -> list[tuple[str, str]]:
+    """(table column, name) of every objective and metric."""
+    return [(f"f{j}", name) for j, name in enumerate(domain.obj_names)] + [(m, m) for m in domain.metric_names]
+
+
+# --------------------------------------------------------------- per episode
+def paired(table: Table, a: int, b: int, column: str) -> np.ndarray:
+    """Per-episode differences a - b of one column; episodes aligned by (task, episode)."""
+    ta, tb = (table[column][table["network"] == n] for n in (a, b))
+    if len(ta) != len(tb):
+        raise ValueError(f"networks {a} and {b} did not play the same episodes")
+    return ta - tb
+
+
+def wilcoxon(diff: np.ndarray) -> dict[str, float]:
+    """Wilcoxon signed-rank test of paired differences, with the matched-pairs rank-biserial effect size.
+
+    Zero differences are dropped (Wilcox's method). ``effect`` = (W+ - W-) / (W+ + W-)
+    in [-1, 1]: +1 when every non-zero difference is positive.
+    """
+    d = np.asarray(diff, dtype=np.float64)
+    nz = d[d != 0]
+    out = {"n": int(len(d)), "n_nonzero": int(len(nz)), "median_diff": float(np.median(d)) if len(d) else float("nan"),
+           "mean_diff": float(np.mean(d)) if len(d) else float("nan")}
+    if len(nz) == 0:
+        return {**out, "W_plus": 0.0, "W_minus": 0.0, "effect": 0.0, "p": 1.0}
+    ranks = stats.rankdata(np.abs(nz))
+    w_plus, w_minus = float(ranks[nz > 0].sum()), float(ranks[nz < 0].sum())
+    p = float(stats.wilcoxon(nz, zero_method="wilcox").pvalue)
+    return {**out, "W_plus": w_plus, "W_minus": w_minus, "effect": (w_plus - w_minus) / (w_plus + w_minus), "p": p}
+
+
+def better(diff_stat: dict[str, float], sense: str) -> bool:
+    """Does the first network of the pair win (lower for 'min', higher for 'max'), significantly (p < 0.05)?"""
+    sign = -1 if sense == "min" else 1
+    return diff_stat["p"] < 0.05 and sign * diff_stat["effect"] > 0
+
+
+def _pairs_present(groups: dict[str, list[int]]) -> list[tuple[str, str]]:
+    return [(a, b) for a, b in PAIRS if a in groups and b in groups]
+
+
+def groups_of(nets: list[Network]) -> dict[str, list[int]]:
+    """Network indices per group (architecture, or ARCH-unfinished), in seed order."""
+    out: dict[str, list[int]] = {}
+    for i in sorted(range(len(nets)), key=lambda i: (group(nets[i]), nets[i].seed)):
+        out.setdefault(group(nets[i]), []).append(i)
+    return out
+
+
+def compare_episodes(table: Table, nets: list[Network], domain: Domain) -> dict:
+    """Descriptive per-episode Wilcoxon tests per pair and objective: per training seed and pooled."""
+    groups, result = groups_of(nets), {}
+    for a, b in _pairs_present(groups):
+        by_a, by_b = ({nets[i].seed: i for i in groups[x]} for x in (a, b))
+        seeds = sorted(set(by_a) & set(by_b))
+        if not seeds:
+            continue
+        entry = {}
+        for j, ob in enumerate(domain.objectives):
+            per_seed = {s: wilcoxon(paired(table, by_a[s], by_b[s], f"f{j}")) for s in seeds}
+            pooled = wilcoxon(np.concatenate([paired(table, by_a[s], by_b[s], f"f{j}") for s in seeds]))
+            wins = sum(better(st, ob.sense.value) for st in per_seed.values())
+            entry[ob.name] = {"pooled": pooled, "per_seed": per_seed, "seeds": seeds, "first_wins_on": wins,
+                              "first_wins_most": wins > len(seeds) / 2}
+        result[f"{a}-{b}"] = entry
+    return result
+
+
+# ----------------------------------------------------------------- per seed
+def network_scores(table: Table, n_nets: int, column: str = "f0", how: str = "mean") -> np.ndarray:
+    """Each network's mean (or median) of one column over all its test episodes."""
+    f = np.mean if how == "mean" else np.median
+    return np.array([f(table[column][table["network"] == i]) for i in range(n_nets)])
+
+
+def _bootstrap(samples: tuple[np.ndarray, ...], statistic, seed: int, n_boot: int) -> tuple[float, float]:
+    if any(len(s) < 2 for s in samples) or all(np.ptp(s) == 0 for s in samples):
+        return float("nan"), float("nan")
+    res = stats.bootstrap(samples, statistic, n_resamples=n_boot, method="percentile", vectorized=True,
+                          paired=False, random_state=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def _mean(x, axis=-1):
+    return np.mean(x, axis=axis)
+
+
+def _diff_of_means(x, y, axis=-1):
+    return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+
+
+def seed_summary(table: Table, nets: list[Network], domain: Domain, seed: int, n_boot: int) -> dict:
+    """Per group and column: each network's mean and median, then across seeds mean, std and a 95 % interval."""
+    out = {}
+    for g, idx in groups_of(nets).items():
+        entry = {}
+        for col, name in columns(domain):
+            means = network_scores(table, len(nets), col)[idx]
+            medians = network_scores(table, len(nets), col, "median")[idx]
+            lo, hi = _bootstrap((means,), _mean, seed, n_boot)
+            entry[name] = {"mean": float(means.mean()), "std": float(means.std(ddof=1)) if len(idx) > 1 else 0.0,
+                           "ci95": [lo, hi], "median_of_medians": float(np.median(medians)),
+                           "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)},
+                           "per_seed_median": {nets[i].seed: float(m) for i, m in zip(idx, medians)}}
+        out[g] = entry
+    return out
+
+
+def seed_tests(summary: dict, domain: Domain, seed: int, n_boot: int) -> dict:
+    """Per pair of architectures and column: tests on the per-seed means (seeds as the unit)."""
+    senses = {ob.name: ob.sense.value for ob in domain.objectives}
+    result = {}
+    for a, b in PAIRS:
+        if a not in summary or b not in summary:
+            continue
+        entry = {}
+        for _, name in columns(domain):
+            x = np.array(list(summary[a][name]["per_seed"].values()))
+            y = np.array(list(summary[b][name]["per_seed"].values()))
+            entry[name] = _two_samples(x, y, senses.get(name, "min"), seed, n_boot)
+        result[f"{a}-{b}"] = entry
+    return result
+
+
+def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: int) -> dict:
+    out = {"n_first": int(len(x)), "n_second": int(len(y)), "mean_diff": float(x.mean() - y.mean())}
+    if len(x) < 2 or len(y) < 2:
+        return {**out, "perm_p": float("nan"), "mw_U": float("nan"), "mw_p": float("nan"),
+                "ci95": [float("nan"), float("nan")], "first_better": False,
+                "note": "fewer than 2 seeds in a group: no seed-level test"}
+    exact = comb(len(x) + len(y), len(x)) <= _EXACT_LIMIT
+    perm = stats.permutation_test((x, y), _diff_of_means, permutation_type="independent", vectorized=True,
+                                  n_resamples=np.inf if exact else 99_999, alternative="two-sided",
+                                  random_state=np.random.default_rng(seed))
+    mw = stats.mannwhitneyu(x, y, alternative="two-sided")
+    lo, hi = _bootstrap((x, y), _diff_of_means, seed, n_boot)
+    sign = -1 if sense == "min" else 1
+    return {**out, "perm_p": float(perm.pvalue), "perm_exact": bool(exact), "mw_U": float(mw.statistic),
+            "mw_p": float(mw.pvalue), "ci95": [lo, hi], "first_better": bool(perm.pvalue < 0.05 and sign * out["mean_diff"] > 0)}
+
+
+# ------------------------------------------------------------ paper's view
+def validation_choice(nets: list[Network], domain: Domain) -> dict[str, int]:
+    """Per architecture (finished runs), the network the paper would test, chosen by validation scores only.
+
+    The domain's final-selection rule on each network's validation means (fresh
+    training-range episodes, recorded when its run finished); runs without
+    validation scores are skipped.
+    """
+    chosen = {}
+    for g, idx in groups_of(nets).items():
+        if g.endswith(UNFINISHED):
+            continue
+        have = [i for i in idx if "validation" in nets[i].summary]
+        if not have:
+            continue
+        scores = np.array([[nets[i].summary["validation"]["scores"][name]["mean"] for name in domain.obj_names]
+                           for i in have])
+        chosen[g] = have[domain.select_final(scores)]
+    return chosen
+
+
+def paper_view(table: Table, nets: list[Network], domain: Domain) -> dict:
+    """The chosen networks' per-episode differences per pair and objective (descriptive Wilcoxon)."""
+    chosen = validation_choice(nets, domain)
+    out = {"chosen": {g: nets[i].label for g, i in chosen.items()}, "pairs": {}}
+    for a, b in PAIRS:
+        if a in chosen and b in chosen:
+            out["pairs"][f"{a}-{b}"] = {ob.name: wilcoxon(paired(table, chosen[a], chosen[b], f"f{j}"))
+                                        for j, ob in enumerate(domain.objectives)}
+    return out

@@ -1,0 +1,120 @@
+"""The rollout engine and the evaluators: the per-episode table, the memory rule, equality with plain loops."""
+
+import gymnasium
+import numpy as np
+import pytest
+import torch
+
+import envs  # noqa: F401
+from cskill.domain import TaskSet
+from cskill.evaluation import LocalEvaluator, ProcessEvaluator, mean_scores, plan, rollout
+from cskill.networks import count_params, genome_to_module
+
+
+def small_tasks(domain, episodes=2, seed=0):
+    tasks = domain.training_tasks(np.random.default_rng(seed))
+    return TaskSet(tasks.names, tasks.params[:2, :episodes], tasks.seeds[:2, :episodes])
+
+
+def plain_loop(genome, arch, tasks, reset_between_episodes=False):
+    """One module, one single env, Python loops: the reference the engine must equal."""
+    net = genome_to_module(genome, arch, 6, 2)
+    env = gymnasium.make("cskill/FlappyBall-v0")
+    rows = []
+    for t in range(tasks.n_tasks):
+        net.reset_memory()
+        for e in range(tasks.seeds.shape[1]):
+            if reset_between_episodes:
+                net.reset_memory()
+            params = dict(zip(tasks.names, tasks.params[t, e]))
+            obs, _ = env.reset(seed=int(tasks.seeds[t, e]), options={"params": params})
+            done = False
+            while not done:
+                a = (net.act(obs) > 0).numpy().astype(np.int8)
+                obs, _, term, trunc, info = env.step(a)
+                done = term or trunc
+            rows.append((t, e, info["hits"], info["pipes"], info["pipe_hits"], info["offscreen_steps"]))
+    return rows
+
+
+@pytest.mark.parametrize("arch", ["cs", "c"])
+def test_engine_equals_plain_loop_and_carries_memory_within_a_task(arch, fb_domain):
+    torch.manual_seed(0)
+    g = torch.randn(3, count_params(arch, 6, 2)).numpy()
+    tasks = small_tasks(fb_domain)
+    table = rollout(fb_domain, arch, g, tasks)
+    assert len(table["f0"]) == 3 * 2 * 2
+    for p in range(3):
+        rows = plain_loop(g[p], arch, tasks)
+        m = table["individual"] == p
+        mine = list(zip(*(table[k][m].tolist() for k in ("task", "episode", "f0", "f1", "pipe_hits",
+                                                          "offscreen_steps"))))
+        assert mine == rows
+    # with memory zeroed every episode instead, some result changes: the memory is really carried
+    assert any(plain_loop(g[p], arch, tasks, reset_between_episodes=True) != plain_loop(g[p], arch, tasks)
+               for p in range(3))
+
+
+def test_table_columns_and_means(fb_domain):
+    g = np.random.default_rng(1).normal(size=(4, count_params("s", 6, 2))).astype(np.float32)
+    tasks = small_tasks(fb_domain)
+    table = rollout(fb_domain, "s", g, tasks)
+    assert set(table) >= {"individual", "task", "episode", "f0", "f1", "seed", "length", "flap", "gravity",
+                          "pipe_hits", "offscreen_steps"}
+    assert (table["length"] == 500).all()
+    np.testing.assert_array_equal(table["f0"], table["pipe_hits"] + 5 * table["offscreen_steps"])
+    np.testing.assert_array_equal(table["seed"], np.tile(tasks.seeds.reshape(-1), 4))
+    F = mean_scores(table, 4)
+    for p in range(4):
+        assert F[p, 0] == pytest.approx(table["f0"][table["individual"] == p].mean())
+
+
+def test_every_individual_meets_the_same_episodes(fb_domain):
+    g = np.zeros((3, count_params("s", 6, 2)), dtype=np.float32)  # three identical nets
+    table = rollout(fb_domain, "s", g, small_tasks(fb_domain))
+    by_ind = [table["f0"][table["individual"] == p] for p in range(3)]
+    assert all(np.array_equal(by_ind[0], b) for b in by_ind[1:])
+
+
+def test_process_evaluator_equals_local(fb_domain):
+    g = np.random.default_rng(2).normal(size=(5, count_params("cs", 6, 2))).astype(np.float32)
+    tasks = small_tasks(fb_domain, episodes=1)
+    local = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
+    pool = ProcessEvaluator(fb_domain, 2)
+    try:
+        remote = pool.evaluate("cs", g, tasks)
+    finally:
+        pool.close()
+    assert set(local) == set(remote)
+    for k in local:
+        np.testing.assert_array_equal(local[k], remote[k])
+
+
+def test_plan_covers_everything_once_in_a_multiple_of_the_workers():
+    for P, T, W, slots in [(192, 4, 2, 4096), (6, 10_000, 2, 4096), (3, 7, 2, 4), (1, 5, 4, 2), (96, 4, 1, 4096)]:
+        jobs = plan(P, T, W, slots)
+        cover = np.zeros((P, T), dtype=int)
+        for pop, tasks in jobs:
+            cover[pop, tasks] += 1
+            assert (pop.stop - pop.start) * (tasks.stop - tasks.start) <= max(slots, pop.stop - pop.start)
+        assert (cover == 1).all()
+        assert len(jobs) % W == 0
+    assert plan(192, 4, 2) == [(slice(0, 96), slice(0, 4)), (slice(96, 192), slice(0, 4))]  # one slice per worker
+
+
+def test_nan_genome_is_refused_clearly(fb_domain):
+    g = np.full((1, count_params("s", 6, 2)), np.nan, dtype=np.float32)
+    with pytest.raises(FloatingPointError, match="NaN"):
+        rollout(fb_domain, "s", g, small_tasks(fb_domain, episodes=1))
+
+
+def test_action_mapping_per_space(fb_domain, ll_domain):
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+
+    out = torch.tensor([[0.3, -0.2, 0.9, 0.1], [-0.5, -0.1, -0.3, -0.9]])
+    np.testing.assert_array_equal(ll_domain.map_actions(out), [2, 1])  # argmax -> Discrete(4)
+    np.testing.assert_array_equal(fb_domain.map_actions(out[:, :2]), [[1, 0], [0, 0]])  # > 0 fires
+    llc = Domain(load_domain("llc"))
+    a = llc.map_actions(out[:, :2])
+    assert a.dtype == np.float32 and np.array_equal(a, out[:, :2].numpy())  # tanh outputs as they are
