@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test bench train tensorboard record clean
+.PHONY: install test test-fast lint bench train tensorboard record clean
 
 install: $(STAMP)
 
@@ -16,15 +16,21 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: install
+test: lint  ## the whole suite: lint, fast in-process tests, end-to-end subprocess runs
 	$(BIN)/python -m pytest -q
+
+test-fast: install  ## the in-process tests only (about a minute)
+	$(BIN)/python -m pytest -q -m "not e2e"
+
+lint: install
+	$(BIN)/ruff check .
 
 bench: install
 	$(BIN)/python -m bench
 
-train: install
+train: install  ## a short Flappy Ball run (CS, seed 0, paper protocol) in runs/quickstart-fb
 	$(BIN)/python train.py +domain=fb evolution.generations=30 hydra.run.dir=runs/quickstart-fb
-	@echo "TensorBoard: make tensorboard  (or: $(BIN)/tensorboard --logdir runs)"
+	@echo "Next: $(BIN)/python -m cskill.evaluate runs/quickstart-fb   |   make tensorboard"
 
 tensorboard: install
 	$(BIN)/tensorboard --logdir runs

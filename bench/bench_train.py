@@ -10,10 +10,10 @@ import numpy as np
 import torch
 
 import envs  # noqa: F401
+from cskill.config import load_domain
 from cskill.domain import Domain
+from cskill.evaluation import make_evaluator
 from cskill.networks import count_params, genome_to_module
-from cskill.rollout import make_evaluator
-from cskill.config import load_domain_cfg as domain_cfg
 
 
 def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
@@ -37,13 +37,13 @@ def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
 
 def main(population: int = 192, naive_sample: int = 6) -> None:
     torch.set_num_threads(1)
-    domain = Domain(domain_cfg("fb"))
+    domain = Domain(load_domain("fb"))
     genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 6, 2))).astype(np.float32)
     tasks = domain.training_tasks(np.random.default_rng(0))
-    evaluator = make_evaluator(domain, "cs", 0)
-    evaluator.evaluate(genomes[:8], tasks)  # start the workers
+    evaluator = make_evaluator(domain, 0)
+    evaluator.evaluate("cs", genomes[:8], tasks)  # start the workers
     start = time.perf_counter()
-    table = evaluator.evaluate(genomes, tasks)
+    table = evaluator.evaluate("cs", genomes, tasks)
     gen_s = time.perf_counter() - start
     evaluator.close()
     fast = table["length"].sum() / gen_s

@@ -11,8 +11,9 @@ import hashlib
 import os
 import pickle
 import uuid
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 MAGIC = b"CSKILL-CKPT-2\n"
 _OLDER = (b"CSKILL-CKPT-1\n",)
@@ -61,7 +62,7 @@ def load(path: Path) -> dict[str, Any]:
     try:
         return pickle.loads(payload)
     except Exception as err:  # a checksum-valid file from an incompatible version
-        raise CheckpointError(f"{path} could not be unpickled ({err}); it was left untouched")
+        raise CheckpointError(f"{path} could not be unpickled ({err}); it was left untouched") from None
 
 
 def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Callable[[str], bool]) -> None:

@@ -48,12 +48,12 @@ class TaskSet:
     def n_episodes(self) -> int:
         return self.seeds.size
 
-    def select(self, start: int, stop: int) -> "TaskSet":
+    def select(self, start: int, stop: int) -> TaskSet:
         """Tasks start..stop-1."""
         return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop])
 
     @staticmethod
-    def concat(parts: list["TaskSet"]) -> "TaskSet":
+    def concat(parts: list[TaskSet]) -> TaskSet:
         """Task sets one after the other."""
         return TaskSet(parts[0].names, np.concatenate([p.params for p in parts]),
                        np.concatenate([p.seeds for p in parts]))

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> dict:
         finally:
             evaluator.close()
     except (FileNotFoundError, ValueError) as err:  # a bad run, a bad --param, or a value the env refuses
-        raise SystemExit(f"error: {err}")
+        raise SystemExit(f"error: {err}") from None
     results = {}
     cols = [(f"f{j}", ob.name) for j, ob in enumerate(domain.objectives)] + [(m, m) for m in domain.metric_names]
     for i, net in enumerate(nets):

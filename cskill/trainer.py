@@ -179,10 +179,11 @@ class Trainer:
                    "sampling": cfg.tasks.sampling.value, "n_params": self.n_params, "generations": evo.generation,
                    "rule_met": stop_at is not None, "rule_met_at": stop_at,
                    "stopped_by_rule": stop_at is not None and cfg.stop_early,
-                   "final": result, "final_scores_are": _scores_are(cfg), "final_is_safe": bool(d.safe(scores[best:best + 1])[0]),
+                   "final": result, "final_scores_are": _scores_are(cfg),
+                   "final_is_safe": bool(d.safe(scores[best:best + 1])[0]),
                    "validation": validation,
                    "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
-                   "env_steps": int(sum(h["time/env_steps"] for h in history))}
+                   "env_steps": int(sum(h["time/env_steps"] for h in history)), "code": code_version()}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
         _write_curve(final / "curve.csv", history)
         board.hparams({"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
@@ -203,6 +204,27 @@ class Trainer:
         return {"episodes": int(len(table["f0"])), "seed_stream": [cfg.seed, _VALIDATION_STREAM],
                 "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
                 "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}
+
+
+def code_version() -> dict[str, Any]:
+    """The package version and, in a git checkout, the commit and whether the tree had changes."""
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        out = {"version": version("cskill")}
+    except PackageNotFoundError:
+        out = {"version": None}
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+        if head.returncode == 0:
+            out.update(git=head.stdout.strip(), dirty=bool(dirty.stdout.strip()))
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
 
 
 def _scores_are(cfg: TrainConfig) -> str:
@@ -234,7 +256,8 @@ class _Progress:
             self.bar = tqdm(total=self.total, initial=start, desc=label, unit="gen", dynamic_ncols=True)
 
     def update(self, stats: dict) -> None:
-        best = {k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")}
+        best = {k.split("/")[1]: round(v, 3) for k, v in stats.items()
+                if k.startswith("train/") and k.endswith("_best")}
         if self.bar is not None:
             self.bar.set_postfix(best)
             self.bar.update(1)

@@ -21,7 +21,7 @@ def binary(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     a = _shaped(actions, shape, "MultiBinary")
     bad = (a != 0) & (a != 1)
     if bad.any():
-        raise ValueError(f"MultiBinary actions must be 0 or 1, got {a[bad].ravel()[0]!r}")
+        raise ValueError(f"MultiBinary actions must be 0 or 1, got {a[bad].ravel()[0].item()!r}")
     return a
 
 
@@ -32,7 +32,7 @@ def discrete(actions: Any, shape: tuple[int, ...], n: int) -> np.ndarray:
         raise ValueError(f"Discrete({n}) actions must be integers, got dtype {a.dtype}")
     bad = (a < 0) | (a >= n)
     if bad.any():
-        raise ValueError(f"Discrete({n}) actions must be in 0..{n - 1}, got {a[bad].ravel()[0]!r}")
+        raise ValueError(f"Discrete({n}) actions must be in 0..{n - 1}, got {a[bad].ravel()[0].item()!r}")
     return a
 
 
@@ -40,5 +40,5 @@ def box(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     """Box actions: finite floats (values outside the bounds are clipped by the env, as Gymnasium's)."""
     a = _shaped(actions, shape, "Box")
     if not np.isfinite(a).all():
-        raise ValueError(f"Box actions must be finite, got {a[~np.isfinite(a)].ravel()[0]!r}")
+        raise ValueError(f"Box actions must be finite, got {a[~np.isfinite(a)].ravel()[0].item()!r}")
     return a

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
@@ -41,7 +42,7 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
         try:
             value = np.broadcast_to(value, (n,)).copy()
         except ValueError:
-            raise ValueError(f"parameter {name!r}: expected a scalar or {n} values, got shape {value.shape}")
+            raise ValueError(f"parameter {name!r}: expected a scalar or {n} values, got shape {value.shape}") from None
         lo, hi = spec.bounds
         bad = ~np.isfinite(value) | (value < lo) | (value > hi)
         if bad.any():
@@ -128,7 +129,7 @@ def positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value

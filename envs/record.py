@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         obs, _ = env.reset(seed=args.seed, options={"params": parse_assignments(args.param)})
     except ValueError as err:
-        raise SystemExit(f"error: {err}")
+        raise SystemExit(f"error: {err}") from None
     rng = np.random.default_rng(args.seed)
     frames = [env.render()]
     for _ in range(args.steps):

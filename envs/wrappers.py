@@ -18,8 +18,9 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -140,7 +141,7 @@ class EpisodeSchedule:
             raise ValueError(f"given has shape {self.given.shape}, params {self.params.shape}")
 
     @classmethod
-    def from_tasks(cls, slots: Sequence[Sequence[Sequence[Episode]]], names: Sequence[str]) -> "EpisodeSchedule":
+    def from_tasks(cls, slots: Sequence[Sequence[Sequence[Episode]]], names: Sequence[str]) -> EpisodeSchedule:
         """Build from, per slot, a list of tasks (lists of episodes); parameters an episode omits stay nominal."""
         flat = [[(ti, ep) for ti, task in enumerate(tasks) for ep in task] for tasks in slots]
         e = max(len(f) for f in flat)
@@ -281,7 +282,7 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
 
 def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray],
                   given: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Parameters not given take the env's nominal value; given ones pass unchanged (NaN included: the env refuses it)."""
+    """Parameters not given take the env's nominal value; given ones pass unchanged (the env refuses a NaN)."""
     specs = getattr(env.unwrapped, "parameter_specs", None)
     if specs is None:
         raise TypeError(f"{env.unwrapped} declares no parameter_specs; it cannot be perturbed")

@@ -24,7 +24,7 @@ def test_domain_config_fits_its_environment(name):
     assert set(domain.names) == set(env.unwrapped.parameter_specs)
     assert len(cfg.action_labels) in (0, domain.n_act)
     assert not set(domain.metric_names) & (set(RESERVED) | set(domain.names))
-    for t, task in enumerate(domain.training_tasks(np.random.default_rng(0)).params):
+    for task in domain.training_tasks(np.random.default_rng(0)).params:
         for params in task:  # every training episode is accepted by the env
             env.reset(seed=0, options={"params": dict(zip(domain.names, params))})
 
@@ -53,8 +53,8 @@ def test_ranges_outside_the_physics_or_inconsistent_are_refused():
                                                                               general=[-1.0, 1.75])})
     with pytest.raises(ConfigError, match="gravity"):
         Domain(bad)
-    inverted = dataclasses.replace(cfg, parameters={**cfg.parameters,
-                                                    "fwd": dataclasses.replace(cfg.parameters["fwd"], train=[6.0, 4.0])})
+    fwd = dataclasses.replace(cfg.parameters["fwd"], train=[6.0, 4.0])
+    inverted = dataclasses.replace(cfg, parameters={**cfg.parameters, "fwd": fwd})
     with pytest.raises(ConfigError, match="fwd.train"):
         Domain(inverted)
     with pytest.raises(ConfigError, match="unknown env id"):

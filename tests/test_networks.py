@@ -6,8 +6,15 @@ import pytest
 import torch
 
 import envs  # noqa: F401
-from cskill.networks import (ARCHS, ContextSkillNet, PopulationNet, count_params, genome_to_module, layout,
-                             module_to_genome)
+from cskill.networks import (
+    ARCHS,
+    ContextSkillNet,
+    PopulationNet,
+    count_params,
+    genome_to_module,
+    layout,
+    module_to_genome,
+)
 
 
 def test_paper_parameter_counts_for_flappy_ball():

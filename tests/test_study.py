@@ -19,8 +19,16 @@ from cskill.network_file import Network
 from cskill.networks import count_params
 from cskill.study.behaviour import msd, pca_project
 from cskill.study.grid import grid_points, study_tasks
-from cskill.study.stats import (compare_episodes, evaluate_networks, paired, paper_view, seed_summary, seed_tests,
-                                validation_choice, wilcoxon)
+from cskill.study.stats import (
+    compare_episodes,
+    evaluate_networks,
+    paired,
+    paper_view,
+    seed_summary,
+    seed_tests,
+    validation_choice,
+    wilcoxon,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 

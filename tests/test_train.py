@@ -200,3 +200,29 @@ def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(t
     summary = json.loads((run / "final/summary.json").read_text())
     assert summary["generations"] == 1 and summary["stopped_by_rule"]
     assert sorted(p.name for p in (run / "tables").iterdir()) == ["gen_00000.npz"]
+
+
+def test_a_real_generation_plays_the_papers_tasks(tmp_path):
+    run = tmp_path / "paper"
+    train("+domain=fb", "arch=s", "evolution.generations=1", "evolution.population=8", "workers=1",
+          "validation_episodes=4", f"hydra.run.dir={run}")
+    t = np.load(run / "tables/gen_00000.npz")
+    names, nominal = ["flap", "fwd", "gravity", "drag"], {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0}
+    train_range = {"flap": (-14.4, -9.6), "fwd": (4.0, 6.0), "gravity": (0.8, 1.2), "drag": (0.8, 1.2)}
+    assert len(t["f0"]) == 8 * 4 * 5
+    first = t["individual"] == 0
+    seeds_by_task = {}
+    for task, name in enumerate(names):  # task k varies parameter k, a fresh value in each of its 5 episodes
+        rows = first & (t["task"] == task)
+        values = t[name][rows]
+        lo, hi = train_range[name]
+        assert len(np.unique(values)) == 5 and ((values >= lo) & (values <= hi)).all()
+        for other in names:
+            if other != name:
+                assert (t[other][rows] == nominal[other]).all()
+        seeds_by_task[task] = t["seed"][rows].tolist()
+    assert len({tuple(s) for s in seeds_by_task.values()}) == 1 and len(set(seeds_by_task[0])) == 5  # shared seeds
+    for p in range(1, 8):  # every individual on the same episodes
+        mine = t["individual"] == p
+        for col in ["task", "episode", "seed", *names]:
+            np.testing.assert_array_equal(t[col][mine], t[col][first])

@@ -6,8 +6,15 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import envs  # noqa: F401
-from envs.wrappers import (Episode, EpisodeSchedule, GroupEpisodesByTask, GroupEpisodesByTaskVector,
-                           PerturbParameters, PerturbParametersVector, uniform_sampler)
+from envs.wrappers import (
+    Episode,
+    EpisodeSchedule,
+    GroupEpisodesByTask,
+    GroupEpisodesByTaskVector,
+    PerturbParameters,
+    PerturbParametersVector,
+    uniform_sampler,
+)
 
 ID = "cskill/FlappyBall-v0"
 NAMES = ("flap", "fwd", "gravity", "drag")

@@ -8,7 +8,8 @@ The result is the per-episode table: one row per (individual, task, episode).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import gymnasium
 import numpy as np

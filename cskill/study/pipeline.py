@@ -20,8 +20,15 @@ from cskill.evaluation import Evaluator, Table
 from cskill.network_file import Network
 from cskill.study import behaviour, report
 from cskill.study.runs import group
-from cskill.study.stats import (compare_episodes, evaluate_networks, groups_of, paper_view, seed_summary,
-                                seed_tests, validation_choice)
+from cskill.study.stats import (
+    compare_episodes,
+    evaluate_networks,
+    groups_of,
+    paper_view,
+    seed_summary,
+    seed_tests,
+    validation_choice,
+)
 
 MARKER = "INCOMPLETE"
 

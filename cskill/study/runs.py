@@ -5,8 +5,8 @@ from __future__ import annotations
 import glob
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from cskill.network_file import Network, read_network
 

@@ -181,8 +181,9 @@ def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: in
     mw = stats.mannwhitneyu(x, y, alternative="two-sided")
     lo, hi = _bootstrap((x, y), _diff_of_means, seed, n_boot)
     sign = -1 if sense == "min" else 1
+    better = bool(perm.pvalue < 0.05 and sign * out["mean_diff"] > 0)
     return {**out, "perm_p": float(perm.pvalue), "perm_exact": bool(exact), "mw_U": float(mw.statistic),
-            "mw_p": float(mw.pvalue), "ci95": [lo, hi], "first_better": bool(perm.pvalue < 0.05 and sign * out["mean_diff"] > 0)}
+            "mw_p": float(mw.pvalue), "ci95": [lo, hi], "first_better": better}
 
 
 # ------------------------------------------------------------ paper's view

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -13,8 +14,13 @@ from gymnasium.vector.utils import batch_space
 
 from envs import actions as check_actions
 from envs.flappy_ball import sim as fb
-from envs.parameters import (check_num_envs, resolve_params, single_reset_params, vector_autoreset_mode,
-                             vector_reset_args)
+from envs.parameters import (
+    check_num_envs,
+    resolve_params,
+    single_reset_params,
+    vector_autoreset_mode,
+    vector_reset_args,
+)
 
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
@@ -25,8 +31,9 @@ class FlappyBallEnv(gym.Env):
 
     Actions: ``MultiBinary(2)`` = (flap, forward). Reward per step: pipes passed
     clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters; hits =
-    ``pipe_hits`` + 5 x ``offscreen_steps``, both reported too), ``params`` and ``position`` (distance along the course, y); the reset info
-    also has ``obstacles``, the course's pipe rectangles in the same frame. Episodes last exactly 500 steps (truncated, never terminated).
+    ``pipe_hits`` + 5 x ``offscreen_steps``, both reported too), ``params`` and ``position``
+    (distance along the course, y); the reset info also has ``obstacles``, the course's pipe
+    rectangles in the same frame. Episodes last exactly 500 steps (truncated, never terminated).
 
     Example:
         >>> import gymnasium, envs
@@ -150,7 +157,8 @@ class FlappyBallVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         actions = check_actions.binary(actions, (self.num_envs, 2))
-        restart = self._done if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP else np.zeros_like(self._done)
+        auto = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+        restart = self._done if auto else np.zeros_like(self._done)
         if restart.any():
             self.sim.reset(restart, self._rngs, resolve_params(fb.PARAMETERS, None, self.num_envs))
         live = ~self._done | restart

@@ -22,7 +22,7 @@ spec's strict ``d < 14``.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import pymunk

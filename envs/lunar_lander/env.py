@@ -21,7 +21,7 @@ The batched form is in :mod:`envs.lunar_lander.vector`.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll

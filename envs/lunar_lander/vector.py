@@ -11,7 +11,8 @@ is most of the cost (``make bench`` prints its share).
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll
@@ -19,7 +20,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import actions as check_actions
-from envs.lunar_lander.env import WORLD_H, WORLD_W, MAIN_SCALE, MAX_STEPS, PARAMETERS, SIDE_SCALE, LunarLanderEnv
+from envs.lunar_lander.env import MAIN_SCALE, MAX_STEPS, PARAMETERS, SIDE_SCALE, WORLD_H, WORLD_W, LunarLanderEnv
 from envs.parameters import check_num_envs, vector_autoreset_mode, vector_reset_args
 
 

@@ -1,0 +1,77 @@
+"""The two halves stay apart (from the import graph and the code, not grepped words), and the layout is by concern."""
+
+import ast
+import re
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV_INTERNALS = ("pymunk", "Box2D", "pygame", "gymnasium.envs")
+ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters"}  # what cskill may import of envs/
+
+
+def modules(package: str):
+    for path in sorted((ROOT / package).rglob("*.py")):
+        yield path, ast.parse(path.read_text())
+
+
+def imports(tree: ast.AST) -> set[str]:
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+            out |= {f"{node.module}.{a.name}" for a in node.names if node.module == "envs"}
+    return out
+
+
+def domain_vocabulary() -> set[str]:
+    """Every name a domain file defines: domain names, env ids, parameters, objectives, metrics, info keys."""
+    words = set()
+    for path in (ROOT / "conf" / "domain").glob("*.yaml"):
+        d = yaml.safe_load(path.read_text())
+        words |= {d["name"], d["env_id"], *d.get("parameters", {})}
+        words |= {o["name"] for o in d.get("objectives", [])} | {o["source"] for o in d.get("objectives", [])}
+        words |= {m["name"] for m in d.get("metrics", [])} | {m["source"] for m in d.get("metrics", [])}
+        beh = d.get("behaviour", {})
+        words |= {v for k, v in beh.items() if k.endswith("_key")} | set(beh.get("task", {}))
+    return {w for w in words if w not in ("return", "length")}
+
+
+def test_cskill_imports_no_env_internals():
+    for path, tree in modules("cskill"):
+        for name in imports(tree):
+            assert not name.startswith(ENV_INTERNALS), f"{path.relative_to(ROOT)} imports {name}"
+            if name == "envs" or name.startswith("envs."):
+                assert name in ENVS_PUBLIC, f"{path.relative_to(ROOT)} imports {name} (an env's internals)"
+
+
+def test_envs_know_no_torch_pymoo_or_cskill():
+    for path, tree in modules("envs"):
+        for name in imports(tree):
+            assert not name.startswith(("torch", "pymoo", "cskill", "hydra", "tensorboard")), \
+                f"{path.relative_to(ROOT)} imports {name}"
+
+
+def test_cskill_names_no_domain():
+    vocab = domain_vocabulary()
+    assert {"fb", "gravity", "hits", "pipe_hits", "position", "cskill/FlappyBall-v0", "main"} <= vocab
+    for path, tree in modules("cskill"):
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                assert node.value not in vocab, f"{path.relative_to(ROOT)}:{node.lineno} names {node.value!r}"
+                assert "cskill/" not in node.value or "conf/" in node.value, \
+                    f"{path.relative_to(ROOT)}:{node.lineno} names an env id"
+        text = path.read_text().lower()
+        for word in ("lunar", "flappy", "box2d", "pymunk", "pipes?", "lander"):
+            assert not re.search(rf"\b{word}\b", text), f"{path.relative_to(ROOT)} mentions {word!r}"
+
+
+def test_layout_by_concern():
+    for package in ("cskill/evaluation", "cskill/study", "envs/flappy_ball", "envs/lunar_lander"):
+        assert (ROOT / package / "__init__.py").exists(), package
+    assert not list((ROOT / "cskill").glob("rollout.py")) and not list((ROOT / "envs").glob("flappy_ball_*.py"))
+    for path, _ in modules("cskill"):
+        assert len(path.read_text().splitlines()) <= 600, f"{path.relative_to(ROOT)} is over 600 lines"
