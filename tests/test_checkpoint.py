@@ -118,3 +118,16 @@ def test_a_network_file_of_cskill_0_1_is_read_and_its_domain_upgraded(tmp_path):
                 "domain": old_domain, "seed": 2, "generation": 9}, tmp_path / "network.pt")
     net = read_network(tmp_path / "network.pt")
     assert net.seed == 2 and net.domain.behaviour.task == {"flap": -7.0} and net.domain.metrics == []
+
+
+def test_resume_compatibility_names_the_settings_that_changed():
+    from cskill.trainer import flatten, is_free
+
+    saved = flatten({"seed": 0, "protocol": "paper", "evolution": {"generations": 10, "population": 96},
+                     "log": {"checkpoint_every": 5}, "workers": 0})
+    free = flatten({"seed": 0, "protocol": "paper", "evolution": {"generations": 99, "population": 96},
+                    "log": {"checkpoint_every": 1}, "workers": 2})
+    checkpoint.check_compatible(saved, free, is_free)  # run length, logging and workers may change
+    changed = {**free, "protocol": "fair", "evolution.population": 48}
+    with pytest.raises(CheckpointError, match="evolution.population: checkpoint 96 vs now 48; protocol"):
+        checkpoint.check_compatible(saved, changed, is_free)

@@ -90,6 +90,15 @@ def test_process_evaluator_equals_local(fb_domain):
         np.testing.assert_array_equal(local[k], remote[k])
 
 
+def test_the_in_process_evaluator_uses_one_thread_as_the_workers_do(fb_domain):
+    torch.set_num_threads(2)
+    try:
+        LocalEvaluator(fb_domain)
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(1)
+
+
 def test_plan_covers_everything_once_in_a_multiple_of_the_workers():
     for P, T, W, slots in [(192, 4, 2, 4096), (6, 10_000, 2, 4096), (3, 7, 2, 4), (1, 5, 4, 2), (96, 4, 1, 4096)]:
         jobs = plan(P, T, W, slots)

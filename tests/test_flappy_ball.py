@@ -101,11 +101,16 @@ def test_pipe_hit_then_passed_scores_nothing():
     env = make()
     env.reset(seed=5)
     centre = env.sim.gaps[0, 0]
-    info = _run_to_pipe(env, lambda e: centre - 65 + 10)
-    # the centre is 10 px below the gap's top edge, so the ball (r = 14) overlaps the top pipe
+    y = centre - 65 + 10  # 10 px below the gap's top edge: the ball (r = 14) overlaps the top pipe
+    expected, info = 0, {}
+    while env.sim.n_passed[0] == 0:  # count, by hand, the steps whose position overlaps the pipe's rectangle
+        set_state(env, y=y, vy=-1.0)
+        _, _, _, _, info = env.step(np.array([0, 1]))
+        x0 = 432 + 0 - env.sim.track[0]
+        expected += overlaps(86, y, 14, x0, 0, x0 + 60, centre - 65)
     assert info["pipes"] == 0
-    # it overlaps on every step the pipe is beside it: (60 + 2 * sqrt(14^2 - 10^2)) / vx = 79.6 / vx steps
-    assert info["hits"] >= 79.6 // 12
+    # 60 px of pipe plus 2 * sqrt(14^2 - 10^2) = 19.6 px of overlap pass at 12 px a step: 79.6 / 12 -> 6 steps here
+    assert expected == 6 and info["hits"] == info["pipe_hits"] == expected
 
 
 @pytest.mark.parametrize("gap_offset,expect_hit", [(-65 + 14, False), (-65 + 13.9, True), (-65 + 14.1, False)])

@@ -76,7 +76,8 @@ def test_group_vector_plays_each_slot_with_task_boundaries():
             ends.append((steps, info["episode_done"].tolist(), info["active"].tolist()))
             starts.append(info["task_start"].tolist())
             if info["episode_done"][0] and info["active"][0]:
-                assert info["params"]["gravity" if len(ends) < 2 else "drag"][0] in (0.8, 1.2)
+                name, value = ("gravity", 0.8) if len(ends) < 2 else ("drag", 1.2)  # the episode now starting
+                assert info["params"][name][0] == value
     assert steps == 2000
     assert [e[0] for e in ends] == [500, 1000, 1500, 2000]
     assert starts == [[False, False], [True, False], [False, False], [False, False]]

@@ -21,7 +21,7 @@ import numpy as np
 from scipy import stats
 
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation import Evaluator, Table
+from cskill.evaluation import Evaluator, Table, mean_scores
 from cskill.evaluation.engine import concat_tables, sort_table
 from cskill.network_file import Network
 from cskill.study.runs import UNFINISHED, group
@@ -115,8 +115,9 @@ def compare_episodes(table: Table, nets: list[Network], domain: Domain) -> dict:
 # ----------------------------------------------------------------- per seed
 def network_scores(table: Table, n_nets: int, column: str = "f0", how: str = "mean") -> np.ndarray:
     """Each network's mean (or median) of one column over all its test episodes."""
-    f = np.mean if how == "mean" else np.median
-    return np.array([f(table[column][table["network"] == i]) for i in range(n_nets)])
+    if how == "mean":
+        return mean_scores(table, n_nets, "network", (column,))[:, 0]
+    return np.array([np.median(table[column][table["network"] == i]) for i in range(n_nets)])
 
 
 def _bootstrap(samples: tuple[np.ndarray, ...], statistic, seed: int, n_boot: int) -> tuple[float, float]:
