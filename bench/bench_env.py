@@ -37,15 +37,24 @@ def bench_flappy_ball(n: int = 768, steps: int = 500, loop_steps: int = 50) -> d
             for i, e in enumerate(singles):
                 e.step(acts[t, i])
 
+    pym = gymnasium.make_vec(FB, num_envs=n, vectorization_mode="vector_entry_point", engine="pymunk")
+    pym.reset(seed=0)
+
+    def run_pymunk():
+        for t in range(steps):
+            pym.step(acts[t])
+
     fast = _rate(run_vec, n * steps)
     slow = _rate(run_loop, n * loop_steps)
-    return {"balls": n, "vector_ball_steps_per_s": fast, "loop_ball_steps_per_s": slow, "ratio": fast / slow}
+    return {"balls": n, "vector_ball_steps_per_s": fast, "loop_ball_steps_per_s": slow, "ratio": fast / slow,
+            "pymunk_engine": _rate(run_pymunk, n * steps)}
 
 
 def main() -> None:
     r = bench_flappy_ball()
     print(f"Flappy Ball, {r['balls']} balls, random actions, one core:")
     print(f"  vector env (vector_entry_point): {r['vector_ball_steps_per_s']:>12,.0f} ball-steps/s")
+    print(f"  same, engine='pymunk' (numpy + pymunk collisions): {r['pymunk_engine']:>12,.0f} ball-steps/s")
     print(f"  {r['balls']} single envs in a loop:    {r['loop_ball_steps_per_s']:>12,.0f} ball-steps/s")
     print(f"  ratio: {r['ratio']:.1f}x (target >= 20x; vector target >= 1,000,000/s)")
     r = bench_lunar_lander()

@@ -1,7 +1,19 @@
-"""Training benchmark: one Flappy Ball generation, batched engine vs the authors' naive path."""
+"""Training benchmark: one generation of the batched engine vs the authors' loop, and where its time goes.
+
+- Flappy Ball, both protocols (96 offspring; 192 with the parents replayed), all cores,
+  against the authors' way (one env and one torch module per rollout, Python loops).
+- The floor beside it, on one worker's share (its individuals x 4 tasks, the 2500
+  steps of a generation): the network math alone (``PopulationNet.step`` on those
+  shapes) and the env physics alone (the vector env and its episode wrapper with
+  fixed actions), so the reader sees how far the whole is from the sum of its parts.
+- LunarLander: one worker's share of a generation, the whole against the time spent
+  inside Box2D's ``world.Step`` on the same episodes (the policy and bookkeeping on
+  top of the physics).
+"""
 
 from __future__ import annotations
 
+import os
 import resource
 import time
 
@@ -10,10 +22,11 @@ import numpy as np
 import torch
 
 import envs  # noqa: F401
+from bench.bench_env import _TimedWorld
 from cskill.config import load_domain
 from cskill.domain import Domain
-from cskill.evaluation import make_evaluator
-from cskill.networks import count_params, genome_to_module
+from cskill.evaluation import engine, make_evaluator
+from cskill.networks import PopulationNet, count_params, genome_to_module
 
 
 def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
@@ -35,27 +48,113 @@ def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
     return steps
 
 
-def main(population: int = 192, naive_sample: int = 6) -> None:
-    torch.set_num_threads(1)
-    domain = Domain(load_domain("fb"))
-    genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 6, 2))).astype(np.float32)
-    tasks = domain.training_tasks(np.random.default_rng(0))
-    evaluator = make_evaluator(domain, 0)
-    evaluator.evaluate("cs", genomes[:8], tasks)  # start the workers
+def _generation(evaluator, genomes, tasks) -> tuple[float, int]:
     start = time.perf_counter()
     table = evaluator.evaluate("cs", genomes, tasks)
-    gen_s = time.perf_counter() - start
+    return time.perf_counter() - start, int(table["length"].sum())
+
+
+def _network_alone(genomes: np.ndarray, tasks, steps: int) -> float:
+    net = PopulationNet(torch.as_tensor(genomes), "cs", 6, 2)
+    net.reset(None, tasks.n_tasks)
+    obs = torch.rand(len(genomes), tasks.n_tasks, 6)
+    start = time.perf_counter()
+    with torch.no_grad():
+        for _ in range(steps):
+            net.step(obs)
+    return time.perf_counter() - start
+
+
+def _env_alone(domain: Domain, genomes: np.ndarray, tasks) -> float:
+    """The share's vector env and episode wrapper with fixed actions (the engine without the network)."""
+    from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
+
+    P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
+    schedule = EpisodeSchedule(tasks.names, np.tile(tasks.params, (P, 1, 1)), np.tile(tasks.seeds, (P, 1)),
+                               np.tile(np.arange(T)[:, None], (P, E)))
+    env = GroupEpisodesByTaskVector(engine.make_vector_env(domain, P * T), schedule)
+    action = np.zeros((P * T, 2), dtype=bool)
+    action[::3, 0] = True
+    start = time.perf_counter()
+    env.reset()
+    while not env.all_done:
+        env.step(action)
+    return time.perf_counter() - start
+
+
+def bench_flappy_ball(naive_sample: int = 6) -> None:
+    torch.set_num_threads(1)
+    domain = Domain(load_domain("fb"))
+    workers = os.cpu_count() or 1
+    genomes = np.random.default_rng(0).normal(size=(192, count_params("cs", 6, 2))).astype(np.float32)
+    tasks = domain.training_tasks(np.random.default_rng(0))
+    evaluator = make_evaluator(domain, 0)
+    evaluator.evaluate("cs", genomes[:8], tasks)  # start the workers (and load the compiled kernels)
+    rows = {}
+    for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
+        rows[name] = _generation(evaluator, genomes[:P], tasks)
     evaluator.close()
-    fast = table["length"].sum() / gen_s
     start = time.perf_counter()
     steps = naive_rollouts(genomes, domain, tasks, naive_sample)
     slow = steps / (time.perf_counter() - start)
+    print(f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers:")
+    for name, (seconds, n) in rows.items():
+        print(f"  {name:<30} {n / seconds:>12,.0f} rollout-steps/s, {seconds:.2f} s per generation, "
+              f"{n / seconds / slow:.0f}x the authors' loop (target >= 1000x)")
+    print(f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts): {slow:>8,.0f} rollout-steps/s")
+    share = genomes[:96 // workers]
+    local = make_evaluator(domain, 1)
+    _generation(local, share[:2], tasks)  # load the compiled kernels in this process too
+    whole, _ = _generation(local, share, tasks)
+    net_s = _network_alone(share, tasks, 5 * 500)
+    env_s = _env_alone(domain, share, tasks)
+    print(f"  one worker's share of the paper generation ({len(share)} individuals x 4 tasks, 2500 steps):")
+    print(f"    whole {whole:.2f} s = network math alone {net_s:.2f} s + env physics alone {env_s:.2f} s "
+          f"+ the rest {whole - net_s - env_s:.2f} s (engine bookkeeping, conversions, the table)")
+    print(f"    the floor of this engine's design is the sum of the parts, {net_s + env_s:.2f} s: "
+          f"the whole is {whole / (net_s + env_s):.2f}x it")
+
+
+def bench_lunar_lander(population: int = 48) -> None:
+    """One worker's share of an LL paper generation: the whole vs the time inside ``world.Step``."""
+    from envs.lunar_lander.vector import LunarLanderVectorEnv
+
+    clock = [0.0]
+    original = LunarLanderVectorEnv._reset_one
+
+    def timed_reset(self, i, seed, params):
+        original(self, i, seed, params)
+        world, *rest = self._box2d[i]
+        self._box2d[i] = (_TimedWorld(world, clock), *rest)
+
+    domain = Domain(load_domain("ll"))
+    genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 8, 4))).astype(np.float32)
+    tasks = domain.training_tasks(np.random.default_rng(0))
+    plain = time.perf_counter()
+    table = engine.rollout(domain, "cs", genomes, tasks)
+    plain = time.perf_counter() - plain
+    LunarLanderVectorEnv._reset_one = timed_reset
+    try:
+        clock[0] = 0.0
+        start = time.perf_counter()
+        engine.rollout(domain, "cs", genomes, tasks)
+        timed = time.perf_counter() - start
+    finally:
+        LunarLanderVectorEnv._reset_one = original
+    steps = int(table["length"].sum())
+    box2d = clock[0] * plain / timed  # the timing wrapper's own cost taken out proportionally
+    print(f"LunarLander generation share, CS, {population} individuals x 3 tasks x 5 episodes, one worker: "
+          f"{steps:,} lander-steps in {plain:.2f} s")
+    print(f"  inside Box2D's world.Step: {box2d:.2f} s; policy, engine and bookkeeping on top: "
+          f"{plain - box2d:.2f} s = {100 * (plain - box2d) / box2d:.0f} % of it (target <= 30 %)")
+
+
+def main() -> None:
+    bench_flappy_ball()
     peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
                resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
-    print(f"Flappy Ball generation: {population} individuals x {len(table['f0']) // population} episodes x 500 steps")
-    print(f"  batched engine (all cores): {fast:>10,.0f} rollout-steps/s, {gen_s:.2f} s per generation")
-    print(f"  naive path (1 env + 1 module per rollout, {naive_sample} rollouts): {slow:>10,.0f} rollout-steps/s")
-    print(f"  ratio: {fast / slow:.0f}x (target >= 100x; generation target <= 3 s); peak RSS {peak:.0f} MB")
+    print(f"  peak RSS per process {peak:.0f} MB")
+    bench_lunar_lander()
 
 
 if __name__ == "__main__":

@@ -149,13 +149,14 @@ class Domain:
         return TaskSet(self.names, params, rng.integers(0, 2**31 - 1, size=params.shape[:2]))
 
     # ------------------------------------------------------------- actions
-    def map_actions(self, out: torch.Tensor) -> np.ndarray:
-        """Controller outputs (tanh) -> env actions, by the env's action space."""
+    def map_actions(self, out: torch.Tensor | np.ndarray) -> np.ndarray:
+        """Controller outputs (tanh) -> env actions, by the env's action space (threshold: a bool array)."""
+        out = out.numpy() if isinstance(out, torch.Tensor) else np.asarray(out)
         if self.action is ActionMap.threshold:
-            return (out > 0).to(torch.int8).numpy()
+            return out > 0
         if self.action is ActionMap.argmax:
-            return out.argmax(-1).numpy()
-        return out.numpy().astype(np.float32)
+            return out.argmax(-1)
+        return out.astype(np.float32)
 
     # ----------------------------------------------------------- objectives
     def to_min(self, scores: np.ndarray) -> np.ndarray:

@@ -134,10 +134,14 @@ def module_to_genome(net: ContextSkillNet) -> torch.Tensor:
 
 
 class PopulationNet:
-    """A whole population in one batched call per time step (weights with a population axis).
+    """A whole population in few batched calls per time step (weights with a population axis).
 
     ``genomes``: (P, n_params). ``step(obs)`` takes (P, B, n_obs) and returns a dict of
     (P, B, ·) tensors; ``reset(mask)`` zeroes the memory where mask (P, B) is True.
+    The weights are rearranged once: the LSTM's input and hidden weights and the
+    skill's first layer form one matrix on ``[obs, h]`` (one ``baddbmm`` instead of
+    three; the skill's block on ``h`` is zero), the four gates take one sigmoid.
+    Equal to :class:`ContextSkillNet` to float32 rounding (tested: 1e-5).
     """
 
     def __init__(self, genomes: torch.Tensor, arch: str, n_obs: int, n_act: int):
@@ -146,14 +150,31 @@ class PopulationNet:
         slots = layout(arch, n_obs, n_act)
         if genomes.shape[1] != sum(s.size for s in slots):
             raise ValueError(f"genomes have {genomes.shape[1]} genes, {arch!r} needs {sum(s.size for s in slots)}")
-        self.w = {s.name: genomes[:, s.offset:s.offset + s.size].reshape(self.P, *s.shape) for s in slots}
+        w = {s.name: genomes[:, s.offset:s.offset + s.size].reshape(self.P, *s.shape) for s in slots}
         self.has_context = arch in ("cs", "c")
         self.has_skill = arch != "c"
         self.h = self.c = None
+        self._first(w, n_obs)
+        t = lambda m: m.transpose(1, 2).contiguous()  # noqa: E731
+        if self.has_skill:
+            self.w_s2, self.b_s2 = t(w["skill.2.weight"]), w["skill.2.bias"].unsqueeze(1)
+        self.w_c0, self.b_c0 = t(w["controller.0.weight"]), w["controller.0.bias"].unsqueeze(1)
+        self.w_c2, self.b_c2 = t(w["controller.2.weight"]), w["controller.2.bias"].unsqueeze(1)
 
-    @staticmethod
-    def _linear(x, w, b):
-        return torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+    def _first(self, w: dict, n_obs: int) -> None:
+        """One (P, n_obs [+ h], gates [+ skill hidden]) matrix for everything that reads the observation."""
+        blocks, biases = [], []
+        if self.has_context:
+            blocks.append(torch.cat([w["context.weight_ih"], w["context.weight_hh"]], 2))
+            biases.append(w["context.bias_ih"] + w["context.bias_hh"])
+        if self.has_skill:
+            ws = w["skill.0.weight"]
+            if self.has_context:
+                ws = torch.cat([ws, torch.zeros(self.P, ws.shape[1], CONTEXT_SIZE)], 2)
+            blocks.append(ws)
+            biases.append(w["skill.0.bias"])
+        self.w_in = torch.cat(blocks, 1).transpose(1, 2).contiguous()
+        self.b_in = torch.cat(biases, 1).unsqueeze(1)
 
     def reset(self, mask: torch.Tensor | None, batch: int) -> None:
         """Zero (h, c) where mask is True (all of it when mask is None)."""
@@ -167,20 +188,22 @@ class PopulationNet:
 
     def step(self, obs: torch.Tensor) -> dict[str, torch.Tensor]:
         """One time step for everyone."""
-        w, parts, out = self.w, [], {}
+        out, g4 = {}, 4 * CONTEXT_SIZE
+        x = torch.cat([obs, self.h], -1) if self.has_context else obs
+        pre = torch.baddbmm(self.b_in, x, self.w_in)
+        parts = []
         if self.has_context:
-            gates = (self._linear(obs, w["context.weight_ih"], w["context.bias_ih"])
-                     + self._linear(self.h, w["context.weight_hh"], w["context.bias_hh"]))
-            i, f, g, o = gates.chunk(4, -1)
-            self.c = torch.sigmoid(f) * self.c + torch.sigmoid(i) * torch.tanh(g)
-            self.h = torch.sigmoid(o) * torch.tanh(self.c)
+            sig = torch.sigmoid(pre[..., :g4])  # i, f, (g), o
+            k = CONTEXT_SIZE
+            self.c = sig[..., k:2 * k] * self.c + sig[..., :k] * torch.tanh(pre[..., 2 * k:3 * k])
+            self.h = sig[..., 3 * k:g4] * torch.tanh(self.c)
             out["context"] = self.h
             parts.append(self.h)
         if self.has_skill:
-            hid = torch.tanh(self._linear(obs, w["skill.0.weight"], w["skill.0.bias"]))
-            out["skill"] = torch.tanh(self._linear(hid, w["skill.2.weight"], w["skill.2.bias"]))
+            hid = torch.tanh(pre[..., g4:] if self.has_context else pre)
+            out["skill"] = torch.tanh(torch.baddbmm(self.b_s2, hid, self.w_s2))
             parts.append(out["skill"])
         x = torch.cat(parts, -1) if len(parts) > 1 else parts[0]
-        hid = torch.tanh(self._linear(x, w["controller.0.weight"], w["controller.0.bias"]))
-        out["action"] = torch.tanh(self._linear(hid, w["controller.2.weight"], w["controller.2.bias"]))
+        hid = torch.tanh(torch.baddbmm(self.b_c0, x, self.w_c0))
+        out["action"] = torch.tanh(torch.baddbmm(self.b_c2, hid, self.w_c2))
         return out

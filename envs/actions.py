@@ -19,6 +19,8 @@ def _shaped(actions: Any, shape: tuple[int, ...], space: str) -> np.ndarray:
 def binary(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     """MultiBinary actions: each entry 0 or 1 (NaN, 2 or -3 are refused)."""
     a = _shaped(actions, shape, "MultiBinary")
+    if a.dtype == np.bool_:
+        return a
     bad = (a != 0) & (a != 1)
     if bad.any():
         raise ValueError(f"MultiBinary actions must be 0 or 1, got {a[bad].ravel()[0].item()!r}")

@@ -64,3 +64,46 @@ def test_bad_reset_options_are_refused():
         vec.reset(options={"params": {"drag": [1.0, 99.0]}})
     with pytest.raises(ValueError, match="expected 2 seeds"):
         vec.reset(seed=[1, 2, 3])
+
+
+def _both_engines(n, seed, params):
+    out = []
+    for engine in ("fused", "pymunk"):
+        env = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", engine=engine,
+                                 autoreset_mode=AutoresetMode.DISABLED)
+        out.append((env, env.reset(seed=seed, options={"params": params})[0]))
+    return out
+
+
+def test_fused_engine_equals_the_pymunk_engine_ball_for_ball():
+    """The closed-form collision test is bound to pymunk's over many contacts in the generalization box."""
+    n, rng = 512, np.random.default_rng(5)
+    params = {"flap": rng.uniform(-21, -3, n), "fwd": rng.uniform(1.25, 8.75, n),
+              "gravity": rng.uniform(0.25, 1.75, n), "drag": rng.uniform(0.25, 1.75, n)}
+    (fused, of), (pym, op) = _both_engines(n, 3, params)
+    np.testing.assert_array_equal(of, op)
+    for t in range(500):
+        a = rng.random((n, 2)) < [0.12, 0.35]
+        of, rf, _, uf, inf = fused.step(a)
+        op, rp, _, up, inp = pym.step(a)
+        np.testing.assert_array_equal(of, op, err_msg=f"step {t}")
+        np.testing.assert_array_equal(rf, rp)
+        np.testing.assert_array_equal(uf, up)
+        for k in ("hits", "pipes", "pipe_hits", "offscreen_steps"):
+            np.testing.assert_array_equal(inf[k], inp[k], err_msg=k)
+    assert inf["pipe_hits"].sum() > 50_000 and inf["pipes"].sum() > 200 and inf["offscreen_steps"].sum() > 100_000
+
+
+@pytest.mark.parametrize("gap_offset,expect_hit", [(-65 + 14, False), (-65 + 13.9, True), (-65 + 14.1, False),
+                                                   (65 - 14, False), (65 - 13.9, True)])
+def test_fused_engine_is_strict_at_the_radius_as_pymunk(gap_offset, expect_hit):
+    """Ball held at a fixed distance from a pipe edge (top, then bottom pipe) through the pipe, both engines."""
+    hits = []
+    for env, _ in _both_engines(1, 2, {}):
+        sim = env.unwrapped.sim
+        centre = sim.gaps[0, 0]
+        while sim.n_passed[0] == 0:
+            sim.y[0], sim.vy[0] = centre + gap_offset, -1.0  # vy -1 + gravity 1 = 0: y stays
+            env.step(np.array([[0, 1]], dtype=np.int8))
+        hits.append(int(sim.hits[0]))
+    assert hits[0] == hits[1] and (hits[0] > 0) == expect_hit

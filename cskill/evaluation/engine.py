@@ -63,12 +63,14 @@ def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> T
         limit = E * domain.max_steps + 1
         with torch.no_grad():
             for _ in range(limit):
-                net.reset(torch.from_numpy(info["task_start"]).reshape(P, T), T)
+                if info["task_start"].any():
+                    net.reset(torch.from_numpy(info["task_start"]).reshape(P, T), T)
                 out = net.step(torch.from_numpy(np.asarray(obs, dtype=np.float32)).reshape(P, T, domain.n_obs))
-                if torch.isnan(out["action"]).any():
+                action = out["action"].numpy().reshape(slots, domain.n_act)
+                if np.isnan(action).any():
                     raise FloatingPointError(f"a network of architecture {arch!r} output NaN; "
                                              "check the genomes and the observations for non-finite values")
-                obs, _, _, _, info = env.step(domain.map_actions(out["action"].reshape(slots, domain.n_act)))
+                obs, _, _, _, info = env.step(domain.map_actions(action))
                 done = np.flatnonzero(info["episode_done"])
                 if len(done):
                     rows["slot"].append(done)

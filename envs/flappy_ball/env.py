@@ -14,6 +14,7 @@ from gymnasium.vector.utils import batch_space
 
 from envs import actions as check_actions
 from envs.flappy_ball import sim as fb
+from envs.flappy_ball.fused import FusedFlappyBallSim
 from envs.parameters import (
     check_num_envs,
     resolve_params,
@@ -22,6 +23,7 @@ from envs.parameters import (
     vector_reset_args,
 )
 
+ENGINES = {"fused": FusedFlappyBallSim, "pymunk": fb.FlappyBallSim}
 OBS_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
 ACTION_SPACE = spaces.MultiBinary(2)
 
@@ -117,13 +119,15 @@ class FlappyBallVectorEnv(VectorEnv):
     balls). ``autoreset_mode`` is NEXT_STEP (Gymnasium's default: a finished ball
     is reset on the next ``step`` with nominal parameters) or DISABLED (the caller
     resets finished balls with ``reset_mask``; finished balls are frozen until then).
+    ``engine``: ``"fused"`` (default: one compiled pass per step, closed-form collisions
+    bound to pymunk's by the tests) or ``"pymunk"`` (numpy arithmetic, pymunk collisions).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = fb.PARAMETERS
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **kwargs: Any):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, engine: str = "fused", **kwargs: Any):
         if render_mode is not None:
             raise ValueError("the batched Flappy Ball does not render; use gymnasium.make for a rendered env")
         if kwargs.pop("max_episode_steps", None) not in (None, fb.EPISODE_STEPS):
@@ -137,7 +141,9 @@ class FlappyBallVectorEnv(VectorEnv):
         self.single_action_space = ACTION_SPACE
         self.observation_space = batch_space(OBS_SPACE, num_envs)
         self.action_space = batch_space(ACTION_SPACE, num_envs)
-        self.sim = fb.FlappyBallSim(num_envs)
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {sorted(ENGINES)}, got {engine!r}")
+        self.sim = ENGINES[engine](num_envs)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._done = np.zeros(num_envs, dtype=bool)
         self._started = False

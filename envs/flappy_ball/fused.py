@@ -1,0 +1,127 @@
+"""The batched Flappy Ball step as one compiled pass over the balls (numba).
+
+:class:`FusedFlappyBallSim` is :class:`~envs.flappy_ball.sim.FlappyBallSim` with
+``step`` and ``observe`` done by one numba kernel: sub-steps 3-7 and the next
+step's 1-2 for every moving ball, then the observation of every ball, with no
+per-ball Python and no pymunk call. Episode starts (``reset``) stay the numpy code
+of the base class. The collision test is pymunk's circle-versus-rectangle test in
+closed form: the distance from the ball's centre to the nearest point of each pipe
+rectangle, strictly below the radius (the spec's ``d < 14``; pymunk is asked
+``d <= 14 - 1e-7``). Tests bind the two step for step, the exact-touch case
+included; every other rule is the base class's, operation for operation, so the
+doubles are the same.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from envs.flappy_ball import sim as fb
+
+_R2 = float(fb.RADIUS * fb.RADIUS)
+_HALF_GAP = fb.PIPE_GAP / 2
+
+
+@numba.njit(cache=True, inline="always")
+def _pipe_x(k, track):
+    return float(fb.SCREEN + fb.PIPE_PERIOD * k) - track
+
+
+@numba.njit(cache=True)
+def _prepare(i, y, last_dy, track, hit, n_spawned, n_removed, hits, offscreen):
+    """Sub-steps 1-2 for ball i: spawn a pipe if due, the off-screen check."""
+    if n_spawned[i] == 0 or _pipe_x(n_spawned[i] - 1, track[i]) <= fb.SCREEN - fb.PIPE_SPACING - fb.PIPE_WIDTH:
+        n_spawned[i] += 1
+    if y[i] + fb.RADIUS > fb.SCREEN or y[i] - fb.RADIUS < 0:
+        hits[i] += fb.OFFSCREEN_HITS
+        offscreen[i] += 1
+        y[i] -= last_dy[i]
+        for k in range(n_removed[i], n_spawned[i]):
+            hit[i, k] = True
+
+
+@numba.njit(cache=True)
+def step_observe(action, move, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy, track, gaps, hit, n_spawned,
+                 n_passed, n_removed, hits, pipe_hits, offscreen, pipes, t, rewards, obs):
+    """One step of every ball in ``move`` (rewards written), then every ball's observation."""
+    n = y.shape[0]
+    last = gaps.shape[1] - 1
+    for i in range(n):
+        rewards[i] = 0.0
+        if not move[i]:
+            continue
+        before = pipes[i] - hits[i]
+        dvy = p_flap[i] if action[i, 0] > 0 else 0.0
+        dvx = p_fwd[i] if action[i, 1] > 0 else 0.0
+        v = min(max(vy[i] + dvy + p_grav[i], fb.VY_CLAMP[0]), fb.VY_CLAMP[1])
+        u = min(max(vx[i] + dvx - p_drag[i], fb.VX_CLAMP[0]), fb.VX_CLAMP[1])
+        vy[i] = v
+        y[i] = y[i] + v
+        last_dy[i] = v
+        vx[i] = u
+        track[i] = track[i] + u
+        # sub-step 5: the one pipe the ball can reach, closest-point distance to its two rectangles
+        k = max(int(np.floor((track[i] - (fb.SCREEN + fb.PIPE_WIDTH - (fb.BALL_X - fb.RADIUS))) / fb.PIPE_PERIOD)), 0)
+        if not _pipe_x(k, track[i]) + fb.PIPE_WIDTH >= fb.BALL_X - fb.RADIUS:
+            k += 1
+        if n_removed[i] <= k < n_spawned[i]:
+            kc = min(k, last)
+            rel_x = fb.BALL_X - _pipe_x(k, track[i])
+            rel_y = y[i] - gaps[i, kc]
+            dx = rel_x - min(max(rel_x, 0.0), float(fb.PIPE_WIDTH))
+            up = max(rel_y + _HALF_GAP, 0.0)  # below the top pipe's lower edge by this much
+            down = max(_HALF_GAP - rel_y, 0.0)  # above the bottom pipe's upper edge by this much
+            if dx * dx + up * up < _R2 or dx * dx + down * down < _R2:
+                hits[i] += 1
+                pipe_hits[i] += 1
+                hit[i, kc] = True
+        if n_removed[i] < n_spawned[i] and _pipe_x(n_removed[i], track[i]) + fb.PIPE_WIDTH <= 0:
+            n_removed[i] += 1
+        if n_passed[i] < n_spawned[i] and fb.BALL_X - fb.RADIUS > _pipe_x(n_passed[i], track[i]) + fb.PIPE_WIDTH:
+            if not hit[i, min(n_passed[i], last)]:
+                pipes[i] += 1
+            n_passed[i] += 1
+        t[i] += 1
+        if t[i] < fb.EPISODE_STEPS:
+            _prepare(i, y, last_dy, track, hit, n_spawned, n_removed, hits, offscreen)
+        rewards[i] = float((pipes[i] - hits[i]) - before)
+    for i in range(n):
+        k = max(int(np.floor((track[i] - (fb.SCREEN + fb.PIPE_WIDTH - fb.BALL_X)) / fb.PIPE_PERIOD)), 0)
+        if not _pipe_x(k, track[i]) + fb.PIPE_WIDTH >= fb.BALL_X:
+            k += 1
+        k = min(max(k, 0), max(n_spawned[i] - 1, 0))
+        top = gaps[i, k] - _HALF_GAP
+        obs[i, 0] = y[i] / fb.SCREEN
+        obs[i, 1] = (vy[i] - fb.VY_CLAMP[0]) / (fb.VY_CLAMP[1] - fb.VY_CLAMP[0])
+        obs[i, 2] = (vx[i] - fb.VX_CLAMP[0]) / (fb.VX_CLAMP[1] - fb.VX_CLAMP[0])
+        obs[i, 3] = (_pipe_x(k, track[i]) + fb.PIPE_WIDTH - fb.BALL_X) / fb.SCREEN
+        obs[i, 4] = top / fb.SCREEN
+        obs[i, 5] = (fb.SCREEN - top - fb.PIPE_GAP) / fb.SCREEN
+
+
+class FusedFlappyBallSim(fb.FlappyBallSim):
+    """The batched simulator with ``step`` + ``observe`` in one compiled pass (no pymunk space)."""
+
+    def _build_space(self) -> None:  # the closed-form test needs no space
+        self._rewards = np.zeros(self.n)
+        self._obs = np.zeros((self.n, 6))
+
+    def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
+        p = self.params
+        step_observe(np.ascontiguousarray(action), np.ascontiguousarray(m, dtype=np.bool_), p["flap"], p["fwd"],
+                     p["gravity"], p["drag"], self.y, self.vy, self.vx, self.last_dy, self.track, self.gaps, self.hit,
+                     self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipe_hits, self.offscreen_steps,
+                     self.pipes, self.t, self._rewards, self._obs)
+        self._fresh = True
+        return self._rewards.copy()
+
+    def observe(self) -> np.ndarray:
+        if not getattr(self, "_fresh", False):  # after a reset: the base class's observation
+            return super().observe()
+        self._fresh = False
+        return self._obs.astype(np.float32)
+
+    def reset(self, mask, rngs, params) -> None:
+        super().reset(mask, rngs, params)
+        self._fresh = False
