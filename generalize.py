@@ -53,7 +53,10 @@ def main(cfg: DictConfig) -> dict:
     except (FileNotFoundError, ValueError) as err:
         sys.exit(f"error: {err}")
     out = Path(cfg.out)
-    evaluator = make_evaluator(domain, cfg.workers)
+    try:
+        evaluator = make_evaluator(domain, cfg.workers, cfg.evaluator)
+    except RuntimeError as err:  # EvaluatorError: no cluster there
+        sys.exit(f"error: {err}")
     print(f"{len(nets)} networks x {tasks.n_episodes} test episodes ({tasks.n_tasks} grid points x "
           f"{tasks.seeds.shape[1]}) -> {out}", flush=True)
     interrupted = False

@@ -47,6 +47,7 @@ def main(cfg: DictConfig) -> dict:
         _no_domain()
     from cskill.checkpoint import CheckpointError
     from cskill.config import ConfigError
+    from cskill.evaluation import EvaluatorError
     from cskill.rundir import RunDirBusy
     from cskill.trainer import Trainer
 
@@ -54,7 +55,7 @@ def main(cfg: DictConfig) -> dict:
     files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
     try:
         summary = Trainer(OmegaConf.to_object(cfg), run_dir, files).run()
-    except (ConfigError, CheckpointError, RunDirBusy) as err:
+    except (ConfigError, CheckpointError, RunDirBusy, EvaluatorError) as err:
         _fail(str(err), run_dir)
     except KeyboardInterrupt:
         sys.exit(130)

@@ -82,6 +82,21 @@ def _env_alone(domain: Domain, genomes: np.ndarray, tasks) -> float:
     return time.perf_counter() - start
 
 
+def _ray_generation(domain: Domain, genomes: np.ndarray, tasks, actors: int) -> tuple[float, int] | None:
+    """The paper generation on Ray actors of a local cluster (same jobs as the process evaluator)."""
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # loopback only
+    try:
+        from cskill.evaluation.ray_evaluator import RayEvaluator
+    except ImportError:
+        return None
+    ev = RayEvaluator(domain, num_actors=actors)
+    try:
+        ev.evaluate("cs", genomes[:8], tasks)  # actors up, kernels loaded
+        return _generation(ev, genomes, tasks)
+    finally:
+        ev.close()
+
+
 def bench_flappy_ball(naive_sample: int = 6) -> None:
     torch.set_num_threads(1)
     domain = Domain(load_domain("fb"))
@@ -94,6 +109,9 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
         rows[name] = _generation(evaluator, genomes[:P], tasks)
     evaluator.close()
+    ray_row = _ray_generation(domain, genomes[:96], tasks, workers)
+    if ray_row:
+        rows["paper on Ray (local cluster)"] = ray_row
     start = time.perf_counter()
     steps = naive_rollouts(genomes, domain, tasks, naive_sample)
     slow = steps / (time.perf_counter() - start)

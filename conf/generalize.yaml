@@ -1,6 +1,7 @@
 # python generalize.py runs=[runs/fb/cs/seed0,runs/fb/c/seed0,runs/fb/s/seed0]   (or runs='runs/sweeps/X/*')
 defaults:
   - study_schema
+  - evaluator: auto
   - override hydra/job_logging: stdout
   - _self_
 

@@ -1,6 +1,7 @@
 # python train.py +domain=fb [arch=cs] [protocol=paper] [seed=0] [evolution.generations=...]
 defaults:
   - train_schema
+  - evaluator: auto
   - override hydra/job_logging: stdout
   - _self_
 

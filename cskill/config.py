@@ -73,6 +73,25 @@ class Sampling(Choice):
     per_task = "per_task"
 
 
+class EvaluatorKind(Choice):
+    """Where rollouts run: ``auto`` (``workers`` decides: 1 = in-process, else processes), or one named."""
+
+    auto = "auto"
+    local = "local"
+    process = "process"
+    ray = "ray"
+
+
+@dataclass
+class EvaluatorConfig:
+    """``evaluator=auto|local|process|ray`` (conf/evaluator/); the Ray settings matter only for ``ray``."""
+
+    kind: EvaluatorKind = EvaluatorKind.auto
+    address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
+    num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
+    cpus_per_actor: float = 1.0
+
+
 @dataclass
 class ParameterConfig:
     """A physical parameter's ranges (its nominal value and physical bounds come from the env)."""
@@ -182,6 +201,7 @@ class TrainConfig:
     log: LogConfig = field(default_factory=LogConfig)
     seed: int = 0
     workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
+    evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
     stop_early: bool = True
     validation_episodes: int = 100  # fresh training-range episodes scoring the final network
 
@@ -195,6 +215,7 @@ class StudyConfig:
     out: str = MISSING
     seed: int = 12345  # seeds of the test episodes: every network meets the same ones
     workers: int = 0  # processes (0 = one per core)
+    evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
     grid_steps: Optional[int] = None  # override the domain's steps per axis (e.g. 3 for a quick look)
     episodes: Optional[int] = None  # override the domain's episodes per grid point
     include_unfinished: bool = False  # also study runs whose stopping rule was not met (reported apart)
@@ -210,6 +231,7 @@ def register() -> None:
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(name="study_schema", node=StudyConfig)
     cs.store(name="domain_schema", node=DomainConfig)
+    cs.store(name="evaluator_schema", node=EvaluatorConfig)
 
 
 def available(group: str, conf_dir: str | Path = CONF_DIR) -> list[str]:
@@ -297,6 +319,15 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
     return e
 
 
+def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
+    """What is wrong with an evaluator's settings."""
+    e: list[str] = []
+    _need(e, ev.num_actors is None or ev.num_actors >= 1, "evaluator.num_actors", ev.num_actors, "must be >= 1")
+    _need(e, _finite(ev.cpus_per_actor) and ev.cpus_per_actor > 0, "evaluator.cpus_per_actor", ev.cpus_per_actor,
+          "must be > 0")
+    return e
+
+
 def check_train(cfg: TrainConfig) -> None:
     """Refuse a training config with any value it may not have (all problems at once)."""
     ev, log, e = cfg.evolution, cfg.log, []
@@ -313,6 +344,7 @@ def check_train(cfg: TrainConfig) -> None:
           "must be > 0 (genes live in [-bound, bound])")
     _need(e, _finite(ev.init_std) and ev.init_std > 0, "evolution.init_std", ev.init_std, "must be > 0")
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core, 1 = in-process)")
+    e += evaluator_errors(cfg.evaluator)
     _need(e, cfg.validation_episodes >= 1, "validation_episodes", cfg.validation_episodes, "must be >= 1")
     for key in ("checkpoint_every", "pareto_image_every", "tables_every", "print_every"):
         v = getattr(log, key)
@@ -328,6 +360,7 @@ def check_study(cfg: StudyConfig) -> None:
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core)")
     _need(e, cfg.grid_steps is None or cfg.grid_steps >= 1, "grid_steps", cfg.grid_steps, "must be >= 1")
     _need(e, cfg.episodes is None or cfg.episodes >= 1, "episodes", cfg.episodes, "must be >= 1")
+    e += evaluator_errors(cfg.evaluator)
     _need(e, cfg.bootstrap >= 100, "bootstrap", cfg.bootstrap, "must be >= 100 resamples")
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))

@@ -19,7 +19,7 @@ from cskill import checkpoint
 from cskill.config import TrainConfig, check_train, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
-from cskill.evaluation import Evaluator, make_evaluator, mean_scores
+from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator, mean_scores
 from cskill.evolution import Evolution, Generation
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
@@ -27,7 +27,8 @@ from cskill.networks import count_params
 from cskill.rundir import RunLock
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
-FREE_KEYS = {"evolution.generations", "workers", "stop_early", "validation_episodes", "domain.action_labels",
+FREE_KEYS = {"evolution.generations", "workers", "evaluator.kind", "evaluator.address", "evaluator.num_actors",
+             "evaluator.cpus_per_actor", "stop_early", "validation_episodes", "domain.action_labels",
              "domain.general_episodes", "domain.metrics"}
 _VALIDATION_STREAM = 0x7A11D
 
@@ -103,7 +104,7 @@ class Trainer:
         if state is None:
             board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
             board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
-        evaluator = make_evaluator(self.domain, cfg.workers)
+        evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         snapshot, saved, interrupted = None, True, False
@@ -120,11 +121,12 @@ class Trainer:
                     checkpoint.write_atomic(self.ckpt, snapshot)
                     saved = True
                 progress.update(stats)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, EvaluatorError) as err:
             interrupted = True
             if not saved:  # keep every finished generation; never a half-done one
                 checkpoint.write_atomic(self.ckpt, snapshot)
-            print(f"\ninterrupted: checkpoint of generation {len(history)} in {self.ckpt}; "
+            what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
+            print(f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
                   "run the same command again to resume", file=sys.stderr)
             raise
         finally:

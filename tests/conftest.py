@@ -1,9 +1,13 @@
 """Shared fixtures: the domains as typed configs; test tiers (``-m "not e2e"`` skips the subprocess runs)."""
 
-import pytest
-import torch
+import os
 
-from cskill.config import load_domain
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # Ray clusters of the suite bind to loopback only
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from cskill.config import load_domain  # noqa: E402
 
 torch.set_num_threads(1)
 

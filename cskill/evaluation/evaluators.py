@@ -21,6 +21,11 @@ import torch
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation.engine import Table, concat_tables, rollout, sort_table
 
+
+class EvaluatorError(RuntimeError):
+    """The evaluation engine itself failed (e.g. the cluster is gone); the message says what to do."""
+
+
 MAX_SLOTS = 4096  # sub-envs of one vector env (memory bound)
 Progress = Callable[[int], None] | None
 
@@ -53,7 +58,7 @@ def play(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tu
     return part
 
 
-def _gather(parts: list[Table]) -> Table:
+def gather(parts: list[Table]) -> Table:
     return sort_table(concat_tables(parts), "individual")
 
 
@@ -70,7 +75,7 @@ class LocalEvaluator:
             parts.append(play(self.domain, arch, genomes, tasks, job))
             if progress:
                 progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
-        return _gather(parts)
+        return gather(parts)
 
     def close(self, force: bool = False) -> None:
         pass
@@ -95,7 +100,7 @@ class ProcessEvaluator:
             parts.append(fut.result())
             if progress:
                 progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
-        return _gather(parts)
+        return gather(parts)
 
     def close(self, force: bool = False) -> None:
         """Shut the workers down; ``force`` (on an interrupt) stops them mid-rollout."""
@@ -105,7 +110,15 @@ class ProcessEvaluator:
         self.pool.shutdown(wait=not force, cancel_futures=True)
 
 
-def make_evaluator(domain: Domain, workers: int) -> Evaluator:
-    """``workers`` processes (0 = one per core; 1 = in this process)."""
+def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
+    """The evaluator an ``EvaluatorConfig`` names; ``auto`` (the default): ``workers`` processes
+    (0 = one per core; 1 = in this process)."""
+    kind = getattr(getattr(cfg, "kind", None), "value", "auto")
+    if kind == "ray":
+        from cskill.evaluation.ray_evaluator import RayEvaluator
+
+        return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor)
     n = workers or os.cpu_count() or 1
-    return LocalEvaluator(domain) if n == 1 else ProcessEvaluator(domain, n)
+    if kind == "local" or (kind == "auto" and n == 1):
+        return LocalEvaluator(domain)
+    return ProcessEvaluator(domain, n)
