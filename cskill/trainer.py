@@ -105,6 +105,7 @@ class Trainer:
             board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
             board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
         evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
+        remote = cfg.evaluator.kind.value == "ray"  # a cluster may vanish with the process: save every generation
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         snapshot, saved, interrupted = None, True, False
@@ -116,7 +117,7 @@ class Trainer:
                 if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
                     stop_at = gen.index
                 snapshot, saved = checkpoint.dumps(self._state(evo, history, stop_at)), False
-                if finished() or evo.generation % cfg.log.checkpoint_every == 0 \
+                if finished() or evo.generation % cfg.log.checkpoint_every == 0 or remote \
                         or evo.generation == cfg.evolution.generations:
                     checkpoint.write_atomic(self.ckpt, snapshot)
                     saved = True

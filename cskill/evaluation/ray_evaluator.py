@@ -20,7 +20,7 @@ from cskill.evaluation.engine import Table
 from cskill.evaluation.evaluators import EvaluatorError, Progress, gather, plan, play
 
 _RETRIES = 3  # replacements of dead actors per job before giving up
-_POLL_S = 5.0  # how often a waiting evaluation checks that the cluster is still there
+_POLL_S = 1.0  # how often a waiting evaluation checks that the cluster is still there
 
 
 def _reachable(address: str | None) -> None:
