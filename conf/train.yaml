@@ -30,7 +30,8 @@ hydra:
       Domains: the files of conf/domain (+domain=NAME). protocol=paper (default) evaluates only the
       offspring, as the paper; protocol=fair replays the parents on the same fresh episodes.
       tasks.sampling=per_episode (default, the paper) draws a fresh parameter value per episode;
-      per_task one value per task.
+      per_task one value per task. evaluator=auto|local|process|ray picks where rollouts run
+      (evaluator=ray evaluator.address=auto joins a Ray cluster; unset: a local one).
 
       Outputs go to runs/DOMAIN/ARCH/seedN (sweeps: runs/sweeps/DATE/...); watch them with
         tensorboard --logdir runs
