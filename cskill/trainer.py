@@ -16,7 +16,7 @@ import yaml
 from tqdm import tqdm
 
 from cskill import checkpoint
-from cskill.config import TrainConfig, check_train, plain
+from cskill.config import EvaluatorKind, TrainConfig, check_train, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator, mean_scores
@@ -105,7 +105,7 @@ class Trainer:
             board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
             board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
         evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
-        remote = cfg.evaluator.kind.value == "ray"  # a cluster may vanish with the process: save every generation
+        remote = cfg.evaluator.kind is EvaluatorKind.ray  # a cluster may vanish with the process: save every generation
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         snapshot, saved, interrupted = None, True, False

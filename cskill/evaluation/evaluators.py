@@ -113,12 +113,14 @@ class ProcessEvaluator:
 def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
     """The evaluator an ``EvaluatorConfig`` names; ``auto`` (the default): ``workers`` processes
     (0 = one per core; 1 = in this process)."""
-    kind = getattr(getattr(cfg, "kind", None), "value", "auto")
-    if kind == "ray":
+    from cskill.config import EvaluatorKind
+
+    kind = cfg.kind if cfg is not None else EvaluatorKind.auto
+    if kind is EvaluatorKind.ray:
         from cskill.evaluation.ray_evaluator import RayEvaluator
 
         return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor)
     n = workers or os.cpu_count() or 1
-    if kind == "local" or (kind == "auto" and n == 1):
+    if kind is EvaluatorKind.local or (kind is EvaluatorKind.auto and n == 1):
         return LocalEvaluator(domain)
     return ProcessEvaluator(domain, n)
