@@ -6,7 +6,9 @@ Examples:
     python generalize.py runs='[...]' grid_steps=3 episodes=1   # a quick look
 Writes to ``out``: episodes.npz (the per-episode table), report.md, PNG figures,
 stats.json, GIFs of the behaviour task, and TensorBoard images under tb/. Until it
-has finished, ``out`` holds a file INCOMPLETE.
+has finished, ``out`` holds a file INCOMPLETE. A domain with study variants (driving:
+tracks A and B) gets one such study per variant in ``out/NAME/`` and an index
+``out/report.md``.
 """
 
 from __future__ import annotations
@@ -23,10 +25,13 @@ register()
 
 
 def prepare(cfg):
-    """Check everything before a file is written: settings, networks, domain; returns (nets, domain, tasks)."""
+    """Check everything before a file is written: settings, networks, domain; returns (nets, domain, tasks).
+
+    ``tasks`` maps each study variant's name ("" when the domain has none) to its task set.
+    """
     from cskill.config import check_study
     from cskill.domain import Domain
-    from cskill.study.grid import study_tasks
+    from cskill.study.grid import study_tasks, study_variants
     from cskill.study.runs import load_networks
 
     check_study(cfg)
@@ -37,7 +42,8 @@ def prepare(cfg):
     domain = Domain(cfg.domain or nets[0].domain)
     if domain.name != nets[0].domain.name:
         raise ValueError(f"the runs were trained on {nets[0].domain.name!r}, not {domain.name!r}")
-    return nets, domain, study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes)
+    return nets, domain, {name: study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes, options)
+                          for name, options in study_variants(domain).items()}
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="generalize")
@@ -57,19 +63,24 @@ def main(cfg: DictConfig) -> dict:
         evaluator = make_evaluator(domain, cfg.workers, cfg.evaluator)
     except RuntimeError as err:  # EvaluatorError: no cluster there
         sys.exit(f"error: {err}")
-    print(f"{len(nets)} networks x {tasks.n_episodes} test episodes ({tasks.n_tasks} grid points x "
-          f"{tasks.seeds.shape[1]}) -> {out}", flush=True)
-    interrupted = False
+    interrupted, results = False, {}
     try:
-        with tqdm(total=tasks.n_tasks * len(nets), unit="task", disable=not cfg.progress) as bar:
-            result = pipeline.run(nets, domain, tasks, evaluator, out, cfg, bar.update)
+        for name, variant in tasks.items():
+            where = out / name if name else out
+            print(f"{len(nets)} networks x {variant.n_episodes} test episodes ({variant.n_tasks} grid points x "
+                  f"{variant.seeds.shape[1]}{', ' + name if name else ''}) -> {where}", flush=True)
+            with tqdm(total=variant.n_tasks * len(nets), unit="task", disable=not cfg.progress) as bar:
+                results[name] = pipeline.run(nets, domain, variant, evaluator, where, cfg, bar.update)
+        if len(results) > 1:
+            pipeline.write_index(out, domain, results)
     except KeyboardInterrupt:
         interrupted = True
         sys.exit(f"\ninterrupted: {out} is incomplete (it holds {pipeline.MARKER}); run the study again")
     finally:
         evaluator.close(force=interrupted)
-    print(result["headline"])
-    return result
+    for name, result in results.items():
+        print((f"[{name}] " if name else "") + result["headline"])
+    return results[""] if list(results) == [""] else results
 
 
 if __name__ == "__main__":

@@ -48,6 +48,14 @@ class Selection(Choice):
 
     best_performance_among_safe = "best_performance_among_safe"
     nearest_origin = "nearest_origin"
+    weighted_squares = "weighted_squares"  # argmin sum_j w_j f_j^2 on raw minimised values (selection_weights)
+
+
+class MemoryReset(Choice):
+    """When the context memory is zeroed: at each task's start (the paper) or at each episode's."""
+
+    task = "task"
+    episode = "episode"
 
 
 class Arch(Choice):
@@ -150,10 +158,22 @@ class DomainConfig:
     objectives: List[ObjectiveConfig] = MISSING  # [f0 safety, f1 performance]
     metrics: List[MetricConfig] = field(default_factory=list)
     episodes_per_task: int = 5
+    tasks_per_parameter: int = 1  # training tasks per parameter and generation (each varies it alone)
+    # Each drawn episode is played once per value of these reset options (e.g. {track: [A, A_rev]}), with the
+    # same physics and seed; the individual's score per drawn episode is the SUM over its plays (the paper's
+    # two-track costs). Lists are zipped; empty: one play per episode.
+    episode_variants: Dict[str, List[str]] = field(default_factory=dict)
+    memory_reset: MemoryReset = MemoryReset.task
     general_episodes: int = 3  # episodes per generalization grid point
+    # The study is run once per entry, with these reset options (e.g. {A: {track: A}, B: {track: B}}).
+    study_variants: Dict[str, Dict[str, str]] = field(default_factory=dict)
     stop: List[RuleConfig] = field(default_factory=list)  # all must hold for one individual
     safety: List[RuleConfig] = field(default_factory=list)
     selection: Selection = Selection.best_performance_among_safe
+    selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
+    # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
+    # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
+    evolution: Dict[str, Any] = field(default_factory=dict)
     behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
 
 
@@ -314,6 +334,12 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
             _need(e, _finite(r.value), f"{prefix}{part}.value", r.value, "must be finite")
     _need(e, d.episodes_per_task >= 1, f"{prefix}episodes_per_task", d.episodes_per_task, "must be >= 1")
     _need(e, d.general_episodes >= 1, f"{prefix}general_episodes", d.general_episodes, "must be >= 1")
+    _need(e, d.tasks_per_parameter >= 1, f"{prefix}tasks_per_parameter", d.tasks_per_parameter, "must be >= 1")
+    lengths = {len(v) for v in d.episode_variants.values()}
+    _need(e, len(lengths) <= 1 and 0 not in lengths, f"{prefix}episode_variants", d.episode_variants,
+          "must map option names to non-empty lists of equal length")
+    _need(e, len(d.selection_weights) == 2 and all(_finite(w) and w > 0 for w in d.selection_weights),
+          f"{prefix}selection_weights", d.selection_weights, "must be two positive numbers")
     for k, v in d.behaviour.task.items():
         _need(e, k in d.parameters, f"{prefix}behaviour.task.{k}", v, f"names no parameter of {list(d.parameters)}")
     return e
@@ -328,8 +354,19 @@ def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
     return e
 
 
+def apply_domain_evolution(cfg: TrainConfig) -> None:
+    """Put the domain's own evolution settings (``domain.evolution``) into ``cfg.evolution``."""
+    known = {f.name for f in dataclasses.fields(EvolutionConfig)}
+    unknown = sorted(set(cfg.domain.evolution) - known)
+    if unknown:
+        raise ConfigError(f"domain.evolution: unknown key(s) {unknown}; known: {sorted(known)}")
+    for key, value in cfg.domain.evolution.items():
+        setattr(cfg.evolution, key, value)
+
+
 def check_train(cfg: TrainConfig) -> None:
     """Refuse a training config with any value it may not have (all problems at once)."""
+    apply_domain_evolution(cfg)
     ev, log, e = cfg.evolution, cfg.log, []
     _need(e, ev.population >= 4 and ev.population % 2 == 0, "evolution.population", ev.population,
           "must be an even number >= 4 (offspring come in pairs)")

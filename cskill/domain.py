@@ -10,7 +10,7 @@ sense everywhere outside the optimizer; :meth:`Domain.to_min` and
 from __future__ import annotations
 
 import operator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import gymnasium
@@ -39,6 +39,7 @@ class TaskSet:
     names: tuple[str, ...]
     params: np.ndarray  # (tasks, episodes, names) float64
     seeds: np.ndarray  # (tasks, episodes) int64
+    options: dict[str, np.ndarray] = field(default_factory=dict)  # reset options per episode, (tasks, episodes) str
 
     @property
     def n_tasks(self) -> int:
@@ -50,13 +51,15 @@ class TaskSet:
 
     def select(self, start: int, stop: int) -> TaskSet:
         """Tasks start..stop-1."""
-        return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop])
+        return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop],
+                       {k: v[start:stop] for k, v in self.options.items()})
 
     @staticmethod
     def concat(parts: list[TaskSet]) -> TaskSet:
         """Task sets one after the other."""
         return TaskSet(parts[0].names, np.concatenate([p.params for p in parts]),
-                       np.concatenate([p.seeds for p in parts]))
+                       np.concatenate([p.seeds for p in parts]),
+                       {k: np.concatenate([p.options[k] for p in parts]) for k in parts[0].options})
 
 
 class Domain:
@@ -73,6 +76,8 @@ class Domain:
         self.obj_names = [o.name for o in self.objectives]
         self.metric_names = [m.name for m in cfg.metrics]
         self.sign = np.array([1.0 if o.sense is Sense.min else -1.0 for o in self.objectives])
+        self.variants = {k: list(v) for k, v in cfg.episode_variants.items()}
+        self.n_variants = len(next(iter(self.variants.values()))) if self.variants else 1
         self._check_parameters()
 
     def _read_env(self) -> None:
@@ -123,30 +128,50 @@ class Domain:
         return np.array([self.specs[n].nominal for n in self.names], dtype=np.float64)
 
     def training_tasks(self, rng: np.random.Generator, sampling: Sampling = Sampling.per_episode) -> TaskSet:
-        """One task per parameter, it alone varied in its training range, the others nominal.
+        """``tasks_per_parameter`` tasks per parameter, it alone varied in its training range, the others nominal.
 
         ``per_episode`` (the paper): a fresh value for each of the task's episodes;
         ``per_task``: one value for all its episodes. Either way the episode seeds are
         shared by all tasks: episode e of every task has seed e of the generation.
+        With ``episode_variants`` each drawn episode is played once per variant in a
+        row (same value, same seed): episode d * V + v is draw d under variant v.
         """
-        n, e = len(self.names), self.cfg.episodes_per_task
-        params = np.tile(self.nominal(), (n, e, 1))
-        for t, name in enumerate(self.names):
-            lo, hi = self.cfg.parameters[name].train
-            params[t, :, t] = rng.uniform(lo, hi, size=e if sampling is Sampling.per_episode else None)
-        seeds = np.tile(rng.integers(0, 2**31 - 1, size=e), (n, 1))
-        return TaskSet(self.names, params, seeds)
+        n, k, e = len(self.names), self.cfg.tasks_per_parameter, self.cfg.episodes_per_task
+        params = np.tile(self.nominal(), (n * k, e, 1))
+        for t in range(n * k):
+            j = t // k
+            lo, hi = self.cfg.parameters[self.names[j]].train
+            params[t, :, j] = rng.uniform(lo, hi, size=e if sampling is Sampling.per_episode else None)
+        seeds = np.tile(rng.integers(0, 2**31 - 1, size=e), (n * k, 1))
+        return self._with_variants(TaskSet(self.names, params, seeds))
+
+    def _with_variants(self, tasks: TaskSet) -> TaskSet:
+        if not self.variants:
+            return tasks
+        v = self.n_variants
+        options = {name: np.tile(np.array(values, dtype=str), (tasks.n_tasks, tasks.seeds.shape[1]))
+                   for name, values in self.variants.items()}
+        return TaskSet(self.names, np.repeat(tasks.params, v, axis=1), np.repeat(tasks.seeds, v, axis=1), options)
+
+    def scores(self, table, n: int) -> np.ndarray:
+        """Natural-sense scores (n, 2) of individuals 0..n-1 from a training/validation table: the mean over
+        drawn episodes of the sum over their variant plays (without variants: the mean over episodes)."""
+        from cskill.evaluation.engine import mean_scores
+
+        return mean_scores(table, n) * self.n_variants
 
     def validation_tasks(self, rng: np.random.Generator, episodes: int, sampling: Sampling) -> TaskSet:
         """Fresh training-range task sets, drawn as in training, until at least ``episodes`` episodes."""
-        per_set = len(self.names) * self.cfg.episodes_per_task
+        per_set = len(self.names) * self.cfg.tasks_per_parameter * self.cfg.episodes_per_task
         return TaskSet.concat([self.training_tasks(rng, sampling) for _ in range(-(-episodes // per_set))])
 
-    def fixed_tasks(self, points: np.ndarray, episodes: int, seed: int) -> TaskSet:
-        """Tasks at given parameter points (rows), ``episodes`` seeded episodes each."""
+    def fixed_tasks(self, points: np.ndarray, episodes: int, seed: int,
+                    options: dict[str, str] | None = None) -> TaskSet:
+        """Tasks at given parameter points (rows), ``episodes`` seeded episodes each, all with ``options``."""
         rng = np.random.default_rng(seed)
         params = np.repeat(np.asarray(points, dtype=np.float64)[:, None, :], episodes, axis=1)
-        return TaskSet(self.names, params, rng.integers(0, 2**31 - 1, size=params.shape[:2]))
+        opts = {k: np.full(params.shape[:2], v, dtype=np.array(v).dtype) for k, v in (options or {}).items()}
+        return TaskSet(self.names, params, rng.integers(0, 2**31 - 1, size=params.shape[:2]), opts)
 
     # ------------------------------------------------------------- actions
     def map_actions(self, out: torch.Tensor | np.ndarray) -> np.ndarray:
@@ -200,9 +225,13 @@ class Domain:
         rule; when none does, the best f0 (ties: best f1). ``nearest_origin``: the
         row nearest the ideal point after pymoo's normalization of each objective to
         [0, 1] over the rows (what ``pymoo.mcdm.CompromiseProgramming`` means to do;
-        its ``_do`` returns None in pymoo 0.6.2).
+        its ``_do`` returns None in pymoo 0.6.2). ``weighted_squares``: the row with the
+        smallest sum_j w_j f_j^2 of the raw minimised values (the driving code's
+        f0^2 + 2 f1^2 with ``selection_weights: [1, 2]``).
         """
         F = self.to_min(scores)
+        if self.cfg.selection is Selection.weighted_squares:
+            return int(np.argmin((np.asarray(self.cfg.selection_weights) * F * F).sum(axis=1)))
         if self.cfg.selection is Selection.nearest_origin:
             from pymoo.util.normalization import normalize
 

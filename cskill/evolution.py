@@ -29,7 +29,7 @@ from pymoo.problems.static import StaticProblem
 
 from cskill.config import EvolutionConfig, Protocol, Sampling
 from cskill.domain import Domain
-from cskill.evaluation import Evaluator, Table, mean_scores
+from cskill.evaluation import Evaluator, Table
 
 ROLE_PARENT, ROLE_OFFSPRING = 0, 1
 
@@ -76,7 +76,7 @@ class Evolution:
         X = X_off if parents is None else np.vstack([parents.get("X").astype(np.float32), X_off])
         tasks = domain.training_tasks(np.random.default_rng([self.seed, self.generation]), sampling)
         table = evaluator.evaluate(arch, X, tasks)
-        evaluated = mean_scores(table, len(X))
+        evaluated = domain.scores(table, len(X))
         F = domain.to_min(evaluated)
         n_par = len(X) - len(off)
         if parents is not None:

@@ -19,7 +19,7 @@ from cskill import checkpoint
 from cskill.config import EvaluatorKind, TrainConfig, check_train, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
-from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator, mean_scores
+from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
 from cskill.evolution import Evolution, Generation
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
@@ -201,9 +201,10 @@ class Trainer:
         rng = np.random.default_rng([cfg.seed, _VALIDATION_STREAM])
         tasks = d.validation_tasks(rng, cfg.validation_episodes, cfg.tasks.sampling)
         table = evaluator.evaluate(self.arch, genome[None], tasks)
-        means = mean_scores(table, 1)[0]
+        means = d.scores(table, 1)[0]
         cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
         cols.update({m: table[m] for m in d.metric_names})
+        cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
         return {"episodes": int(len(table["f0"])), "seed_stream": [cfg.seed, _VALIDATION_STREAM],
                 "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
                 "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}

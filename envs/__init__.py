@@ -1,4 +1,4 @@
-"""Gymnasium environments of cskill: Flappy Ball (pymunk) and LunarLander (Box2D) with varied physics.
+"""Gymnasium environments of cskill: Flappy Ball (pymunk), LunarLander (Box2D), Driving (highway-env).
 
 Importing this package registers the ids with Gymnasium::
 
@@ -29,4 +29,11 @@ if "cskill/LunarLander-v0" not in registry:
         vector_entry_point="envs.lunar_lander.vector:LunarLanderVectorEnv",
         max_episode_steps=1000,
         kwargs={"continuous": True},
+    )
+if "cskill/Driving-v0" not in registry:
+    register(
+        id="cskill/Driving-v0",
+        entry_point="envs.driving.env:DrivingEnv",
+        vector_entry_point="envs.driving.env:DrivingVectorEnv",
+        max_episode_steps=600,
     )

@@ -44,3 +44,12 @@ def box(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     if not np.isfinite(a).all():
         raise ValueError(f"Box actions must be finite, got {a[~np.isfinite(a)].ravel()[0].item()!r}")
     return a
+
+
+def bounded(actions: Any, shape: tuple[int, ...], low: float, high: float) -> np.ndarray:
+    """Box actions that must lie in [low, high] and be finite (out-of-space values are refused, not clipped)."""
+    a = _shaped(actions, shape, "Box")
+    bad = ~((a >= low) & (a <= high))  # NaN fails both comparisons
+    if bad.any():
+        raise ValueError(f"actions must be finite and in [{low}, {high}], got {a[bad].ravel()[0].item()!r}")
+    return a

@@ -118,7 +118,8 @@ class EpisodeSchedule:
     ``params[s, e]`` and ``seeds[s, e]`` are episode e of slot s, ``task[s, e]`` its
     task id (a slot may play several tasks in turn); slot s plays ``n_episodes[s]``.
     ``given[s, e, j]`` says whether parameter j is set (False: the env's nominal value);
-    every given value goes to the env, which refuses non-finite ones.
+    every given value goes to the env, which refuses non-finite ones. ``options[name][s, e]``
+    are further per-episode reset options passed to the env as arrays (e.g. ``track``).
     """
 
     names: tuple[str, ...]
@@ -127,6 +128,7 @@ class EpisodeSchedule:
     task: np.ndarray  # (slots, episodes) int64
     n_episodes: np.ndarray = field(default=None)  # (slots,) int64
     given: np.ndarray = field(default=None)  # (slots, episodes, len(names)) bool; default: all set
+    options: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (slots, episodes)
 
     def __post_init__(self):
         s, e = self.seeds.shape
@@ -139,6 +141,9 @@ class EpisodeSchedule:
             self.given = np.ones(self.params.shape, dtype=bool)
         elif self.given.shape != self.params.shape:
             raise ValueError(f"given has shape {self.given.shape}, params {self.params.shape}")
+        for name, value in self.options.items():
+            if np.shape(value) != (s, e):
+                raise ValueError(f"option {name!r} has shape {np.shape(value)}, expected {(s, e)}")
 
     @classmethod
     def from_tasks(cls, slots: Sequence[Sequence[Sequence[Episode]]], names: Sequence[str]) -> EpisodeSchedule:
@@ -189,8 +194,12 @@ class _DriveEpisodes(VectorWrapper):
         seeds, params, extra = self._next_episodes(mask)
         mask = mask & self.active  # a sub-env with nothing left to play stays finished (and costs nothing)
         obs, info = self.env.reset(seed=seeds if seeds is not None else seed,
-                                   options={**(options or {}), "params": params, "reset_mask": mask})
-        return obs, {**info, **extra}
+                                   options={**(options or {}), **self._episode_options(), "params": params,
+                                            "reset_mask": mask})
+        return obs, {**info, **extra, "episode_start": mask}
+
+    def _episode_options(self) -> dict:
+        return {}
 
     def step(self, actions):
         obs, rewards, terminated, truncated, info = self.env.step(actions)
@@ -213,7 +222,7 @@ class _DriveEpisodes(VectorWrapper):
         return obs, rewards, terminated, truncated, info
 
     def _no_start(self) -> dict:
-        return {}
+        return {"episode_start": np.zeros(self.num_envs, dtype=bool)}
 
 
 class PerturbParametersVector(_DriveEpisodes):
@@ -237,7 +246,7 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
     """Vector form of :class:`GroupEpisodesByTask`: sub-env s plays slot s of an :class:`EpisodeSchedule`.
 
     ``info["task_start"]`` (bool per sub-env) marks the first observation of each
-    task; a sub-env that has played all its episodes becomes inactive
+    task, ``info["episode_start"]`` that of each episode; a sub-env that has played all its episodes becomes inactive
     (``self.active`` False, rewards 0) until the next ``reset``; ``all_done`` says
     when every sub-env is finished. Episode ends carry ``episode_done``,
     ``episode_return``, ``episode_length`` and ``final_info``; ``info["task"]`` and
@@ -276,8 +285,13 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         return seeds, _fill_nominal(self.env, params, given), {"task_start": start, "task": task, "episode": e.copy(),
                                                         "active": self.active.copy()}
 
+    def _episode_options(self) -> dict:
+        rows, e = np.arange(self.num_envs), np.clip(self.cursor, 0, self.schedule.seeds.shape[1] - 1)
+        return {k: v[rows, e] for k, v in self.schedule.options.items()}
+
     def _no_start(self):
-        return {"task_start": np.zeros(self.num_envs, dtype=bool), "active": self.active.copy()}
+        return {"task_start": np.zeros(self.num_envs, dtype=bool), "active": self.active.copy(),
+                "episode_start": np.zeros(self.num_envs, dtype=bool)}
 
 
 def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray],

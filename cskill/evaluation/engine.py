@@ -2,7 +2,8 @@
 
 Slot ``p * T + t`` of the vector env plays task t's episodes for individual p, so
 every individual meets exactly the same episodes. Context memory is zeroed at the
-first step of each task (``info["task_start"]``) and carried through its episodes.
+first step of each task (``info["task_start"]``) and carried through its episodes, or
+zeroed at every episode's start when the domain says ``memory_reset: episode``.
 The result is the per-episode table: one row per (individual, task, episode).
 """
 
@@ -16,6 +17,7 @@ import numpy as np
 import torch
 from gymnasium.vector import AutoresetMode
 
+from cskill.config import MemoryReset
 from cskill.domain import Domain, TaskSet
 from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
@@ -51,7 +53,9 @@ def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> T
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
     schedule = EpisodeSchedule(tasks.names, np.tile(tasks.params, (P, 1, 1)), np.tile(tasks.seeds, (P, 1)),
-                               np.tile(np.arange(T)[:, None], (P, E)))
+                               np.tile(np.arange(T)[:, None], (P, E)),
+                               options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()})
+    start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
     env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
     net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
@@ -63,8 +67,8 @@ def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> T
         limit = E * domain.max_steps + 1
         with torch.no_grad():
             for _ in range(limit):
-                if info["task_start"].any():
-                    net.reset(torch.from_numpy(info["task_start"]).reshape(P, T), T)
+                if info[start_key].any():
+                    net.reset(torch.from_numpy(info[start_key]).reshape(P, T), T)
                 out = net.step(torch.from_numpy(np.asarray(obs, dtype=np.float32)).reshape(P, T, domain.n_obs))
                 action = out["action"].numpy().reshape(slots, domain.n_act)
                 if np.isnan(action).any():
@@ -96,6 +100,8 @@ def _table(rows: dict[str, list[np.ndarray]], tasks: TaskSet, T: int) -> Table:
     table["seed"] = tasks.seeds[table["task"], table["episode"]]
     for j, name in enumerate(tasks.names):
         table[name] = tasks.params[table["task"], table["episode"], j]
+    for name, value in tasks.options.items():
+        table[name] = value[table["task"], table["episode"]]
     return table
 
 

@@ -18,6 +18,12 @@ def grid_points(domain: Domain, steps: int | None = None) -> np.ndarray:
     return np.array(list(itertools.product(*axes)), dtype=np.float64)
 
 
-def study_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None) -> TaskSet:
-    """The study's paired test episodes: one task (fresh memory) per grid point."""
-    return domain.fixed_tasks(grid_points(domain, steps), episodes or domain.cfg.general_episodes, seed)
+def study_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None,
+                options: dict[str, str] | None = None) -> TaskSet:
+    """The study's paired test episodes: one task (fresh memory) per grid point, all with reset ``options``."""
+    return domain.fixed_tasks(grid_points(domain, steps), episodes or domain.cfg.general_episodes, seed, options)
+
+
+def study_variants(domain: Domain) -> dict[str, dict[str, str]]:
+    """The domain's study variants (name -> reset options); one unnamed variant when it has none."""
+    return {k: dict(v) for k, v in domain.cfg.study_variants.items()} or {"": {}}

@@ -128,6 +128,19 @@ def save_table(path: Path, table: Table, nets: list[Network]) -> None:
                         network_group=np.array([group(n) for n in nets]))
 
 
+def write_index(out: Path, domain: Domain, results: dict[str, dict]) -> None:
+    """``out/report.md`` linking the study of each variant (e.g. driving's tracks A and B)."""
+    lines = [f"# Generalization study: {domain.name}, {len(results)} variants", ""]
+    for name, st in results.items():
+        options = ", ".join(f"{k}={v}" for k, v in domain.cfg.study_variants[name].items())
+        lines += [f"## {name} ({options})", "", f"Report: [{name}/report.md]({name}/report.md)", "", "```",
+                  st["headline"], "```", ""]
+        lines += [f"![{f}]({name}/{f})" for f in ("map_" + domain.obj_names[0] + ".png",
+                                                   "map_" + domain.obj_names[1] + ".png")
+                  if (out / name / f).exists()] + [""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
 def dump_json(path: Path, obj) -> None:
     """JSON with numpy scalars, NaN (as null) and int keys made plain."""
     def fix(o):
