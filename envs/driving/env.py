@@ -213,7 +213,7 @@ class DrivingEnv(AbstractEnv):
 
     def _target_distance(self) -> float:
         p = self.vehicle.position
-        return math.hypot(p[0] - self.track.target[0], p[1] - self.track.target[1])
+        return float(np.hypot(p[0] - self.track.target[0], p[1] - self.track.target[1]))  # as the batched env
 
     def _info_now(self) -> dict[str, Any]:
         car = self.vehicle
