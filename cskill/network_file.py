@@ -106,3 +106,26 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
 def load_network(path: str | Path) -> ContextSkillNet:
     """Load a saved final network as a plain ``nn.Module`` (``ContextSkillNet``)."""
     return read_network(Path(path)).module()
+
+
+def policy_from_run(path: str | Path):
+    """A trained network as a plain policy for ``python -m envs.record --policy run:DIR`` (an entry point).
+
+    ``path``: a run directory (its ``final/network.pt``) or a ``network.pt``. Returns
+    ``(env_id, env_kwargs, policy)`` where ``policy(obs, first)`` maps one observation
+    to the env's action, zeroing the context memory when ``first`` is True.
+    """
+    from cskill.domain import Domain
+
+    p = Path(path)
+    net = read_network(p / "final" / "network.pt" if p.is_dir() else p)
+    domain = Domain(net.domain)
+    module = net.module()
+
+    def policy(obs, first: bool):
+        if first:
+            module.reset_memory()
+        with torch.no_grad():
+            return domain.map_actions(module.act(obs)[None])[0]
+
+    return domain.env_id, dict(domain.cfg.env_kwargs), policy

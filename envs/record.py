@@ -1,14 +1,19 @@
-"""Save one Flappy Ball episode as a GIF or MP4.
+"""Save one episode of any cskill env as a GIF or MP4.
 
     python -m envs.record --out fb.gif --seed 0 --param gravity=0.6 --param flap=-8 --steps 300
+    python -m envs.record --env cskill/Driving-v0 --option track=B --policy reference --out b.gif
+    python -m envs.record --policy run:runs/drive/cs/seed0 --option track=B --param alpha=1.3 --out cs_b.gif
 
-Actions come from a simple hand-made controller (flap when below the gap's centre,
-go forward when slower than 8 px/step), or random ones with ``--policy random``.
+Policies: ``heuristic`` (Flappy Ball: flap when below the gap's centre, forward when
+slower than 8 px/step), ``reference`` (driving: the fixed rangefinder controller),
+``random``, or ``run:DIR``, a trained network, through the ``envs.policies`` entry
+point that cskill installs (this package itself knows no networks).
 """
 
 from __future__ import annotations
 
 import argparse
+from importlib.metadata import entry_points
 
 import gymnasium
 import imageio.v2 as imageio
@@ -25,31 +30,65 @@ def heuristic(obs: np.ndarray) -> np.ndarray:
     return np.array([y > centre + 0.02 and vy > 0.45, vx * 9 + 3 < 8], dtype=np.int8)
 
 
+def _policy(name: str, env_id: str, seed: int):
+    """(env_id, env kwargs, policy(obs, first)) for a policy name."""
+    if name == "heuristic":
+        return env_id, {}, lambda obs, first: heuristic(obs)
+    if name == "reference":
+        from envs.driving.reference import reference_action
+
+        return "cskill/Driving-v0", {}, lambda obs, first: reference_action(obs)
+    if name == "random":
+        rng = np.random.default_rng(seed)
+        space = gymnasium.make(env_id).action_space
+        space.seed(int(rng.integers(2**31)))
+        return env_id, {}, lambda obs, first: space.sample()
+    kind, _, target = name.partition(":")
+    loaders = {ep.name: ep for ep in entry_points(group="envs.policies")}
+    if kind not in loaders or not target:
+        raise SystemExit(f"error: unknown policy {name!r}; use heuristic, reference, random or "
+                         f"{'/'.join(f'{k}:PATH' for k in loaders) or 'run:DIR (needs cskill installed)'}")
+    try:
+        return loaders[kind].load()(target)
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(f"error: {err}") from None
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="flappy_ball.gif", help="output file (.gif or .mp4)")
+    ap.add_argument("--env", default="cskill/FlappyBall-v0", help="env id (a run: policy brings its own)")
     ap.add_argument("--seed", type=int, default=0, help="episode seed")
     ap.add_argument("--param", action="append", default=[], help="physical parameter NAME=VALUE (repeatable)")
-    ap.add_argument("--steps", type=positive_int, default=500, help="steps to record (an episode is 500)")
-    ap.add_argument("--policy", choices=["heuristic", "random"], default="heuristic")
+    ap.add_argument("--option", action="append", default=[], help="another reset option KEY=VALUE, e.g. track=B")
+    ap.add_argument("--steps", type=positive_int, default=1000, help="most steps to record")
+    ap.add_argument("--policy", default="heuristic", help="heuristic, reference, random or run:DIR")
     ap.add_argument("--fps", type=positive_int, default=30)
     args = ap.parse_args(argv)
-    env = gymnasium.make("cskill/FlappyBall-v0", render_mode="rgb_array")
+    env_id, kwargs, policy = _policy(args.policy, args.env, args.seed)
+    options = {}
+    for item in args.option:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"error: expected KEY=VALUE, got {item!r}")
+        options[key] = value
+    env = gymnasium.make(env_id, render_mode="rgb_array", **kwargs)
     try:
-        obs, _ = env.reset(seed=args.seed, options={"params": parse_assignments(args.param)})
+        obs, _ = env.reset(seed=args.seed, options={**options, "params": parse_assignments(args.param)})
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
-    rng = np.random.default_rng(args.seed)
-    frames = [env.render()]
+    frames, first, info = [env.render()], True, {}
     for _ in range(args.steps):
-        act = heuristic(obs) if args.policy == "heuristic" else rng.integers(0, 2, 2)
-        obs, _, _, truncated, info = env.step(act)
+        obs, _, terminated, truncated, info = env.step(policy(obs, first))
+        first = False
         frames.append(env.render())
-        if truncated:
+        if terminated or truncated:
             break
     imageio.mimsave(args.out, frames, fps=args.fps) if args.out.endswith(".mp4") else \
         imageio.mimsave(args.out, frames, duration=1000 / args.fps, loop=0)
-    print(f"saved {len(frames)} frames to {args.out}: pipes {info['pipes']}, hits {info['hits']}")
+    shown = {k: v for k, v in info.items() if isinstance(v, (int, float, bool, np.integer, np.floating))}
+    print(f"saved {len(frames)} frames to {args.out}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float)
+                                                                     else f"{k} {v}" for k, v in shown.items()))
 
 
 if __name__ == "__main__":
