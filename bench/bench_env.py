@@ -1,4 +1,4 @@
-"""Environment benchmark: batched Flappy Ball vs single envs stepped in a Python loop."""
+"""Environment benchmark: the batched envs (Flappy Ball, LunarLander, Driving) vs single envs in a Python loop."""
 
 from __future__ import annotations
 
@@ -50,6 +50,44 @@ def bench_flappy_ball(n: int = 768, steps: int = 500, loop_steps: int = 50) -> d
             "pymunk_engine": _rate(run_pymunk, n * steps)}
 
 
+def bench_driving(n: int = 1000, steps: int = 300, loop_steps: int = 10) -> list[dict[str, float]]:
+    """Car-steps per second of the batched driving env and of a loop of single (highway-env) envs, per track."""
+    from gymnasium.vector import AutoresetMode
+
+    from envs.driving.reference import reference_action
+
+    out = []
+    for track in ("A", "A_rev", "B"):
+        rng = np.random.default_rng(0)
+        params = {"alpha": rng.uniform(0.65, 1.35, n), "beta": rng.uniform(0.65, 1.35, n)}
+        vec = gymnasium.make_vec("cskill/Driving-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                                 autoreset_mode=AutoresetMode.NEXT_STEP, track=track)
+        obs, _ = vec.reset(options={"params": params})
+        noise = rng.normal(0, 0.1, (steps, n, 2))
+
+        def run_vec(obs=obs, vec=vec, noise=noise):
+            for t in range(steps):
+                obs, *_ = vec.step(np.clip(reference_action(obs) + noise[t], -1, 1).astype(np.float32))
+
+        singles = [gymnasium.make("cskill/Driving-v0", track=track) for _ in range(n)]
+        firsts = [e.reset(options={"params": {k: float(v[i]) for k, v in params.items()}})[0]
+                  for i, e in enumerate(singles)]
+
+        def run_loop(firsts=firsts, singles=singles, noise=noise):
+            cur = list(firsts)
+            for t in range(loop_steps):
+                for i, e in enumerate(singles):
+                    cur[i], _, term, trunc, _ = e.step(np.clip(reference_action(cur[i]) + noise[t, i], -1, 1)
+                                                       .astype(np.float32))
+                    if term or trunc:
+                        cur[i], _ = e.reset()
+
+        run_vec()  # compile (numba caches to disk) and warm up
+        fast, slow = _rate(run_vec, n * steps), _rate(run_loop, n * loop_steps)
+        out.append({"track": track, "cars": n, "vector": fast, "loop": slow, "ratio": fast / slow})
+    return out
+
+
 def main() -> None:
     r = bench_flappy_ball()
     print(f"Flappy Ball, {r['balls']} balls, random actions, one core:")
@@ -57,6 +95,11 @@ def main() -> None:
     print(f"  same, engine='pymunk' (numpy + pymunk collisions): {r['pymunk_engine']:>12,.0f} ball-steps/s")
     print(f"  {r['balls']} single envs in a loop:    {r['loop_ball_steps_per_s']:>12,.0f} ball-steps/s")
     print(f"  ratio: {r['ratio']:.1f}x (target >= 20x; vector target >= 1,000,000/s)")
+    for r in bench_driving():
+        print(f"Driving, track {r['track']}, {r['cars']} cars (reference controller + noise), one core:")
+        print(f"  vector env (vector_entry_point): {r['vector']:>10,.0f} car-steps/s (target >= 100,000)")
+        print(f"  {r['cars']} single envs in a loop:   {r['loop']:>10,.0f} car-steps/s; ratio {r['ratio']:.0f}x "
+              "(target >= 50x)")
     r = bench_lunar_lander()
     print(f"LunarLander, {r['landers']} landers, random actions, one core:")
     print(f"  vector env (vector_entry_point):          {r['vector']:>10,.0f} lander-steps/s")

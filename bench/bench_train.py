@@ -167,7 +167,24 @@ def bench_lunar_lander(population: int = 48) -> None:
           f"{plain - box2d:.2f} s = {100 * (plain - box2d) / box2d:.0f} % of it (target <= 30 %)")
 
 
+def bench_driving() -> None:
+    """One training generation of the driving domain on all cores: 96 individuals x 12 tasks x 2 tracks."""
+    domain = Domain(load_domain("drive"))
+    workers = os.cpu_count() or 1
+    genomes = np.random.default_rng(0).normal(0, 1, (96, count_params("cs", 5, 2))).astype(np.float32)
+    tasks = domain.training_tasks(np.random.default_rng(1))
+    evaluator = make_evaluator(domain, workers)
+    try:
+        _generation(evaluator, genomes[:4], tasks)  # start the workers, compile
+        seconds, steps = _generation(evaluator, genomes, tasks)
+    finally:
+        evaluator.close()
+    print(f"Driving generation, CS, 96 individuals x 12 tasks x 2 tracks (random genomes), {workers} workers: "
+          f"{seconds:.2f} s, {steps:,} car-steps ({steps / seconds:,.0f}/s; target <= 10 s)")
+
+
 def main() -> None:
+    bench_driving()
     bench_flappy_ball()
     peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
                resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024

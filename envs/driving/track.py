@@ -87,12 +87,19 @@ def load(name: str) -> Track:
 
 @cache
 def packed() -> tuple[np.ndarray, np.ndarray]:
-    """All tracks in one array: pieces (len(TRACKS), P_max, 5) padded with zero-length pieces, and counts."""
+    """All tracks in one array and their piece counts.
+
+    pieces: (len(TRACKS), P_max, 8), padded with zero-length pieces: x0, y0, heading0, length,
+    curvature, then a circle holding the piece and its lane (centre x, y, radius: the point
+    half-way along it, half its length plus half the lane width), used to skip far pieces.
+    """
     tracks = [load(n) for n in TRACKS]
     p_max = max(len(t.pieces) for t in tracks)
-    out = np.zeros((len(tracks), p_max, 5))
+    out = np.zeros((len(tracks), p_max, 8))
     for i, t in enumerate(tracks):
-        out[i, :len(t.pieces)] = t.pieces
+        for p, (x0, y0, h0, length, k) in enumerate(t.pieces):
+            mx, my, _ = piece_point(x0, y0, h0, length, k, length / 2)
+            out[i, p] = (x0, y0, h0, length, k, mx, my, length / 2 + t.width / 2)
     return out, np.array([len(t.pieces) for t in tracks], dtype=np.int64)
 
 
@@ -173,6 +180,8 @@ def cast_rays(x, y, psi, track, pieces, counts, angles, max_range, half_width, o
             best = max_range
             for p in range(counts[tr]):
                 pc = pieces[tr, p]
+                if math.hypot(x[i] - pc[5], y[i] - pc[6]) - pc[7] >= best:
+                    continue  # the whole piece is farther than the nearest hit so far
                 best = _ray_piece(x[i], y[i], ux, uy, pc[0], pc[1], pc[2], pc[3], pc[4], half_width, best)
             out[i, a] = best
     return out
@@ -187,8 +196,9 @@ def centre_offset(x, y, track, pieces, counts, out):
         for p in range(counts[tr]):
             x0, y0, h0, length, k = pieces[tr, p, 0], pieces[tr, p, 1], pieces[tr, p, 2], pieces[tr, p, 3], \
                 pieces[tr, p, 4]
-            if length <= 0.0:
-                continue
+            if length <= 0.0 or math.hypot(x[i] - pieces[tr, p, 5], y[i] - pieces[tr, p, 6]) - pieces[tr, p, 7] \
+                    >= best:
+                continue  # cannot be nearer than the best so far
             if k == 0.0:
                 dx, dy = math.cos(h0), math.sin(h0)
                 s = min(max((x[i] - x0) * dx + (y[i] - y0) * dy, 0.0), length)
