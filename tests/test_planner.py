@@ -1,0 +1,65 @@
+"""The Flappy Ball planner and floor on hand-picked worlds whose achievable score is known."""
+
+import gymnasium
+import numpy as np
+
+import envs  # noqa: F401
+from envs.flappy_ball import planner as pl
+
+
+def _world(m, **values):
+    base = {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0, **values}
+    return {k: np.full(m, float(v)) for k, v in base.items()}
+
+
+def test_nominal_physics_the_planner_hits_nothing_and_beats_the_heuristic():
+    seeds = np.arange(12)
+    params = _world(12)
+    planned = pl.plan_episodes(params, seeds, pl.Budget(64, 50, 5))
+    floor = pl.heuristic_episodes(params, seeds)
+    assert planned["hits"].sum() == 0
+    assert planned["pipes"].mean() >= 22  # the paper's bar for a good FB network
+    assert floor["hits"].mean() > 5 and floor["pipes"].mean() < planned["pipes"].mean()
+
+
+def test_without_flap_power_the_forced_off_screen_hits_are_reported():
+    """flap = 0: no action can lift the ball, so it reaches the floor and every later step is off-screen."""
+    seeds = np.arange(4)
+    params = _world(4, flap=0.0)
+    planned = pl.plan_episodes(params, seeds, pl.Budget(8, 10, 5))
+    env = gymnasium.make("cskill/FlappyBall-v0")
+    for i, s in enumerate(seeds):  # the single env with no action at all: the same off-screen steps
+        env.reset(seed=int(s), options={"params": {"flap": 0.0}})
+        for _ in range(500):
+            *_, info = env.step(np.zeros(2, dtype=np.int8))
+        assert planned["offscreen_steps"][i] == info["offscreen_steps"] > 400
+        assert planned["hits"][i] >= 5 * info["offscreen_steps"]
+
+
+def test_results_are_deterministic_and_independent_of_the_batch():
+    seeds = np.array([5, 11, 17, 23])
+    params = _world(4, gravity=0.7, fwd=7.0)
+    together = pl.plan_episodes(params, seeds, pl.Budget(8, 15, 5), seed=3, chunk=4)
+    apart = pl.plan_episodes(params, seeds, pl.Budget(8, 15, 5), seed=3, chunk=1)
+    again = pl.plan_episodes(params, seeds, pl.Budget(8, 15, 5), seed=3, chunk=2)
+    for c in pl.COLUMNS:
+        np.testing.assert_array_equal(together[c], apart[c])
+        np.testing.assert_array_equal(together[c], again[c])
+
+
+def test_planned_and_heuristic_episodes_replay_in_the_single_env():
+    """The counts are the env's: the planner's actions and the heuristic, replayed in the (pymunk) single env."""
+    seeds, params = np.array([7, 8]), _world(2, gravity=1.3, drag=0.6)
+    res = pl.plan_episodes(params, seeds, pl.Budget(8, 15, 5), actions=True)
+    floor = pl.heuristic_episodes(params, seeds)
+    env = gymnasium.make("cskill/FlappyBall-v0")
+    for i, s in enumerate(seeds):
+        env.reset(seed=int(s), options={"params": {"gravity": 1.3, "drag": 0.6}})
+        for t in range(500):
+            *_, info = env.step(res["actions"][i, t])
+        assert (info["hits"], info["pipes"]) == (res["hits"][i], res["pipes"][i])
+        obs, _ = env.reset(seed=int(s), options={"params": {"gravity": 1.3, "drag": 0.6}})
+        for _ in range(500):
+            obs, *_, info = env.step(pl.heuristic_actions(obs[None])[0])
+        assert (info["hits"], info["pipes"]) == (floor["hits"][i], floor["pipes"][i])
+    assert (res["hits"] <= floor["hits"]).all()
