@@ -171,6 +171,8 @@ class DomainConfig:
     safety: List[RuleConfig] = field(default_factory=list)
     selection: Selection = Selection.best_performance_among_safe
     selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
+    # Reference controllers played on the study's episodes: name -> "module:function" (cskill/study/references.py)
+    references: Dict[str, str] = field(default_factory=dict)
     # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
     # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
     evolution: Dict[str, Any] = field(default_factory=dict)
@@ -243,6 +245,8 @@ class StudyConfig:
     animate: bool = True  # GIF of each network on the behaviour task
     progress: bool = True
     bootstrap: int = 10000  # resamples of the seed-level bootstrap intervals
+    references: bool = True  # play the domain's reference controllers (planner, heuristic) on the same episodes
+    reference_cache: str = "runs/cache/references"  # their results, kept per domain and episode set
 
 
 def register() -> None:

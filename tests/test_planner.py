@@ -63,3 +63,13 @@ def test_planned_and_heuristic_episodes_replay_in_the_single_env():
             obs, *_, info = env.step(pl.heuristic_actions(obs[None])[0])
         assert (info["hits"], info["pipes"]) == (floor["hits"][i], floor["pipes"][i])
     assert (res["hits"] <= floor["hits"]).all()
+
+
+def test_normalized_score_between_heuristic_and_planner():
+    from cskill.study.references import normalized
+
+    floor, top = np.array([40.0, 10.0, 5.0]), np.array([0.0, 2.0, 5.0])
+    np.testing.assert_allclose(normalized(np.array([40.0, 2.0, 5.0]), floor, top)[:2], [0.0, 1.0])
+    assert normalized(np.array([20.0]), floor[:1], top[:1])[0] == 0.5  # half-way in hits
+    assert np.isnan(normalized(np.array([3.0, 3.0, 3.0]), floor, top)[2])  # planner = heuristic: undefined
+    assert normalized(np.array([60.0]), floor[:1], top[:1])[0] == -0.5  # worse than the heuristic

@@ -185,16 +185,20 @@ def test_a_small_study_end_to_end(tmp_path):
     _sweep(sweep, "evolution.generations=1", "domain.stop=[{objective:hits,op:'<=',value:1e9}]")  # rule met at 0
     out = tmp_path / "study"
     proc = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
-                  "progress=false", "bootstrap=500")
+                  "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}")
     assert proc.returncode == 0, proc.stderr
     for name in ("episodes.npz", "report.md", "stats.json", "differences.png", "map_hits.png", "map_pipes.png",
-                 "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png"):
+                 "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
         assert (out / name).exists(), name
     assert not (out / "INCOMPLETE").exists()
     st = json.loads((out / "stats.json").read_text())
     assert st["episodes_per_network"] == 16 and len(st["networks"]) == 6 and st["protocols"] == ["paper"]
     assert set(st["seed_tests"]) == {"cs-s", "cs-c", "c-s"} and set(st["episode_tests"]) == {"cs-s", "cs-c", "c-s"}
     assert set(st["paper_view"]["chosen"]) == {"cs", "c", "s"}
+    ref = st["references"]  # the planner and the heuristic on the same 16 episodes, cached for the next study
+    assert set(ref["references"]) == {"planner", "heuristic"} and ref["feasible"]["of"] == 16
+    assert ref["references"]["planner"]["mean"]["hits"] <= ref["references"]["heuristic"]["mean"]["hits"]
+    assert len(list((tmp_path / "cache").glob("fb_*.npz"))) == 2
     table = np.load(out / "episodes.npz")
     assert len(table["f0"]) == 6 * 16
     first_cs = list(table["network_arch"]).index("cs")

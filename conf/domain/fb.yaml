@@ -26,6 +26,9 @@ stop:                           # the paper's rule: some individual with mean hi
 safety:
   - {objective: hits, op: "<=", value: 0.01}
 selection: best_performance_among_safe
+references:                     # played on the study's episodes: what is achievable, and a floor
+  planner: "envs.flappy_ball.planner:planner_reference"      # knows the physics, plans ahead (an upper bound)
+  heuristic: "envs.flappy_ball.planner:heuristic_reference"  # three fixed lines, no learning
 behaviour:
   task: {flap: -7.0, gravity: 0.58, fwd: 8.75, drag: 0.58}
   position_key: position        # info["position"] = (distance along the course, screen y)

@@ -51,6 +51,14 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
     figures = _figures(table, nets, domain, out, st)
+    if cfg.references and domain.cfg.references:
+        from cskill.study import references
+
+        refs = references.evaluate(domain, tasks, Path(cfg.reference_cache))
+        st["references"], arrays = references.analyse(table, nets, domain, refs, cfg.seed, cfg.bootstrap)
+        if arrays and len(domain.names) >= 2:
+            figures.append("references.png")
+            report.save(report.reference_maps(tasks.params[:, 0, :], arrays, domain), out / figures[-1])
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
     st["total_seconds"] = time.perf_counter() - start

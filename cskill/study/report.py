@@ -77,6 +77,76 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
     return fig
 
 
+def reference_maps(points: np.ndarray, arrays: dict, domain: Domain):
+    """Per grid point: the planner's feasibility and each group's normalized f0 (0 = heuristic, 1 = planner),
+    over every pair of parameter axes (medians over the other axes, NaN points left out); and their histograms."""
+    names = domain.names
+    rows = ["feasible"] + [k for k in arrays if k.startswith("normalized_")]
+    axis_pairs = list(itertools.combinations(range(len(names)), 2))
+    fig, axes = plt.subplots(len(rows), len(axis_pairs) + 1, figsize=(3.1 * (len(axis_pairs) + 1), 3.0 * len(rows)),
+                             squeeze=False, dpi=80, layout="constrained")
+    for r, key in enumerate(rows):
+        values = arrays[key].astype(np.float64)
+        for c, (i, j) in enumerate(axis_pairs):
+            ui, uj = np.unique(points[:, i]), np.unique(points[:, j])
+            ii, jj = np.searchsorted(ui, points[:, i]), np.searchsorted(uj, points[:, j])
+            grid = np.full((len(uj), len(ui)), np.nan)
+            for a in range(len(uj)):  # the median per cell: normalized scores have long tails
+                for b in range(len(ui)):
+                    cell = values[(jj == a) & (ii == b)]
+                    cell = cell[np.isfinite(cell)]
+                    if len(cell):
+                        grid[a, b] = np.median(cell)
+            ax = axes[r, c]
+            im = ax.imshow(grid, origin="lower", aspect="auto", vmin=0, vmax=1, cmap="RdYlGn",
+                           extent=(ui[0], ui[-1], uj[0], uj[-1]))
+            _mark_training_box(ax, domain, names[i], names[j])
+            ax.set_xlabel(names[i], fontsize=8)
+            ax.set_ylabel(names[j], fontsize=8)
+            title = "planner solves the world (share)" if key == "feasible" else \
+                f"{key[11:].upper()}: normalized {domain.obj_names[0]}"
+            ax.set_title(title, fontsize=9)
+        ax = axes[r, -1]
+        finite = values[np.isfinite(values)]
+        ax.hist(np.clip(finite, -1, 2), bins=30, color="tab:green" if key == "feasible" else "tab:blue")
+        ax.set_title(f"distribution ({len(finite)} points; clipped to [-1, 2])", fontsize=8)
+    fig.colorbar(im, ax=axes, shrink=0.6, label="0 = heuristic, 1 = planner")
+    return fig
+
+
+def _references(st: dict, domain: Domain) -> list[str]:
+    ref = st.get("references")
+    if not ref:
+        return []
+    names = domain.obj_names
+    out = ["", "## Against what is achievable (reference controllers on the same episodes)", "",
+           "| reference | " + " | ".join(f"mean {n}" for n in names) + " |", "|---|" + "---|" * len(names)]
+    for name, r in ref["references"].items():
+        out.append(f"| {name} | " + " | ".join(_f(r["mean"][n]) for n in names) + " |")
+    if "feasible" not in ref:
+        return out
+    f = ref["feasible"]
+    out += ["", f"Feasible part of the grid ({f['rule']}): {f['points']} of {f['of']} points ({f['share']:.0%}).",
+            "", f"Normalized {names[0]} per grid point: (network - heuristic) / (planner - heuristic), 0 = the "
+            "heuristic, 1 = the planner, undefined where the two score alike; the median is the summary (where "
+            "the two references are close, the ratio has long tails).", "",
+            f"| group | normalized {names[0]}: median | mean | points | share of {names[0]} in worlds the "
+            "planner does not solve |", "|---|---|---|---|---|"]
+    for g, e in ref["groups"].items():
+        share = e.get("share_of_f0_in_infeasible_worlds")
+        out.append(f"| {g} | {_f(e['normalized_median'])} | {_f(e['normalized_mean'])} | {e['normalized_points']} "
+                   f"| {'n/a' if share is None else f'{share:.0%}'} |")
+    if ref.get("feasible_seed_tests"):
+        out += ["", "Seed-level comparisons on the feasible part only:", "",
+                "| pair | column | mean diff | 95 % interval | permutation p | first better |",
+                "|---|---|---|---|---|---|"]
+        for pair, entry in ref["feasible_seed_tests"].items():
+            for name, e in entry.items():
+                out.append(f"| {pair} | {name} | {e['mean_diff']:.3f} | [{_f(e['ci95'][0])}, {_f(e['ci95'][1])}] | "
+                           f"{_p(e['perm_p'])} | {'yes' if e['first_better'] else 'no'} |")
+    return out
+
+
 def _mark_training_box(ax, domain: Domain, x: str, y: str) -> None:
     (x0, x1), (y0, y1) = domain.cfg.parameters[x].train, domain.cfg.parameters[y].train
     ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="w", linewidth=1)
@@ -97,7 +167,7 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
              f"once over the generalization ranges); {st['total_seconds']:.0f} s. Training protocol of the runs: "
              f"{', '.join(st['protocols']) or 'unknown'}.", ""]
     lines += _networks(nets, domain) + _groups(st, domain) + _seed_tests(st) + _paper_view(st)
-    lines += _episodes(st)
+    lines += _episodes(st) + _references(st, domain)
     if behaviour:
         lines += ["", "## Behaviour analysis (the paper's Table 3 layout)", "",
                   f"Networks: {', '.join(behaviour['chosen'].values())}.", "", behaviour["table_md"], "",

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import glob
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,12 +12,21 @@ from cskill.network_file import Network, read_network
 UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
 
 
+def run_files(run: str | Path) -> tuple[Path, Path]:
+    """(network, summary) of a run directory (``final/network.pt``) or of a results entry (``network.pt`` and
+    ``summary.json`` side by side, as ``results/DOMAIN/ARCH_seedN/``)."""
+    run = Path(run)
+    if (run / "final" / "network.pt").exists() or not (run / "network.pt").exists():
+        return run / "final" / "network.pt", run / "final" / "summary.json"
+    return run / "network.pt", run / "summary.json"
+
+
 def find_runs(patterns: Sequence[str | Path]) -> list[str]:
     """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
     out: list[str] = []
     for p in map(str, patterns):
         if glob.has_magic(p):
-            hits = [h for h in sorted(glob.glob(p)) if os.path.exists(os.path.join(h, "final", "network.pt"))]
+            hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
             if not hits:
                 raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
         else:
@@ -41,9 +49,9 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
     """The final network of each run; runs whose stopping rule was not met are refused unless asked for."""
     nets = []
     for run in find_runs(patterns):
-        summary_path = Path(run) / "final" / "summary.json"
+        network_path, summary_path = run_files(run)
         summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-        nets.append(read_network(Path(run) / "final" / "network.pt", run=str(run), summary=summary))
+        nets.append(read_network(network_path, run=str(run), summary=summary))
     names = {n.domain.name for n in nets}
     if len(names) > 1:
         raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")

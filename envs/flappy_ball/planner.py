@@ -193,3 +193,36 @@ def budget_study(params: Mapping[str, np.ndarray], seeds: np.ndarray, budgets: l
         rows.append({"budget": b, "hits": float(res["hits"].mean()), "pipes": float(res["pipes"].mean()),
                      "ball_steps_per_step": b.ball_steps_per_step})
     return rows
+
+
+def _columns(names, params: np.ndarray) -> dict[str, np.ndarray]:
+    return {n: np.asarray(params[:, j], dtype=np.float64) for j, n in enumerate(names)}
+
+
+def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, budget: Budget = Budget(),
+                      workers: int | None = None, chunk: int = 512) -> dict[str, np.ndarray]:
+    """The study's reference hook (``references: {planner: ...}`` in conf/domain/fb.yaml): the planner on
+    episodes given as a parameter matrix (names order) and seeds, chunks spread over ``workers`` processes
+    (default one per core; results do not depend on the split)."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    cols = _columns(names, params)
+    seeds = np.asarray(seeds, dtype=np.int64)
+    starts = list(range(0, len(seeds), chunk))
+    workers = min(workers or os.cpu_count() or 1, len(starts))
+    if workers <= 1:
+        return plan_episodes(cols, seeds, budget, chunk=chunk)
+    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget, 0, chunk) for s in starts]
+    with ProcessPoolExecutor(workers) as pool:
+        done = list(pool.map(_plan_part, parts))
+    return {c: np.concatenate([d[c] for d in done]) for c in COLUMNS}
+
+
+def _plan_part(args) -> dict[str, np.ndarray]:
+    return plan_episodes(*args)
+
+
+def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None) -> dict[str, np.ndarray]:
+    """The study's floor hook: :func:`heuristic_episodes` on a parameter matrix and seeds."""
+    return heuristic_episodes(_columns(names, params), seeds)
