@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test test-fast lint bench train tensorboard record clean
+.PHONY: install test test-fast lint bench train tensorboard record results clean
 
 install: $(STAMP)
 
@@ -31,6 +31,9 @@ bench: install
 train: install  ## a short Flappy Ball run (CS, seed 0, paper protocol) in runs/quickstart-fb
 	$(BIN)/python train.py +domain=fb evolution.generations=30 hydra.run.dir=runs/quickstart-fb
 	@echo "Next: $(BIN)/python -m cskill.evaluate runs/quickstart-fb   |   make tensorboard"
+
+results: install  ## rebuild every study in results/ from the committed networks (tools/make_results.py)
+	$(BIN)/python tools/make_results.py
 
 tensorboard: install
 	$(BIN)/tensorboard --logdir runs

@@ -19,7 +19,7 @@ from cskill.domain import Domain
 from cskill.study.grid import study_tasks
 from envs.flappy_ball import planner as pl
 
-BUDGETS = [pl.Budget(8, 15, 5), pl.Budget(16, 25, 5), pl.Budget(32, 25, 5), pl.Budget(32, 50, 5),
+BUDGETS = [pl.Budget(8, 15, 5), pl.Budget(16, 25, 5), pl.Budget(32, 25, 5), pl.Budget(32, 50, 5), pl.Budget(32, 100, 5),
            pl.Budget(64, 50, 5), pl.Budget(128, 50, 5)]
 
 

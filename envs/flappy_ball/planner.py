@@ -47,7 +47,7 @@ class Budget:
     """The planner's search budget: candidate sequences per plan, their length, steps between plans."""
 
     candidates: int = 32
-    horizon: int = 25
+    horizon: int = 50
     replan: int = 5
 
     def __post_init__(self):

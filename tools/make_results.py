@@ -1,0 +1,72 @@
+"""Rebuild every study in results/ from the committed networks: ``make results``.
+
+For each domain with finished runs in ``results/DOMAIN/ARCH_seedN/`` (network.pt and
+summary.json, copied there by tools/collect_results.py) this runs the generalization
+study with the domain file's current study settings (``+domain=DOMAIN``), runs whose
+rule was not met included (reported as their own groups), into
+``results/DOMAIN/study/`` (the full grid) and ``results/DOMAIN/study_small/`` (a
+3-step grid, one episode per point: what ``tests/test_results.py`` recomputes and
+compares with the committed ``stats.json``).
+
+    python tools/make_results.py [DOMAIN ...] [--small-only]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+SMALL = ["grid_steps=3", "episodes=1", "bootstrap=1000"]
+VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not results
+
+
+def domains() -> list[str]:
+    return sorted(p.name for p in RESULTS.iterdir() if p.is_dir() and list(p.glob("*_seed*/network.pt")))
+
+
+def study(domain: str, out: Path, extra: list[str], cache: Path) -> None:
+    tmp = out.with_name(out.name + ".partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    cmd = [sys.executable, "generalize.py", f"runs={RESULTS / domain}/*_seed*", f"+domain={domain}", f"out={tmp}",
+           "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}", *extra]
+    subprocess.run(cmd, cwd=ROOT, check=True)
+    for p in tmp.rglob("*"):  # keep what is small and readable; the per-episode tables and TensorBoard stay out
+        if p.is_file() and (p.suffix in (".npz", ".gif") or "tb" in p.relative_to(tmp).parts):
+            p.unlink()
+    for p in sorted(tmp.rglob("tb"), reverse=True):
+        shutil.rmtree(p, ignore_errors=True)
+    for p in tmp.rglob("*.md"):
+        p.write_text(p.read_text().replace(str(ROOT) + "/", ""))
+    shutil.rmtree(out, ignore_errors=True)
+    tmp.rename(out)
+
+
+def stable(stats: dict) -> dict:
+    """A stats.json without its wall-clock fields (what must be reproduced exactly)."""
+    return {k: v for k, v in stats.items() if k not in VOLATILE}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("domains", nargs="*", help="default: every domain with runs in results/")
+    ap.add_argument("--small-only", action="store_true", help="only the 3-step grid (a few minutes)")
+    ap.add_argument("--cache", default=str(ROOT / "runs" / "cache" / "references"),
+                    help="where the reference controllers' results are kept")
+    args = ap.parse_args(argv)
+    for domain in args.domains or domains():
+        study(domain, RESULTS / domain / "study_small", SMALL, Path(args.cache))
+        if not args.small_only:
+            study(domain, RESULTS / domain / "study", [], Path(args.cache))
+        for st in RESULTS.glob(f"{domain}/study*/**/stats.json"):
+            json.loads(st.read_text())  # written whole
+        print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
+
+
+if __name__ == "__main__":
+    main()

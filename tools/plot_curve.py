@@ -1,0 +1,63 @@
+"""Learning curves from runs' final/curve.csv (or results/DOMAIN/ARCH_seedN/curve.csv) as one PNG.
+
+    python tools/plot_curve.py results/drive/cs_seed0 --out docs/drive_cs_curve.png
+
+One panel per objective: each run's best and median score of the population per
+generation (the scores the protocol keeps), with the stopping rule's threshold.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import yaml  # noqa: E402
+
+
+def _curve(run: Path) -> tuple[dict[str, list[float]], dict]:
+    path = run / "final" / "curve.csv" if (run / "final" / "curve.csv").exists() else run / "curve.csv"
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    cols = {k: [float(r[k]) for r in rows] for k in rows[0]}
+    return cols, yaml.safe_load((run / "config.yaml").read_text())
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+", help="run directories or results entries")
+    ap.add_argument("--out", default="curve.png")
+    ap.add_argument("--log", action="store_true", help="logarithmic score axes")
+    args = ap.parse_args(argv)
+    first = _curve(Path(args.runs[0]))[1]["domain"]
+    objectives = [o["name"] for o in first["objectives"]]
+    fig, axes = plt.subplots(1, len(objectives), figsize=(5.5 * len(objectives), 3.6), dpi=90, squeeze=False)
+    for run in map(Path, args.runs):
+        cols, cfg = _curve(run)
+        label = f"{cfg['arch']} seed {cfg['seed']}"
+        for ax, name in zip(axes[0], objectives):
+            line, = ax.plot(cols["generation"], cols[f"train_{name}_best"], label=f"{label} best")
+            ax.plot(cols["generation"], cols[f"train_{name}_median"], color=line.get_color(), alpha=0.4,
+                    linestyle="--", label=f"{label} median")
+    for ax, name in zip(axes[0], objectives):
+        for rule in first.get("stop", []):
+            if rule["objective"] == name:
+                ax.axhline(rule["value"], color="k", linewidth=0.8, linestyle=":", label=f"rule {rule['op']} "
+                           f"{rule['value']:g}")
+        ax.set_xlabel("generation")
+        ax.set_ylabel(name)
+        if args.log:
+            ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{first['name']}: population scores per generation")
+    fig.tight_layout()
+    fig.savefig(args.out)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
