@@ -10,11 +10,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import make_results  # noqa: E402
 
-COMMITTED = sorted(p.parent.parent.name for p in (ROOT / "results").glob("*/study_small/**/stats.json"))
+COMMITTED = sorted({p.relative_to(ROOT / "results").parts[0]
+                    for p in (ROOT / "results").glob("*/study_small/**/stats.json")})
 
 
 @pytest.mark.e2e
-@pytest.mark.parametrize("domain", sorted(set(COMMITTED)))
+@pytest.mark.parametrize("domain", COMMITTED)
 def test_committed_small_study_is_reproduced(domain, tmp_path):
     out = tmp_path / "study_small"
     make_results.study(domain, out, make_results.SMALL, tmp_path / "cache")

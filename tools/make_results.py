@@ -22,7 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
-SMALL = ["grid_steps=3", "episodes=1", "bootstrap=1000"]
+SMALL = ["grid_steps=3", "episodes=1", "bootstrap=1000", "workers=1"]  # one worker: the same batches anywhere
 VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not results
 
 
