@@ -111,14 +111,16 @@ def load_network(path: str | Path) -> ContextSkillNet:
 def policy_from_run(path: str | Path):
     """A trained network as a plain policy for ``python -m envs.record --policy run:DIR`` (an entry point).
 
-    ``path``: a run directory (its ``final/network.pt``) or a ``network.pt``. Returns
+    ``path``: a run directory (its ``final/network.pt``), a results entry or a ``network.pt``. Returns
     ``(env_id, env_kwargs, policy)`` where ``policy(obs, first)`` maps one observation
     to the env's action, zeroing the context memory when ``first`` is True.
     """
     from cskill.domain import Domain
 
     p = Path(path)
-    net = read_network(p / "final" / "network.pt" if p.is_dir() else p)
+    if p.is_dir():  # a run directory, or a results entry (network.pt beside summary.json)
+        p = p / "network.pt" if (p / "network.pt").exists() else p / "final" / "network.pt"
+    net = read_network(p)
     domain = Domain(net.domain)
     module = net.module()
 

@@ -1,8 +1,9 @@
 """Rebuild every study in results/ from the committed networks: ``make results``.
 
-For each domain with finished runs in ``results/DOMAIN/ARCH_seedN/`` (network.pt and
-summary.json, copied there by tools/collect_results.py) this runs the generalization
-study with the domain file's current study settings (``+domain=DOMAIN``), runs whose
+For each folder with finished runs in ``results/FOLDER/ARCH_seedN/`` (network.pt and
+summary.json, copied there by tools/collect_results.py; the folder is the domain's name
+or a variant such as ``drive_long``) this runs the generalization study with the
+domain file's current study settings (``+domain=DOMAIN``), runs whose
 rule was not met included (reported as their own groups), into
 ``results/DOMAIN/study/`` (the full grid) and ``results/DOMAIN/study_small/`` (a
 3-step grid, one episode per point: what ``tests/test_results.py`` recomputes and
@@ -30,10 +31,17 @@ def domains() -> list[str]:
     return sorted(p.name for p in RESULTS.iterdir() if p.is_dir() and list(p.glob("*_seed*/network.pt")))
 
 
-def study(domain: str, out: Path, extra: list[str], cache: Path) -> None:
+def domain_of(folder: str) -> str:
+    """The domain the runs in results/FOLDER were trained on (a folder may hold a variant, e.g. drive_long)."""
+    first = sorted((RESULTS / folder).glob("*_seed*/summary.json"))[0]
+    return json.loads(first.read_text())["domain"]
+
+
+def study(folder: str, out: Path, extra: list[str], cache: Path) -> None:
     tmp = out.with_name(out.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
-    cmd = [sys.executable, "generalize.py", f"runs={RESULTS / domain}/*_seed*", f"+domain={domain}", f"out={tmp}",
+    cmd = [sys.executable, "generalize.py", f"runs={RESULTS / folder}/*_seed*", f"+domain={domain_of(folder)}",
+           f"out={tmp}",
            "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}", *extra]
     subprocess.run(cmd, cwd=ROOT, check=True)
     for p in tmp.rglob("*"):  # keep what is small and readable; the per-episode tables and TensorBoard stay out
