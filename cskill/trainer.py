@@ -74,8 +74,15 @@ class Trainer:
         """Evolve to the stopping rule or the generation limit; save and return the final summary."""
         state = self._read_checkpoint()
         with RunLock(self.run_dir):
+            self._remove_stale_temp_files()
             self._write_config()
             return self._run(state)
+
+    def _remove_stale_temp_files(self) -> None:
+        """Temp files of a writer that was killed mid-write (SIGKILL, power cut): ours now, as we hold the lock."""
+        for folder in (self.run_dir, self.run_dir / "tables", self.run_dir / "final"):
+            for tmp in folder.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
 
     def _read_checkpoint(self) -> dict[str, Any] | None:
         if not self.ckpt.exists():

@@ -86,7 +86,7 @@ def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
     bad = train("+domain=fb", "arch=big", check=False)
     assert bad.returncode != 0 and "cs, c, s, s_large" in bad.stderr and "schema" not in bad.stderr
     bad = train("+domain=nope", check=False)
-    assert bad.returncode != 0 and "Available options in 'domain':\n\tfb\n\tll\n\tllc\nConfig" in bad.stderr
+    assert bad.returncode != 0 and "Available options in 'domain':\n\tdrive\n\tfb\n\tll\n\tllc\nConfig" in bad.stderr
     run = tmp_path / "never"
     for arg, key in [("evolution.generations=0", "evolution.generations=0"),
                      ("log.checkpoint_every=0", "log.checkpoint_every=0"),
@@ -98,7 +98,7 @@ def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
 
 def test_no_domain_lists_the_domains():
     out = train(check=False)
-    assert out.returncode != 0 and "Available domains: fb, ll, llc" in out.stderr and "+domain=" in out.stderr
+    assert out.returncode != 0 and "Available domains: drive, fb, ll, llc" in out.stderr and "+domain=" in out.stderr
 
 
 def test_multirun_seed_sweep_makes_one_directory_per_job(tmp_path):
@@ -141,6 +141,7 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (cut / "final").exists()  # really killed mid-run
+    (cut / ".checkpoint.pkl.99999.deadbeef.tmp").write_bytes(b"half")  # as a kill mid-write leaves
     train(*args, f"hydra.run.dir={cut}")
     a, b = np.load(tmp_path / "whole/final/population.npz"), np.load(cut / "final/population.npz")
     np.testing.assert_array_equal(a["X"], b["X"])
