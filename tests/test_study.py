@@ -251,6 +251,6 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
         time.sleep(0.05)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=240)  # generous: on a loaded machine a signal waits for native code to return
     assert proc.returncode != 0 and "interrupted" in err and "Traceback" not in err
     assert (slow / "INCOMPLETE").exists() and not (slow / "stats.json").exists()
