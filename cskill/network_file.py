@@ -108,6 +108,15 @@ def load_network(path: str | Path) -> ContextSkillNet:
     return read_network(Path(path)).module()
 
 
+def run_files(run: str | Path) -> tuple[Path, Path]:
+    """(network, summary) of a run directory (``final/network.pt``) or of a results entry (``network.pt`` and
+    ``summary.json`` side by side, as ``results/DOMAIN/ARCH_seedN/``)."""
+    run = Path(run)
+    if (run / "final" / "network.pt").exists() or not (run / "network.pt").exists():
+        return run / "final" / "network.pt", run / "final" / "summary.json"
+    return run / "network.pt", run / "summary.json"
+
+
 def policy_from_run(path: str | Path):
     """A trained network as a plain policy for ``python -m envs.record --policy run:DIR`` (an entry point).
 
@@ -118,9 +127,7 @@ def policy_from_run(path: str | Path):
     from cskill.domain import Domain
 
     p = Path(path)
-    if p.is_dir():  # a run directory, or a results entry (network.pt beside summary.json)
-        p = p / "network.pt" if (p / "network.pt").exists() else p / "final" / "network.pt"
-    net = read_network(p)
+    net = read_network(run_files(p)[0] if p.is_dir() else p)
     domain = Domain(net.domain)
     module = net.module()
 

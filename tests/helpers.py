@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import gymnasium
 import numpy as np
+import torch
 from gymnasium.vector import SyncVectorEnv
 
 import envs  # noqa: F401
+from cskill.networks import genome_to_module
 from envs.wrappers import PerturbParameters
 
 
@@ -24,3 +26,31 @@ def sync_vector(env_id: str, n: int, params: dict[str, np.ndarray] | None = None
             return env
         return thunk
     return SyncVectorEnv([make(i) for i in range(n)])
+
+
+def plain_episodes(domain, genome, arch: str, tasks, per_episode_memory: bool = False) -> list[dict]:
+    """One module, one single env, Python loops: the reference the batched engine must equal.
+
+    Plays each task's episodes in order with their params, seed and other reset options;
+    the memory is zeroed at each task's start (and each episode's with ``per_episode_memory``).
+    Returns each episode's last info with its ``task`` and ``episode`` indices.
+    """
+    net = genome_to_module(genome, arch, domain.n_obs, domain.n_act)
+    env = gymnasium.make(domain.env_id)
+    out = []
+    for t in range(tasks.n_tasks):
+        net.reset_memory()
+        for e in range(tasks.seeds.shape[1]):
+            if per_episode_memory:
+                net.reset_memory()
+            options = {"params": dict(zip(tasks.names, tasks.params[t, e])),
+                       **{k: str(v[t, e]) for k, v in tasks.options.items()}}
+            obs, _ = env.reset(seed=int(tasks.seeds[t, e]), options=options)
+            done = False
+            while not done:
+                with torch.no_grad():
+                    action = domain.map_actions(net.act(obs)[None])[0]
+                obs, _, term, trunc, info = env.step(action)
+                done = term or trunc
+            out.append({"task": t, "episode": e, **info})
+    return out

@@ -261,6 +261,7 @@ def test_reference_controller_fails_on_part_of_the_grid_and_on_b():
     ({"params": {"beta": float("nan")}}, "beta"),
     ({"params": {"gamma": 1.0}}, "unknown parameter"),
     ({"colour": "red"}, "unknown reset options"),
+    ({"track": ["A", "B", "A"]}, "track"),  # neither one name nor one per car
 ])
 def test_bad_reset_options_are_refused(bad, match):
     env = gymnasium.make("cskill/Driving-v0")

@@ -2,7 +2,6 @@
 
 import copy
 
-import gymnasium
 import numpy as np
 import pytest
 import torch
@@ -11,7 +10,8 @@ import envs  # noqa: F401
 from cskill.config import MemoryReset, Sampling, Selection, load_domain
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import rollout
-from cskill.networks import count_params, genome_to_module
+from cskill.networks import count_params
+from tests.helpers import plain_episodes
 
 
 @pytest.fixture(scope="module")
@@ -32,24 +32,9 @@ def test_training_tasks_are_the_papers(drive):
     assert len(set(tasks.params[:6, 0, 0])) == 6  # six different values
 
 
-def _plain(genome, arch, tasks: TaskSet, per_episode_memory: bool):
-    """Single env, one module, loops: each task's plays in order, memory carried or zeroed per play."""
-    net = genome_to_module(genome, arch, 5, 2)
-    env = gymnasium.make("cskill/Driving-v0")
-    out = []
-    for t in range(tasks.n_tasks):
-        net.reset_memory()
-        for e in range(tasks.seeds.shape[1]):
-            if per_episode_memory:
-                net.reset_memory()
-            opts = {"params": dict(zip(tasks.names, tasks.params[t, e])), "track": str(tasks.options["track"][t, e])}
-            obs, _ = env.reset(seed=int(tasks.seeds[t, e]), options=opts)
-            done = False
-            while not done:
-                obs, _, term, trunc, info = env.step(net.act(obs).numpy().astype(np.float32))
-                done = term or trunc
-            out.append((info["f0"], info["f1"]))
-    return np.array(out)
+def _plain(domain, genome, arch, tasks: TaskSet, per_episode_memory: bool):
+    """(f0, f1) of each play by plain loops (single env, one module), memory carried or zeroed per play."""
+    return np.array([(r["f0"], r["f1"]) for r in plain_episodes(domain, genome, arch, tasks, per_episode_memory)])
 
 
 @pytest.mark.parametrize("memory", [MemoryReset.task, MemoryReset.episode])
@@ -65,8 +50,8 @@ def test_engine_equals_plain_loop_and_sums_the_two_tracks(drive, memory):
     table = rollout(dom, "c", g, tasks)
     told_apart = False
     for p in range(2):
-        ref = _plain(g[p], "c", tasks, memory is MemoryReset.episode)
-        other = _plain(g[p], "c", tasks, memory is not MemoryReset.episode)
+        ref = _plain(dom, g[p], "c", tasks, memory is MemoryReset.episode)
+        other = _plain(dom, g[p], "c", tasks, memory is not MemoryReset.episode)
         m = table["individual"] == p
         mine = np.stack([table["f0"][m], table["f1"][m]], 1)
         # float32 network math (fused vs module) drifts the continuous throttle a little over 600 steps
@@ -85,7 +70,8 @@ def test_memory_rule_matters_for_context_networks(drive):
     tasks = TaskSet(full.names, full.params[:1], full.seeds[:1], {k: v[:1] for k, v in full.options.items()})
     torch.manual_seed(3)
     gs = (0.5 * torch.randn(4, count_params("c", 5, 2))).numpy()
-    differs = [not np.allclose(_plain(g, "c", tasks, True)[1], _plain(g, "c", tasks, False)[1]) for g in gs]
+    differs = [not np.allclose(_plain(drive, g, "c", tasks, True)[1], _plain(drive, g, "c", tasks, False)[1])
+               for g in gs]
     assert any(differs)  # the A_rev play sees the memory left by A unless it is zeroed
 
 

@@ -1,6 +1,5 @@
 """The rollout engine and the evaluators: the per-episode table, the memory rule, equality with plain loops."""
 
-import gymnasium
 import numpy as np
 import pytest
 import torch
@@ -8,7 +7,8 @@ import torch
 import envs  # noqa: F401
 from cskill.domain import TaskSet
 from cskill.evaluation import LocalEvaluator, ProcessEvaluator, mean_scores, plan, rollout
-from cskill.networks import count_params, genome_to_module
+from cskill.networks import count_params
+from tests.helpers import plain_episodes
 
 
 def small_tasks(domain, episodes=2, seed=0):
@@ -16,25 +16,10 @@ def small_tasks(domain, episodes=2, seed=0):
     return TaskSet(tasks.names, tasks.params[:2, :episodes], tasks.seeds[:2, :episodes])
 
 
-def plain_loop(genome, arch, tasks, reset_between_episodes=False):
-    """One module, one single env, Python loops: the reference the engine must equal."""
-    net = genome_to_module(genome, arch, 6, 2)
-    env = gymnasium.make("cskill/FlappyBall-v0")
-    rows = []
-    for t in range(tasks.n_tasks):
-        net.reset_memory()
-        for e in range(tasks.seeds.shape[1]):
-            if reset_between_episodes:
-                net.reset_memory()
-            params = dict(zip(tasks.names, tasks.params[t, e]))
-            obs, _ = env.reset(seed=int(tasks.seeds[t, e]), options={"params": params})
-            done = False
-            while not done:
-                a = (net.act(obs) > 0).numpy().astype(np.int8)
-                obs, _, term, trunc, info = env.step(a)
-                done = term or trunc
-            rows.append((t, e, info["hits"], info["pipes"], info["pipe_hits"], info["offscreen_steps"]))
-    return rows
+def plain_loop(domain, genome, arch, tasks, reset_between_episodes=False):
+    """(task, episode, hits, pipes, pipe_hits, offscreen_steps) of each episode played by plain loops."""
+    return [(r["task"], r["episode"], r["hits"], r["pipes"], r["pipe_hits"], r["offscreen_steps"])
+            for r in plain_episodes(domain, genome, arch, tasks, reset_between_episodes)]
 
 
 @pytest.mark.parametrize("arch", ["cs", "c"])
@@ -45,13 +30,13 @@ def test_engine_equals_plain_loop_and_carries_memory_within_a_task(arch, fb_doma
     table = rollout(fb_domain, arch, g, tasks)
     assert len(table["f0"]) == 3 * 2 * 2
     for p in range(3):
-        rows = plain_loop(g[p], arch, tasks)
+        rows = plain_loop(fb_domain, g[p], arch, tasks)
         m = table["individual"] == p
         mine = list(zip(*(table[k][m].tolist() for k in ("task", "episode", "f0", "f1", "pipe_hits",
                                                           "offscreen_steps"))))
         assert mine == rows
     # with memory zeroed every episode instead, some result changes: the memory is really carried
-    assert any(plain_loop(g[p], arch, tasks, reset_between_episodes=True) != plain_loop(g[p], arch, tasks)
+    assert any(plain_loop(fb_domain, g[p], arch, tasks, True) != plain_loop(fb_domain, g[p], arch, tasks)
                for p in range(3))
 
 

@@ -71,8 +71,6 @@ def main(argv=None) -> None:
         study(domain, RESULTS / domain / "study_small", SMALL, Path(args.cache))
         if not args.small_only:
             study(domain, RESULTS / domain / "study", [], Path(args.cache))
-        for st in RESULTS.glob(f"{domain}/study*/**/stats.json"):
-            json.loads(st.read_text())  # written whole
         print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
 
 

@@ -7,18 +7,9 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from cskill.network_file import Network, read_network
+from cskill.network_file import Network, read_network, run_files
 
 UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
-
-
-def run_files(run: str | Path) -> tuple[Path, Path]:
-    """(network, summary) of a run directory (``final/network.pt``) or of a results entry (``network.pt`` and
-    ``summary.json`` side by side, as ``results/DOMAIN/ARCH_seedN/``)."""
-    run = Path(run)
-    if (run / "final" / "network.pt").exists() or not (run / "network.pt").exists():
-        return run / "final" / "network.pt", run / "final" / "summary.json"
-    return run / "network.pt", run / "summary.json"
 
 
 def find_runs(patterns: Sequence[str | Path]) -> list[str]:

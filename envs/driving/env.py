@@ -54,8 +54,10 @@ PARTS = ("centre", "penalty", "steer_change")
 
 def _track_of(options: dict[str, Any], default: str) -> str:
     name = options.pop("track", default)
+    if not isinstance(name, str):
+        raise ValueError(f"track must be one of {', '.join(tk.TRACKS)} for a single env, got {name!r}")
     tk.track_index(name)  # unknown -> ValueError
-    return str(name)
+    return name
 
 
 def commands(a0, a1):
@@ -308,8 +310,10 @@ class DrivingVectorEnv(VectorEnv):
         options = dict(options or {})
         tracks = options.pop("track", self.default_track)
         mask, _, params = vector_reset_args(ph.PARAMETERS, self.num_envs, seed, options)
-        idx = np.broadcast_to(tk.track_index(tracks) if not isinstance(tracks, str) else tk.track_index(tracks),
-                              (self.num_envs,))
+        idx = tk.track_index(tracks)
+        if len(idx) not in (1, self.num_envs):
+            raise ValueError(f"track must be one name or {self.num_envs} names, got {len(idx)}")
+        idx = np.broadcast_to(idx, (self.num_envs,))
         self._restart(mask, idx, params)
         self._started = True
         return self.rays.astype(np.float32), self._info()

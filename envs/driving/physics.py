@@ -19,9 +19,9 @@ Design of the rebuild (CARLA's powertrain and tyres are not published):
   engine braking (0.06 v (1 - throttle) m/s^2, about 1.8 m/s^2 when coasting at
   30 m/s), never taking the speed below zero (no brake, no reverse). Without the
   engine braking the car could only slow down by air drag, and a throttle of 0.1
-  would still settle at 31 m/s; with it, throttle 0.1 / 0.3 / 0.5 settle near
-  3 / 30 / 38 m/s. At nominal beta this gives 0-100 km/h
-  in about 10 s (measured by a test).
+  would still settle at 32 m/s; with it, throttle 0.1 / 0.3 / 0.5 settle near
+  3 / 19 / 37 m/s. Full throttle from rest reaches 100 km/h in 8.9 s at nominal
+  beta (11.9 s at beta 0.65, 7.1 s at 1.35; a test bounds the nominal in 8-12 s).
 - Grip: the kinematic bicycle turns on the path radius (L/2) / sin(slip) at any
   speed. The rebuild limits the lateral acceleration v^2 sin(slip) / (L/2) to
   ``grip`` g (default 1.0, dry asphalt): a car asking for more gets a slip angle
@@ -91,7 +91,11 @@ def controls(steer, throttle, speed, alpha, beta):
 
 def slip(wheel, speed, grip=GRIP, slide=SLIDE):
     """The bicycle's slip angle, with the grip limit (``grip=None``: highway-env's arctan(tan(delta) / 2))."""
-    beta = np.arctan(1 / 2 * np.tan(wheel))
+    return _grip_limited(np.arctan(1 / 2 * np.tan(wheel)), speed, grip, slide)
+
+
+def _grip_limited(beta, speed, grip, slide):
+    """The free slip angle ``beta`` held to the grip limit (unchanged with ``grip=None``)."""
     if grip is None:
         return beta
     v2 = speed * speed
@@ -108,7 +112,7 @@ def kinematic_step(x, y, heading, speed, wheel, accel, grip=GRIP, slide=SLIDE):
     accel = np.where(speed > MAX_SPEED, np.minimum(accel, 1.0 * (MAX_SPEED - speed)),
                      np.where(speed < -MAX_SPEED, np.maximum(accel, 1.0 * (-MAX_SPEED - speed)), accel))
     free = np.arctan(1 / 2 * np.tan(wheel))
-    beta = slip(wheel, speed, grip, slide)
+    beta = _grip_limited(free, speed, grip, slide)
     x = x + speed * np.cos(heading + beta) * DT
     y = y + speed * np.sin(heading + beta) * DT
     heading = heading + speed * np.sin(beta) / (LENGTH / 2) * DT

@@ -16,7 +16,7 @@ sequence hits something far ahead.)
 
 Its score is an estimate of the achievable, an upper bound on what a controller can
 be expected to reach (it sees the future course and the physics), not a proof of
-optimality; :func:`budget_study` shows how much a larger budget still buys. The
+optimality; ``tools/planner_budget.py`` shows how much a larger budget still buys. The
 random draws come from a counter-based hash of (planner seed, episode seed, step,
 candidate), so an episode's result does not depend on the other episodes of the batch.
 
@@ -182,17 +182,6 @@ def heuristic_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray) -> d
         sim.step(heuristic_actions(obs), move)
         obs = sim.observe()
     return {c: getattr(sim, c).copy() for c in COLUMNS}
-
-
-def budget_study(params: Mapping[str, np.ndarray], seeds: np.ndarray, budgets: list[Budget],
-                 seed: int = 0) -> list[dict]:
-    """Mean hits and pipes of the planner at each budget on the same episodes (does more search still help?)."""
-    rows = []
-    for b in budgets:
-        res = plan_episodes(params, seeds, b, seed)
-        rows.append({"budget": b, "hits": float(res["hits"].mean()), "pipes": float(res["pipes"].mean()),
-                     "ball_steps_per_step": b.ball_steps_per_step})
-    return rows
 
 
 def _columns(names, params: np.ndarray) -> dict[str, np.ndarray]:
