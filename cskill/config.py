@@ -228,6 +228,49 @@ class TrainConfig:
     validation_episodes: int = 100  # fresh training-range episodes scoring the final network
 
 
+class Algo(Choice):
+    """A gradient-RL baseline algorithm (stable-baselines3 / sb3-contrib)."""
+
+    ppo = "ppo"  # PPO with an MLP policy (memory only through algo.n_stack stacked frames)
+    recurrent_ppo = "recurrent_ppo"  # sb3-contrib RecurrentPPO: an LSTM policy
+
+
+@dataclass
+class AlgoConfig:
+    """One baseline agent: its algorithm and hyperparameters (conf/algo/NAME.yaml)."""
+
+    name: str = MISSING  # its architecture label in a study (e.g. ppo_stack, recurrent_ppo)
+    kind: Algo = MISSING
+    n_stack: int = 1  # observations stacked (frame stack); 1 = the current one only
+    net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden layers of the actor and of the critic
+    lstm_hidden_size: int = 32  # recurrent_ppo only
+    enable_critic_lstm: bool = False  # recurrent_ppo only: a second LSTM for the value function
+    n_steps: int = 1024  # steps per env per update
+    batch_size: int = 64
+    n_epochs: int = 4
+    gamma: float = 0.999
+    gae_lambda: float = 0.98
+    ent_coef: float = 0.01
+    learning_rate: float = 3e-4
+    clip_range: float = 0.2
+
+
+@dataclass
+class BaselineConfig:
+    """``baseline.py``: a gradient-RL agent trained with domain randomization over the training ranges."""
+
+    domain: DomainConfig = MISSING
+    algo: AlgoConfig = MISSING
+    seed: int = 0
+    n_envs: int = 8  # envs stepped together (one process)
+    total_timesteps: int = 3_000_000  # env steps of training
+    check_every: int = 50_000  # env steps between checks of the stopping rule on one fresh generation's tasks
+    stop_early: bool = True  # stop once a check meets the domain's stopping rule
+    checkpoint_every: int = 100_000  # env steps between checkpoints
+    validation_episodes: int = 100
+    progress: bool = True
+
+
 @dataclass
 class StudyConfig:
     """`python generalize.py runs=[DIR,...]` (globs allowed); the domain comes from the runs or +domain=."""
@@ -254,6 +297,8 @@ def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(name="study_schema", node=StudyConfig)
+    cs.store(name="baseline_schema", node=BaselineConfig)
+    cs.store(name="algo_schema", node=AlgoConfig)
     cs.store(name="domain_schema", node=DomainConfig)
     cs.store(name="evaluator_schema", node=EvaluatorConfig)
 
@@ -285,6 +330,18 @@ def typed(schema: type, data: Any) -> Any:
 def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
     """A domain's YAML (conf/domain/NAME.yaml, with the domains it extends) as a typed config, without Hydra."""
     return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
+
+
+def load_algo(name: str, conf_dir: str | Path = CONF_DIR) -> AlgoConfig:
+    """A baseline agent's YAML (conf/algo/NAME.yaml) as a typed config, without Hydra."""
+    import yaml
+
+    path = Path(conf_dir) / "algo" / f"{name}.yaml"
+    if not path.exists():
+        raise ValueError(f"unknown algo {name!r}; available: {available('algo', conf_dir)}")
+    data = yaml.safe_load(path.read_text()) or {}
+    data.pop("defaults", None)
+    return typed(AlgoConfig, data)
 
 
 def _domain_yaml(name: str, conf_dir: Path) -> dict:
@@ -403,5 +460,32 @@ def check_study(cfg: StudyConfig) -> None:
     _need(e, cfg.episodes is None or cfg.episodes >= 1, "episodes", cfg.episodes, "must be >= 1")
     e += evaluator_errors(cfg.evaluator)
     _need(e, cfg.bootstrap >= 100, "bootstrap", cfg.bootstrap, "must be >= 100 resamples")
+    if e:
+        raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
+
+
+def check_baseline(cfg: BaselineConfig) -> None:
+    """Refuse a baseline config with any value it may not have (all problems at once)."""
+    a, e = cfg.algo, []
+    _need(e, cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1")
+    for key in ("total_timesteps", "check_every", "checkpoint_every", "validation_episodes"):
+        _need(e, getattr(cfg, key) >= 1, key, getattr(cfg, key), "must be >= 1")
+    for key in ("n_stack", "n_steps", "n_epochs", "lstm_hidden_size"):
+        _need(e, getattr(a, key) >= 1, f"algo.{key}", getattr(a, key), "must be >= 1")
+    _need(e, a.batch_size >= 2 and a.batch_size <= a.n_steps * cfg.n_envs, "algo.batch_size", a.batch_size,
+          f"must be in 2..n_steps x n_envs ({a.n_steps * cfg.n_envs})")
+    _need(e, a.kind is not Algo.recurrent_ppo or a.n_stack == 1, "algo.n_stack", a.n_stack,
+          "must be 1 for recurrent_ppo (its LSTM is the memory)")
+    _need(e, all(h >= 1 for h in a.net_arch), "algo.net_arch", a.net_arch, "hidden sizes must be >= 1")
+    for key in ("gamma", "gae_lambda"):
+        v = getattr(a, key)
+        _need(e, _finite(v) and 0.0 < v <= 1.0, f"algo.{key}", v, "must be in (0, 1]")
+    for key in ("learning_rate", "clip_range"):
+        v = getattr(a, key)
+        _need(e, _finite(v) and v > 0.0, f"algo.{key}", v, "must be > 0")
+    _need(e, _finite(a.ent_coef) and a.ent_coef >= 0.0, "algo.ent_coef", a.ent_coef, "must be >= 0")
+    _need(e, not cfg.domain.episode_variants, "domain.episode_variants", dict(cfg.domain.episode_variants),
+          "is not supported by the baselines yet (each drawn episode would have to be played once per variant)")
+    e += domain_errors(cfg.domain)
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))

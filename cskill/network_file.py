@@ -109,12 +109,24 @@ def load_network(path: str | Path) -> ContextSkillNet:
 
 
 def run_files(run: str | Path) -> tuple[Path, Path]:
-    """(network, summary) of a run directory (``final/network.pt``) or of a results entry (``network.pt`` and
-    ``summary.json`` side by side, as ``results/DOMAIN/ARCH_seedN/``)."""
+    """(network, summary) of a run directory (``final/network.pt``, or ``final/agent.pt`` for a baseline run)
+    or of a results entry (the same files and ``summary.json`` side by side, as ``results/DOMAIN/ARCH_seedN/``)."""
     run = Path(run)
-    if (run / "final" / "network.pt").exists() or not (run / "network.pt").exists():
-        return run / "final" / "network.pt", run / "final" / "summary.json"
-    return run / "network.pt", run / "summary.json"
+    for folder in (run / "final", run):
+        for name in ("network.pt", "agent.pt"):
+            if (folder / name).exists():
+                return folder / name, folder / "summary.json"
+    return run / "final" / "network.pt", run / "final" / "summary.json"
+
+
+def read_final(run: str | Path, summary: dict | None = None):
+    """The final network of a run (a :class:`Network`) or, for a baseline run, its agent (an ``Agent``)."""
+    path, _ = run_files(run)
+    if path.name == "agent.pt":
+        from cskill.baseline.agent_file import read_agent
+
+        return read_agent(path, run=str(run), summary=summary)
+    return read_network(path, run=str(run), summary=summary)
 
 
 def policy_from_run(path: str | Path):
@@ -127,8 +139,18 @@ def policy_from_run(path: str | Path):
     from cskill.domain import Domain
 
     p = Path(path)
-    net = read_network(run_files(p)[0] if p.is_dir() else p)
+    net = read_final(p) if p.is_dir() else read_network(p)
     domain = Domain(net.domain)
+    if not hasattr(net, "module"):  # a baseline agent: its player on one slot
+        player = net.spec().player(domain, 1, 1)
+
+        def play(obs, first: bool):
+            if first:
+                player.reset(None)
+            with torch.no_grad():
+                return player.act(np.asarray(obs, dtype=np.float32)[None])[0]
+
+        return domain.env_id, dict(domain.cfg.env_kwargs), play
     module = net.module()
 
     def policy(obs, first: bool):

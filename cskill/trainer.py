@@ -16,7 +16,7 @@ import yaml
 from tqdm import tqdm
 
 from cskill import checkpoint
-from cskill.config import EvaluatorKind, TrainConfig, check_train, plain
+from cskill.config import EvaluatorKind, Sampling, TrainConfig, check_train, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
@@ -204,18 +204,25 @@ class Trainer:
         return summary
 
     def _validate(self, genome: np.ndarray, evaluator: Evaluator) -> dict[str, Any]:
-        """The final network on fresh training-range episodes drawn as in training (new seeds)."""
-        d, cfg = self.domain, self.cfg
-        rng = np.random.default_rng([cfg.seed, _VALIDATION_STREAM])
-        tasks = d.validation_tasks(rng, cfg.validation_episodes, cfg.tasks.sampling)
-        table = evaluator.evaluate(self.arch, genome[None], tasks)
-        means = d.scores(table, 1)[0]
-        cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
-        cols.update({m: table[m] for m in d.metric_names})
-        cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
-        return {"episodes": int(len(table["f0"])), "seed_stream": [cfg.seed, _VALIDATION_STREAM],
-                "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
-                "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}
+        return validate(self.domain, evaluator, self.arch, genome[None], self.cfg.seed, self.cfg.validation_episodes,
+                        self.cfg.tasks.sampling)
+
+
+def validate(d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int,
+             sampling: Sampling) -> dict[str, Any]:
+    """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
+    training (new seeds, the validation stream of the run's seed)."""
+    rng = np.random.default_rng([seed, _VALIDATION_STREAM])
+    tasks = d.validation_tasks(rng, episodes, sampling)
+    table = evaluator.evaluate(arch, genomes, tasks)
+    means = d.scores(table, 1)[0]
+    cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
+    cols.update({m: table[m] for m in d.metric_names})
+    cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
+    return {"episodes": int(len(table["f0"])), "seed_stream": [seed, _VALIDATION_STREAM],
+            "env_steps": int(table["length"].sum()),
+            "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
+            "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}
 
 
 def code_version() -> dict[str, Any]:

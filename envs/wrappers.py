@@ -84,6 +84,82 @@ class PerturbParameters(gym.Wrapper):
         return self.env.reset(seed=seed, options=options)
 
 
+def task_sampler(ranges: Mapping[str, tuple[float, float]], episodes_per_task: int) -> Sampler:
+    """Training tasks as a sampler for :class:`PerturbParameters`: every ``episodes_per_task`` draws one
+    parameter is chosen uniformly, and each draw gives it a fresh value in its range (the others nominal)."""
+    if episodes_per_task < 1:
+        raise ValueError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
+    names = list(ranges)
+    uniform_sampler(ranges)  # checks the ranges
+    state = {"drawn": 0, "name": names[0]}
+
+    def sample(rng: np.random.Generator) -> dict[str, float]:
+        if state["drawn"] % episodes_per_task == 0:
+            state["name"] = names[int(rng.integers(len(names)))]
+        state["drawn"] += 1
+        return {state["name"]: float(rng.uniform(*ranges[state["name"]]))}
+
+    return sample
+
+
+class TaskAsEpisode(gym.Wrapper):
+    """Plays ``episodes`` episodes in a row as one: for an agent whose memory must last a whole task.
+
+    The inner episode ends reset the env at once (the next observation is the new
+    episode's first); only the last one ends the outer episode, with its own
+    ``terminated``/``truncated`` and ``info["inner_episodes"]``: per inner episode a
+    dict of its ``return``, ``length`` and ``final_info`` (its last info).
+    """
+
+    def __init__(self, env: gym.Env, episodes: int):
+        super().__init__(env)
+        if episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        self.episodes = episodes
+        self._done: list[dict[str, Any]] = []
+        self._return, self._length = 0.0, 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._done, self._return, self._length = [], 0.0, 0
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._return += float(reward)
+        self._length += 1
+        if not (terminated or truncated):
+            return obs, reward, False, False, info
+        self._done.append({"return": self._return, "length": self._length, "final_info": info})
+        self._return, self._length = 0.0, 0
+        if len(self._done) >= self.episodes:
+            return obs, reward, terminated, truncated, {**info, "inner_episodes": self._done}
+        obs, _ = self.env.reset()
+        return obs, reward, False, False, info
+
+
+class MultiBinaryAsDiscrete(gym.ActionWrapper):
+    """A ``MultiBinary(n)`` env seen through ``Discrete(2**n)``: action k sets bit i to ``(k >> i) & 1``."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        space = env.action_space
+        if not isinstance(space, gym.spaces.MultiBinary) or np.ndim(space.n) != 0:
+            raise ValueError(f"MultiBinaryAsDiscrete needs a flat MultiBinary action space, got {space}")
+        self.n_bits = int(space.n)
+        self.action_space = gym.spaces.Discrete(2 ** self.n_bits)
+
+    def action(self, action):
+        return bits(np.asarray(action), self.n_bits)
+
+
+def bits(index: np.ndarray, n_bits: int) -> np.ndarray:
+    """Discrete indices (any shape) -> their ``n_bits`` binary digits, lowest first, as int8 (shape + (n_bits,))."""
+    index = np.asarray(index, dtype=np.int64)
+    if ((index < 0) | (index >= 2 ** n_bits)).any():
+        raise ValueError(f"actions must be in 0..{2 ** n_bits - 1}, got {index[(index < 0) | (index >= 2 ** n_bits)]}")
+    return ((index[..., None] >> np.arange(n_bits)) & 1).astype(np.int8)
+
+
 class GroupEpisodesByTask(gym.Wrapper):
     """Plays tasks (lists of :class:`Episode`) episode after episode.
 

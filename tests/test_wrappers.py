@@ -11,8 +11,12 @@ from envs.wrappers import (
     EpisodeSchedule,
     GroupEpisodesByTask,
     GroupEpisodesByTaskVector,
+    MultiBinaryAsDiscrete,
     PerturbParameters,
     PerturbParametersVector,
+    TaskAsEpisode,
+    bits,
+    task_sampler,
     uniform_sampler,
 )
 
@@ -123,3 +127,57 @@ def test_a_finished_slot_is_not_simulated_while_others_play():
     # slot 0 froze after its one episode (500 steps); slot 1 is 250 steps into its second
     assert env.unwrapped.sim.t.tolist() == [500, 250]
     assert env.active.tolist() == [False, True] and env.cursor.tolist() == [1, 1]
+
+
+def test_bits_and_multibinary_as_discrete():
+    np.testing.assert_array_equal(bits(np.arange(4), 2), [[0, 0], [1, 0], [0, 1], [1, 1]])
+    np.testing.assert_array_equal(bits(np.array([5]), 3), [[1, 0, 1]])
+    with pytest.raises(ValueError, match="0..3"):
+        bits(np.array([4]), 2)
+    env = MultiBinaryAsDiscrete(gymnasium.make(ID))
+    assert env.action_space == gymnasium.spaces.Discrete(4)
+    np.testing.assert_array_equal(env.action(2), [0, 1])  # action 2 = forward only
+    with pytest.raises(ValueError, match="MultiBinary"):
+        MultiBinaryAsDiscrete(gymnasium.make("cskill/LunarLander-v0"))
+
+
+def test_task_sampler_keeps_one_parameter_for_a_task_and_draws_each_episode():
+    ranges = {"gravity": (0.8, 1.2), "drag": (0.8, 1.2), "fwd": (4.0, 6.0)}
+    sample, rng = task_sampler(ranges, 3), np.random.default_rng(0)
+    draws = [sample(rng) for _ in range(30)]
+    for t in range(10):
+        task = draws[3 * t:3 * t + 3]
+        assert len({next(iter(d)) for d in task}) == 1 and all(len(d) == 1 for d in task)
+        (name,) = task[0]
+        values = [d[name] for d in task]
+        assert len(set(values)) == 3 and all(ranges[name][0] <= v <= ranges[name][1] for v in values)
+    assert len({next(iter(d)) for d in draws}) == 3  # every parameter gets tasks
+    with pytest.raises(ValueError, match="episodes_per_task"):
+        task_sampler(ranges, 0)
+
+
+def test_task_as_episode_plays_the_episodes_a_plain_env_plays():
+    """Three seeded episodes as one: the same per-episode counters as three plain resets with those seeds."""
+    tasks = [[Episode({"gravity": g}, seed=s) for g, s in ((0.9, 11), (1.1, 12), (1.0, 13))] + [Episode({}, 0)]]
+    env = TaskAsEpisode(GroupEpisodesByTask(gymnasium.make(ID), tasks), 3)
+    actions = np.random.default_rng(1).integers(0, 2, size=(2000, 2))
+    env.reset()
+    steps = 0
+    while True:
+        _, _, term, trunc, info = env.step(actions[steps % 2000])
+        steps += 1
+        if term or trunc:
+            break
+    inner = info["inner_episodes"]
+    plain = gymnasium.make(ID)
+    for k, (g, s) in enumerate(((0.9, 11), (1.1, 12), (1.0, 13))):
+        plain.reset(seed=s, options={"params": {"gravity": g}})
+        offset = sum(e["length"] for e in inner[:k])
+        ret = 0.0
+        for t in range(inner[k]["length"]):
+            _, r, term, trunc, last = plain.step(actions[(offset + t) % 2000])
+            ret += r
+        assert term or trunc
+        assert inner[k]["final_info"]["hits"] == last["hits"] and inner[k]["final_info"]["pipes"] == last["pipes"]
+        assert inner[k]["return"] == pytest.approx(ret) and inner[k]["final_info"]["params"]["gravity"] == g
+    assert steps == sum(e["length"] for e in inner) == 1500

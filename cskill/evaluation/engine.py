@@ -10,7 +10,7 @@ The result is the per-episode table: one row per (individual, task, episode).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium
 import numpy as np
@@ -45,10 +45,49 @@ def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.
     return np.asarray(info["final_info"][source[5:]])[idx].astype(np.float64)
 
 
-def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> Table:
+class Player(Protocol):
+    """What plays the slots of one rollout: ``reset`` zeroes the memory of the slots where mask (slots,) is
+    True (all when None); ``act`` maps observations (slots, n_obs) float32 to env actions (slots, ...)."""
+
+    def reset(self, mask: np.ndarray | None) -> None: ...
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+class PlayerSpec(Protocol):
+    """A picklable recipe for a :class:`Player` that is not a genome (e.g. a gradient-RL agent): it travels
+    to worker processes and Ray actors in place of an architecture name, with ``genomes`` of shape (1, 0)."""
+
+    label: str
+
+    def player(self, domain: Domain, n_individuals: int, n_tasks: int) -> Player: ...
+
+
+class GenomePlayer:
+    """Evolved genomes of one architecture as a :class:`Player` (one batched ``PopulationNet`` step)."""
+
+    def __init__(self, domain: Domain, arch: str, genomes: np.ndarray, n_tasks: int):
+        self.domain, self.arch, self.P, self.T = domain, arch, len(genomes), n_tasks
+        self.net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
+
+    def reset(self, mask: np.ndarray | None) -> None:
+        self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, self.domain.n_obs))
+        action = out["action"].numpy().reshape(self.P * self.T, self.domain.n_act)
+        if np.isnan(action).any():
+            raise FloatingPointError(f"a network of architecture {self.arch!r} output NaN; "
+                                     "check the genomes and the observations for non-finite values")
+        return self.domain.map_actions(action)
+
+
+def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet) -> Table:
     """Play every genome on every task; returns the per-episode table.
 
-    Raises ``FloatingPointError`` if a network outputs NaN.
+    ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
+    :class:`PlayerSpec` (``genomes`` (1, 0): one individual). Raises ``FloatingPointError`` if a
+    network outputs NaN.
     """
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
@@ -57,24 +96,19 @@ def rollout(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet) -> T
                                options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()})
     start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
     env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
-    net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
+    player = GenomePlayer(domain, arch, genomes, T) if isinstance(arch, str) else arch.player(domain, P, T)
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}
     try:
         obs, info = env.reset()
-        net.reset(None, T)
+        player.reset(None)
         limit = E * domain.max_steps + 1
         with torch.no_grad():
             for _ in range(limit):
                 if info[start_key].any():
-                    net.reset(torch.from_numpy(info[start_key]).reshape(P, T), T)
-                out = net.step(torch.from_numpy(np.asarray(obs, dtype=np.float32)).reshape(P, T, domain.n_obs))
-                action = out["action"].numpy().reshape(slots, domain.n_act)
-                if np.isnan(action).any():
-                    raise FloatingPointError(f"a network of architecture {arch!r} output NaN; "
-                                             "check the genomes and the observations for non-finite values")
-                obs, _, _, _, info = env.step(domain.map_actions(action))
+                    player.reset(info[start_key])
+                obs, _, _, _, info = env.step(player.act(np.asarray(obs, dtype=np.float32)))
                 done = np.flatnonzero(info["episode_done"])
                 if len(done):
                     rows["slot"].append(done)

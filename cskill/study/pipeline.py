@@ -24,6 +24,7 @@ from cskill.study.stats import (
     compare_episodes,
     evaluate_networks,
     groups_of,
+    is_agent,
     paper_view,
     seed_summary,
     seed_tests,
@@ -111,6 +112,9 @@ def _behaviour(nets: list[Network], domain: Domain, cfg: StudyConfig, out: Path,
     chosen = {g: nets[i] for g, i in chosen_idx.items()}
     for g, idx in groups_of(nets).items():  # runs without validation scores: the lowest seed
         chosen.setdefault(g, nets[idx[0]])
+    chosen = {g: n for g, n in chosen.items() if not is_agent(n)}  # baselines have no Context/Skill modules
+    if not chosen:
+        return None
     beh = behaviour.analyse(chosen, domain, cfg.seed, out, cfg.animate)
     beh["table_md"], beh["actions_md"] = behaviour.tables_md(beh)
     fig = behaviour.trajectory_figure(beh, domain)

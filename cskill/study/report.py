@@ -184,7 +184,8 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
 
     for n in nets:
         at = n.summary.get("rule_met_at")
-        met = "not met" if at is None else str(at)
+        unit = n.summary.get("rule_met_at_unit")  # baselines: env steps; evolved runs: a generation
+        met = "not met" if at is None else f"{at} {unit}" if unit else str(at)
         val = n.summary.get("validation", {}).get("scores", {})
         cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
         out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | `{n.run}` |")

@@ -7,7 +7,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from cskill.network_file import Network, read_network, run_files
+from cskill.network_file import Network, read_final, run_files
 
 UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
 
@@ -19,7 +19,7 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
         if glob.has_magic(p):
             hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
             if not hits:
-                raise FileNotFoundError(f"no finished run (with final/network.pt) matches {p!r}")
+                raise FileNotFoundError(f"no finished run (with final/network.pt or final/agent.pt) matches {p!r}")
         else:
             hits = [p]
         out += [h for h in hits if h not in out]
@@ -37,12 +37,13 @@ def group(net: Network) -> str:
 
 
 def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:
-    """The final network of each run; runs whose stopping rule was not met are refused unless asked for."""
+    """The final network (or baseline agent) of each run; runs whose stopping rule was not met are refused
+    unless asked for."""
     nets = []
     for run in find_runs(patterns):
-        network_path, summary_path = run_files(run)
+        summary_path = run_files(run)[1]
         summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-        nets.append(read_network(network_path, run=str(run), summary=summary))
+        nets.append(read_final(run, summary))
     names = {n.domain.name for n in nets}
     if len(names) > 1:
         raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")

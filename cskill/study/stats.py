@@ -26,7 +26,8 @@ from cskill.evaluation.engine import concat_tables, sort_table
 from cskill.network_file import Network
 from cskill.study.runs import UNFINISHED, group
 
-PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"))
+PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
+         ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("recurrent_ppo", "ppo_stack"))
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
 
@@ -34,13 +35,24 @@ def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evalu
                       progress=None) -> Table:
     """Play every network on every test episode, batched per architecture; the table's ``network`` column."""
     parts = []
-    for arch in sorted({n.arch for n in nets}):
-        idx = np.array([i for i, n in enumerate(nets) if n.arch == arch])
+    evolved = [n for n in nets if not is_agent(n)]
+    for arch in sorted({n.arch for n in evolved}):
+        idx = np.array([i for i, n in enumerate(nets) if n.arch == arch and not is_agent(n)])
         genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
         part = evaluator.evaluate(arch, genomes, tasks, progress)
         part["network"] = idx[part.pop("individual")]
         parts.append(part)
+    for i, n in enumerate(nets):  # baseline agents: one player each, on the same episodes
+        if is_agent(n):
+            part = evaluator.evaluate(n.spec(), np.zeros((1, 0), np.float32), tasks, progress)
+            part["network"] = np.full(len(part.pop("individual")), i)
+            parts.append(part)
     return sort_table(concat_tables(parts), "network")
+
+
+def is_agent(net) -> bool:
+    """A gradient-RL baseline agent (no genome, no Context/Skill modules) rather than an evolved network."""
+    return not hasattr(net, "module")
 
 
 def columns(domain: Domain) -> list[tuple[str, str]]:

@@ -1,0 +1,232 @@
+"""The gradient-RL baselines: training envs, the engine's agent player against SB3's own loop, runs, studies."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("sb3_contrib")
+
+from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack  # noqa: E402
+
+from cskill.baseline import agents  # noqa: E402
+from cskill.baseline.agent_file import AgentFileError, AgentSpec, read_agent  # noqa: E402
+from cskill.baseline.trainer import BaselineTrainer  # noqa: E402
+from cskill.config import BaselineConfig, ConfigError, load_algo, load_domain, plain  # noqa: E402
+from cskill.domain import Domain, TaskSet  # noqa: E402
+from cskill.evaluation.engine import rollout  # noqa: E402
+from envs.wrappers import Episode, GroupEpisodesByTask, MultiBinaryAsDiscrete, TaskAsEpisode  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _noisy_model(domain: Domain, algo, seed: int, scale: float):
+    """A fresh model with its weights shaken, so that its deterministic actions depend on the observation."""
+    model = agents.new_model(domain, algo, agents.make_vec_env(domain, algo, 2, seed), seed)
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for name, p in model.policy.named_parameters():
+            if name.endswith("bias"):
+                p.zero_()  # no action wins by its bias alone
+            else:
+                p.add_(torch.randn(p.shape, generator=g) * scale)
+    return model
+
+
+def _sb3_reference(domain: Domain, algo, policy, tasks: TaskSet) -> list[dict]:
+    """Each task through SB3's own machinery: a DummyVecEnv of one env playing the task as one episode, SB3's
+    VecFrameStack, ``policy.predict`` with RecurrentPPO's state and episode_start. Per inner episode: its
+    return, length and last info."""
+    out = []
+    E = tasks.seeds.shape[1]
+    for t in range(tasks.n_tasks):
+        eps = [Episode(dict(zip(tasks.names, tasks.params[t, e])), int(tasks.seeds[t, e])) for e in range(E)]
+        eps.append(Episode({}, 0))  # what DummyVecEnv's own reset after the task's end plays
+
+        def make(eps=eps):
+            env = TaskAsEpisode(GroupEpisodesByTask(gymnasium.make(domain.env_id), [eps]), E)
+            return MultiBinaryAsDiscrete(env) if isinstance(env.action_space, gymnasium.spaces.MultiBinary) else env
+
+        venv = DummyVecEnv([make])
+        venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+        obs, state, start = venv.reset(), None, np.ones(1, dtype=bool)
+        while True:
+            if algo.kind.value == "recurrent_ppo":
+                action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+            else:
+                action, _ = policy.predict(obs, deterministic=True)
+            start[:] = False
+            obs, _, done, infos = venv.step(action)
+            if done[0]:
+                out += infos[0]["inner_episodes"]
+                break
+        venv.close()
+    return out
+
+
+@pytest.mark.parametrize("domain_name,algo_name", [("fb", "ppo_stack"), ("fb", "recurrent_ppo"),
+                                                   ("ll", "recurrent_ppo"), ("ll", "ppo_stack")])
+def test_engine_plays_an_agent_as_sb3_does(domain_name, algo_name):
+    """The batched engine's agent player = SB3's frame stack / LSTM loop on single envs, episode for episode
+    (the LSTM state carried across a task's episodes and zeroed at its start in both)."""
+    domain, algo = Domain(load_domain(domain_name)), load_algo(algo_name)
+    model = _noisy_model(domain, algo, seed=3, scale=1.0)
+    tasks = domain.training_tasks(np.random.default_rng(7))
+    tasks = TaskSet(tasks.names, tasks.params[:2, :3], tasks.seeds[:2, :3])  # 2 tasks x 3 episodes
+    spec = AgentSpec("x", plain(algo), model.policy.state_dict())
+    table = rollout(domain, spec, np.zeros((1, 0), np.float32), tasks)
+    ref = _sb3_reference(domain, algo, model.policy, tasks)
+    assert len(ref) == len(table["f0"]) == 6
+    np.testing.assert_array_equal(table["length"], [r["length"] for r in ref])
+    if domain_name == "fb":
+        np.testing.assert_array_equal(table["f0"], [r["final_info"]["hits"] for r in ref])
+        np.testing.assert_array_equal(table["f1"], [r["final_info"]["pipes"] for r in ref])
+    else:
+        np.testing.assert_allclose(table["f0"], [r["return"] for r in ref], rtol=1e-9, atol=1e-9)
+    assert len(set(table["f0"].tolist())) > 1  # the shaken policy does not play every episode alike
+
+
+def test_training_envs_vary_one_parameter_per_task_with_a_fresh_value_per_episode(fb_domain):
+    env = agents.make_env(fb_domain, seed=0)
+    assert env.action_space == gymnasium.spaces.Discrete(4)
+    seen = []
+    env.reset(seed=1)
+    for _ in range(3):  # three tasks of 5 episodes, each played as one outer episode
+        done, params = False, []
+        while not done:
+            _, _, term, trunc, info = env.step(env.action_space.sample())
+            done = term or trunc
+        params = [ep["final_info"]["params"] for ep in info["inner_episodes"]]
+        seen.append(params)
+        env.reset()
+    nominal = dict(zip(fb_domain.names, fb_domain.nominal()))
+    for task in seen:
+        assert len(task) == 5
+        varied = {k for p in task for k, v in p.items() if v != nominal[k]}
+        assert len(varied) == 1  # one parameter per task
+        (name,) = varied
+        values = [p[name] for p in task]
+        lo, hi = fb_domain.cfg.parameters[name].train
+        assert len(set(values)) == 5 and all(lo <= v <= hi for v in values)  # fresh per episode, in range
+
+
+def _cfg(domain: str = "fb", algo: str = "ppo_stack", **kw) -> BaselineConfig:
+    algo_cfg = load_algo(algo)
+    algo_cfg.n_steps, algo_cfg.batch_size = 64, 32
+    cfg = BaselineConfig(domain=load_domain(domain), algo=algo_cfg, n_envs=2, total_timesteps=256, check_every=128,
+                         checkpoint_every=128, validation_episodes=20, progress=False)
+    for k, v in kw.items():
+        setattr(cfg, k, v)
+    return cfg
+
+
+def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
+    a = BaselineTrainer(_cfg(), tmp_path / "a").run()
+    b = BaselineTrainer(_cfg(), tmp_path / "b").run()
+    wa, wb = (read_agent(tmp_path / r / "final" / "agent.pt").state_dict for r in ("a", "b"))
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)  # same seed, same agent
+    assert a["validation"] == b["validation"] and a["timesteps"] == 256
+    assert a["env_steps"] == 256 and a["eval_env_steps"] > 0 and not a["rule_met"]
+    fresh = agents.new_model(Domain(load_domain("fb")), _cfg().algo, agents.make_vec_env(
+        Domain(load_domain("fb")), _cfg().algo, 2, 0), 0).policy.state_dict()
+    assert not all(torch.equal(wa[k], fresh[k]) for k in wa)  # it learned something (weights moved)
+    state = json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())
+    assert state["timesteps"] == 256 and len(state["checks"]) == 2
+    more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # resume for one more round
+    assert more["timesteps"] == 384 and len(json.loads((tmp_path / "a" / "checkpoint" / "state.json")
+                                                      .read_text())["checks"]) == 3
+    lines = (tmp_path / "a" / "final" / "curve.csv").read_text().splitlines()
+    assert lines[0].startswith("timesteps,") and len(lines) == 4
+    assert list((tmp_path / "a" / "tb").glob("events.out.tfevents.*"))
+    with pytest.raises(Exception, match="other settings"):  # a changed learning setting is refused
+        BaselineTrainer(_cfg(seed=5, total_timesteps=512), tmp_path / "a").run()
+
+
+def test_a_met_rule_stops_the_run(tmp_path):
+    d = load_domain("fb")
+    d.stop[0].value, d.stop[1].value = 1e9, 0  # any agent meets this rule
+    cfg = _cfg(total_timesteps=10_000)
+    cfg.domain = d
+    s = BaselineTrainer(cfg, tmp_path / "r").run()
+    assert s["rule_met"] and s["rule_met_at"] == 128 and s["timesteps"] == 128 and s["stopped_by_rule"]
+
+
+def test_bad_settings_and_files_are_refused(tmp_path):
+    with pytest.raises(ConfigError, match="n_stack"):
+        BaselineTrainer(_stacked_rppo(), tmp_path / "x")
+    with pytest.raises(ConfigError, match="episode_variants"):
+        BaselineTrainer(_cfg(domain="drive"), tmp_path / "y")
+    with pytest.raises(ConfigError, match="batch_size"):
+        cfg = _cfg()
+        cfg.algo.batch_size = 10_000
+        BaselineTrainer(cfg, tmp_path / "z")
+    bad = tmp_path / "agent.pt"
+    bad.write_bytes(b"not a torch file")
+    with pytest.raises(AgentFileError, match="not a cskill agent file"):
+        read_agent(bad)
+    torch.save({"format": "cskill-agent/1", "algo": {}, "domain": {}}, bad)
+    with pytest.raises(AgentFileError, match="not a readable cskill agent"):
+        read_agent(bad)
+
+
+def _stacked_rppo() -> BaselineConfig:
+    cfg = _cfg(algo="recurrent_ppo")
+    cfg.algo.n_stack = 4
+    return cfg
+
+
+def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(tmp_path):
+    """A tiny evolved run and a tiny baseline run in one study: the same episodes, their own groups."""
+    from cskill.config import EvolutionConfig, LogConfig, StudyConfig, TrainConfig
+    from cskill.evaluation import LocalEvaluator
+    from cskill.study import pipeline
+    from cskill.study.grid import study_tasks
+    from cskill.study.runs import load_networks
+    from cskill.trainer import Trainer
+
+    BaselineTrainer(_cfg(algo="recurrent_ppo"), tmp_path / "rppo").run()
+    Trainer(TrainConfig(domain=load_domain("fb"), evolution=EvolutionConfig(population=8, generations=1), workers=1,
+                        validation_episodes=20, log=LogConfig(progress=False)), tmp_path / "cs").run()
+    nets = load_networks([tmp_path / "cs", tmp_path / "rppo"], include_unfinished=True)
+    assert [n.arch for n in nets] == ["cs", "recurrent_ppo"]
+    domain = Domain(nets[0].domain)
+    cfg = StudyConfig(runs=[], out=str(tmp_path / "study"), grid_steps=2, episodes=1, bootstrap=200,
+                      references=False, animate=False, progress=False)
+    tasks = study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes)
+    st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
+    table = np.load(tmp_path / "study" / "episodes.npz")
+    a, b = (table["network"] == i for i in (0, 1))
+    for col in ("seed", "task", "episode", *domain.names):
+        np.testing.assert_array_equal(table[col][a], table[col][b])  # identical episodes
+    assert a.sum() == tasks.n_episodes == 16
+    assert set(st["groups"]) == {"cs-unfinished", "recurrent_ppo-unfinished"}
+    report = (tmp_path / "study" / "report.md").read_text()
+    assert "| recurrent_ppo/seed0 | recurrent_ppo-unfinished | not met |" in report
+    # the agent's test scores are what the engine gives when it plays the agent alone
+    alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)
+    np.testing.assert_array_equal(table["f0"][b], alone["f0"])
+
+
+@pytest.mark.e2e
+def test_hydra_command_line_runs_and_resumes(tmp_path):
+    run = tmp_path / "run"
+    base = [sys.executable, "baseline.py", "+domain=fb", "algo=ppo_stack", "n_envs=2", "algo.n_steps=64",
+            "algo.batch_size=32", "check_every=128", "checkpoint_every=128", "validation_episodes=20",
+            f"hydra.run.dir={run}"]
+    first = subprocess.run(base + ["total_timesteps=128"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    assert "new run" in first.stdout and (run / "final" / "agent.pt").exists()
+    second = subprocess.run(base + ["total_timesteps=256"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
+    assert "resuming at env step 128" in second.stdout
+    assert json.loads((run / "final" / "summary.json").read_text())["timesteps"] == 256
+    bad = subprocess.run([sys.executable, "baseline.py", "+domain=fb", "n_envs=0", f"hydra.run.dir={tmp_path / 'b'}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert bad.returncode != 0 and "n_envs=0" in bad.stderr and not (tmp_path / "b").exists()
