@@ -253,6 +253,7 @@ class AlgoConfig:
     ent_coef: float = 0.01
     learning_rate: float = 3e-4
     clip_range: float = 0.2
+    normalize_reward: bool = True  # SB3's VecNormalize on rewards only (a task's return runs to -1e4 and beyond)
 
 
 @dataclass

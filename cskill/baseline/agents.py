@@ -43,11 +43,26 @@ def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int
 def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start: int = 0):
     """The SB3 vector env of training (``start``: the env step it resumes from, so a resumed run draws anew)."""
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
     venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
     venv.seed(int(np.random.SeedSequence([seed, _ENV_STREAM, start]).generate_state(1)[0] % 2**31))
-    return VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+    venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+    if algo.normalize_reward:  # rewards only: the policy sees the env's own observations, in training and tests
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=algo.gamma)
+    return venv
+
+
+def reward_scale(venv) -> dict | None:
+    """VecNormalize's running return statistics (plain numbers, for the checkpoint), or None."""
+    rms = getattr(venv, "ret_rms", None)
+    return None if rms is None else {"mean": float(rms.mean), "var": float(rms.var), "count": float(rms.count)}
+
+
+def set_reward_scale(venv, stats: dict | None) -> None:
+    """Restore what :func:`reward_scale` saved."""
+    if stats is not None and hasattr(venv, "ret_rms"):
+        venv.ret_rms.mean, venv.ret_rms.var, venv.ret_rms.count = stats["mean"], stats["var"], stats["count"]
 
 
 def spaces_of(domain: Domain, algo: AlgoConfig) -> tuple[gymnasium.Space, gymnasium.Space]:

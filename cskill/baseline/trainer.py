@@ -114,6 +114,7 @@ class BaselineTrainer:
         if state is None:
             model = agents.new_model(self.domain, self.algo, venv, cfg.seed)
         else:
+            agents.set_reward_scale(venv, state.get("reward_scale"))
             model = agents.algorithm(self.algo.kind).load(str(self.ckpt / "model.zip"), env=venv, device="cpu")
             model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
         model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
@@ -146,6 +147,7 @@ class BaselineTrainer:
                             reset_num_timesteps=False)
                 state["train_seconds"] += time.perf_counter() - t0
                 state["timesteps"] = int(model.num_timesteps)
+                state["reward_scale"] = agents.reward_scale(model.get_env())
                 check = self._check(model, evaluator, len(state["checks"]))
                 check.update(logger.pop())
                 state["checks"].append(check)
