@@ -134,16 +134,36 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
 
 
 def bench_lunar_lander(population: int = 48) -> None:
-    """One worker's share of an LL paper generation: the whole vs the time inside ``world.Step``."""
+    """One worker's share of an LL paper generation: the whole vs what Box2D and Gymnasium's code cost.
+
+    Timed on the same episodes: ``world.Step``; Gymnasium's ``reset`` (it builds a new
+    Box2D world, terrain, hull, legs and joints for every episode, then takes one step);
+    the network alone (``PopulationNet.step``). The rest is our env's per-lander Box2D
+    calls (impulses, state reads) and the vectorized arithmetic, the episode wrapper and
+    the engine.
+    """
+    from envs.lunar_lander.env import LunarLanderEnv
     from envs.lunar_lander.vector import LunarLanderVectorEnv
 
-    clock = [0.0]
-    original = LunarLanderVectorEnv._reset_one
+    clock, resets, net_clock = [0.0], [0.0], [0.0]
+    original, original_reset, original_net = LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step
 
     def timed_reset(self, i, seed, params):
         original(self, i, seed, params)
         world, *rest = self._box2d[i]
         self._box2d[i] = (_TimedWorld(world, clock), *rest)
+
+    def timed_gym_reset(self, *args, **kwargs):
+        start = time.perf_counter()
+        out = original_reset(self, *args, **kwargs)
+        resets[0] += time.perf_counter() - start
+        return out
+
+    def timed_net(self, obs):
+        start = time.perf_counter()
+        out = original_net(self, obs)
+        net_clock[0] += time.perf_counter() - start
+        return out
 
     domain = Domain(load_domain("ll"))
     genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 8, 4))).astype(np.float32)
@@ -151,20 +171,26 @@ def bench_lunar_lander(population: int = 48) -> None:
     plain = time.perf_counter()
     table = engine.rollout(domain, "cs", genomes, tasks)
     plain = time.perf_counter() - plain
-    LunarLanderVectorEnv._reset_one = timed_reset
+    LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step = \
+        timed_reset, timed_gym_reset, timed_net
     try:
-        clock[0] = 0.0
         start = time.perf_counter()
         engine.rollout(domain, "cs", genomes, tasks)
         timed = time.perf_counter() - start
     finally:
-        LunarLanderVectorEnv._reset_one = original
-    steps = int(table["length"].sum())
-    box2d = clock[0] * plain / timed  # the timing wrapper's own cost taken out proportionally
+        LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step = \
+            original, original_reset, original_net
+    steps, episodes = int(table["length"].sum()), len(table["length"])
+    scale = plain / timed  # the timers' own cost taken out proportionally
+    box2d, reset, net = clock[0] * scale, resets[0] * scale, net_clock[0] * scale
+    rest = plain - box2d - reset - net
     print(f"LunarLander generation share, CS, {population} individuals x 3 tasks x 5 episodes, one worker: "
-          f"{steps:,} lander-steps in {plain:.2f} s")
+          f"{steps:,} lander-steps ({episodes} episodes) in {plain:.2f} s")
     print(f"  inside Box2D's world.Step: {box2d:.2f} s; policy, engine and bookkeeping on top: "
           f"{plain - box2d:.2f} s = {100 * (plain - box2d) / box2d:.0f} % of it (target <= 30 %)")
+    print(f"  of which Gymnasium's reset (a new Box2D world per episode) {reset:.2f} s, the network alone "
+          f"{net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
+          f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step")
 
 
 def bench_driving() -> None:
