@@ -176,6 +176,9 @@ class DomainConfig:
     # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
     # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
     evolution: Dict[str, Any] = field(default_factory=dict)
+    # The domain's own gradient-RL settings (keys of AlgoConfig, e.g. a shorter discount): they replace the
+    # algo.* values of a baseline run; change them as domain.baseline.KEY=VALUE.
+    baseline: Dict[str, Any] = field(default_factory=dict)
     behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
 
 
@@ -465,8 +468,19 @@ def check_study(cfg: StudyConfig) -> None:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
 
 
+def apply_domain_baseline(cfg: BaselineConfig) -> None:
+    """Put the domain's own baseline settings (``domain.baseline``) into ``cfg.algo``."""
+    known = {f.name for f in dataclasses.fields(AlgoConfig)} - {"name", "kind"}
+    unknown = sorted(set(cfg.domain.baseline) - known)
+    if unknown:
+        raise ConfigError(f"domain.baseline: unknown key(s) {unknown}; known: {sorted(known)}")
+    for key, value in cfg.domain.baseline.items():
+        setattr(cfg.algo, key, value)
+
+
 def check_baseline(cfg: BaselineConfig) -> None:
     """Refuse a baseline config with any value it may not have (all problems at once)."""
+    apply_domain_baseline(cfg)
     a, e = cfg.algo, []
     _need(e, cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1")
     for key in ("total_timesteps", "check_every", "checkpoint_every", "validation_episodes"):

@@ -36,7 +36,7 @@ _VALIDATION_STREAM = 0x7A11D
 def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
     return (key in FREE_KEYS or key.startswith(("log.", "domain.behaviour.", "domain.metrics", "domain.study_variants",
-                                                  "domain.references"))
+                                                  "domain.references", "domain.baseline"))
             or key.endswith((".general", ".grid_steps")))
 
 

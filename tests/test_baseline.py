@@ -167,6 +167,12 @@ def test_bad_settings_and_files_are_refused(tmp_path):
         cfg = _cfg()
         cfg.algo.batch_size = 10_000
         BaselineTrainer(cfg, tmp_path / "z")
+    cfg = _cfg()
+    cfg.domain.baseline = {"gama": 0.9}
+    with pytest.raises(ConfigError, match="domain.baseline: unknown key"):
+        BaselineTrainer(cfg, tmp_path / "w")
+    cfg.domain.baseline = {"gamma": 0.9}
+    assert BaselineTrainer(cfg, tmp_path / "w").algo.gamma == 0.9  # the domain's own setting wins
     bad = tmp_path / "agent.pt"
     bad.write_bytes(b"not a torch file")
     with pytest.raises(AgentFileError, match="not a cskill agent file"):

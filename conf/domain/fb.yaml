@@ -34,3 +34,7 @@ behaviour:
   position_key: position        # info["position"] = (distance along the course, screen y)
   obstacles_key: obstacles      # reset info["obstacles"] = pipe rectangles
   y_down: true
+baseline:                       # gradient-RL baselines (baseline.py): a 2500-step task of -5 per off-screen step
+  gamma: 0.99                   # needs short credit assignment: with RL Zoo's LunarLander values (0.999, 0.98,
+  gae_lambda: 0.95              # entropy 0.01) PPO stayed uniform over 170k steps; with these it left the
+  ent_coef: 0.0                 # screen's edges by 230k steps (hits 2540 -> 34 in the rule checks)
