@@ -3,8 +3,9 @@
     python tools/collect_results.py /work/campaign/fb results/fb
 
 Per finished run (final/summary.json present): config.yaml, final/summary.json,
-final/network.pt and final/curve.csv go to results/DOMAIN/ARCH_seedN/. No
-checkpoints, no per-episode training tables. Runs still going are listed.
+final/network.pt (a baseline run's final/agent.pt) and final/curve.csv go to
+results/DOMAIN/ARCH_seedN/. No checkpoints, no per-episode training tables. Runs still
+going are listed. Baseline campaigns: python tools/collect_results.py /work/campaign/baseline_fb results/fb
 """
 
 from __future__ import annotations
@@ -26,9 +27,11 @@ def collect(campaign: Path, out: Path) -> None:
         dest = out / f"{s['arch']}_seed{s['seed']}"
         dest.mkdir(parents=True, exist_ok=True)
         shutil.copy2(run / "config.yaml", dest / "config.yaml")
-        for name in ("summary.json", "network.pt", "curve.csv"):
+        weights = "agent.pt" if (run / "final" / "agent.pt").exists() else "network.pt"
+        for name in ("summary.json", weights, "curve.csv"):
             shutil.copy2(run / "final" / name, dest / name)
-        rule = f"met at {s['rule_met_at']}" if s["rule_met"] else f"not met in {s['generations']}"
+        budget = f"{s['generations']} generations" if "generations" in s else f"{s['timesteps']} env steps"
+        rule = f"met at {s['rule_met_at']}" if s["rule_met"] else f"not met in {budget}"
         done.append(f"{dest.name}: rule {rule}, {s['wall_time_s'] / 60:.0f} min")
     print("\n".join(["finished:", *done, "still going:", *going]))
 

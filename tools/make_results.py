@@ -28,7 +28,8 @@ VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not res
 
 
 def domains() -> list[str]:
-    return sorted(p.name for p in RESULTS.iterdir() if p.is_dir() and list(p.glob("*_seed*/network.pt")))
+    return sorted(p.name for p in RESULTS.iterdir()
+                  if p.is_dir() and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt"))))
 
 
 def domain_of(folder: str) -> str:
