@@ -179,16 +179,23 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
 def _networks(nets: list[Network], domain: Domain) -> list[str]:
     names = domain.obj_names
     out = ["## Networks", "", "| network | group | rule met at | " + " | ".join(f"validation {n}" for n in names)
-           + " | run |", "|---|---|---|" + "---|" * len(names) + "---|"]
+           + " | training env steps | training wall time | run |",
+           "|---|---|---|" + "---|" * len(names) + "---|---|---|"]
     from cskill.study.runs import group
 
     for n in nets:
-        at = n.summary.get("rule_met_at")
-        unit = n.summary.get("rule_met_at_unit")  # baselines: env steps; evolved runs: a generation
+        s = n.summary
+        at = s.get("rule_met_at")
+        unit = s.get("rule_met_at_unit")  # baselines: env steps; evolved runs: a generation
         met = "not met" if at is None else f"{at} {unit}" if unit else str(at)
-        val = n.summary.get("validation", {}).get("scores", {})
+        val = s.get("validation", {}).get("scores", {})
         cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
-        out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | `{n.run}` |")
+        steps = f"{s['env_steps']:,}" if "env_steps" in s else "n/a"
+        wall = f"{s['wall_time_s'] / 60:.0f} min" if "wall_time_s" in s else "n/a"
+        out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | {steps} | {wall} | `{n.run}` |")
+    out += ["", "Env steps: every step of every rollout of training (evolution: all individuals of all "
+            "generations; a baseline: its SB3 steps, its rule checks not counted). Wall time: training alone, "
+            "on the machine and cores the run had."]
     return out
 
 
