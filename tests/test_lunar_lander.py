@@ -172,3 +172,30 @@ def test_vector_truncates_at_the_time_limit():
     for _ in range(5):
         _, _, term, trunc, _ = vec.step(np.zeros(2, dtype=np.int64))
     assert trunc.all() and not term.any()
+
+
+def test_the_batched_heuristic_is_gymnasiums_own():
+    """Action for action on random and on played states, and episode for episode against Gymnasium's heuristic
+    driving our single env (its physics set per episode)."""
+    from gymnasium.envs.box2d.lunar_lander import heuristic
+
+    from envs.lunar_lander.reference import heuristic_actions, heuristic_reference
+
+    rng = np.random.default_rng(0)
+    states = rng.normal(0, 0.6, size=(5000, 8)).astype(np.float32)
+    states[:, 6:] = rng.random((5000, 2)) < 0.2
+    env = gymnasium.make("cskill/LunarLander-v0")
+    np.testing.assert_array_equal(heuristic_actions(states), [heuristic(env, s) for s in states])
+    params = np.array([[20.0, 1.0, 8.0], [12.0, 0.6, 11.0], [28.0, 1.4, 4.5], [10.0, 0.5, 12.0]])
+    seeds = np.array([3, 4, 5, 6])
+    got = heuristic_reference(("main", "side", "mass"), params, seeds, workers=1, chunk=3)
+    for i in range(4):
+        obs, _ = env.reset(seed=int(seeds[i]), options={"params": dict(zip(("main", "side", "mass"), params[i]))})
+        ret, n, done = 0.0, 0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(heuristic(env, obs))
+            ret, n, done = ret + r, n + 1, term or trunc
+        assert got["length"][i] == n and got["return"][i] == pytest.approx(ret, abs=1e-9)
+    assert got["return"][0] > 200  # nominal physics: Gymnasium's heuristic lands
+    cont = gymnasium.make("cskill/LunarLanderContinuous-v0")
+    np.testing.assert_array_equal(heuristic_actions(states, continuous=True), [heuristic(cont, s) for s in states])

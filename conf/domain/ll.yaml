@@ -22,3 +22,5 @@ stop:                           # the paper's rule: some individual with mean re
 safety:                         # final network: the fastest lander among those with mean reward >= 200
   - {objective: reward, op: ">=", value: 200.0}
 selection: best_performance_among_safe
+references:                     # played on the study's episodes; a floor only (no LL planner yet: see the README)
+  heuristic: "envs.lunar_lander.reference:heuristic_reference"   # Gymnasium's own fixed heuristic lander

@@ -6,3 +6,5 @@ defaults:
 name: llc
 env_id: cskill/LunarLanderContinuous-v0   # the two tanh outputs are the continuous action
 action_labels: [main, lateral]
+references:
+  heuristic: "envs.lunar_lander.reference:heuristic_reference_continuous"
