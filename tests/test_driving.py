@@ -292,3 +292,24 @@ def test_render_draws_the_road_and_rays():
     ray_pixels = ((frame[..., 0] == 255) & (frame[..., 1] == 120) & (frame[..., 2] == 0)).sum()
     assert ray_pixels > 50  # the rays that hit a boundary, in orange
     env.close()
+
+
+def test_the_floor_hook_plays_each_episode_as_the_single_env_does():
+    """The study's driving floor: per-episode costs on mixed tracks and physics equal the fixed controller
+    driving the single env."""
+    from envs.driving.reference import heuristic_reference
+
+    params = np.array([[1.0, 1.0], [0.7, 1.3], [1.3, 0.7], [0.9, 0.8]])
+    tracks = np.array(["A", "B", "A_rev", "B"])
+    got = heuristic_reference(("alpha", "beta"), params, np.arange(4), {"track": tracks}, chunk=3)
+    env = gymnasium.make("cskill/Driving-v0")
+    for i in range(4):
+        obs, _ = env.reset(seed=i, options={"track": str(tracks[i]), "params": {"alpha": params[i, 0],
+                                                                                "beta": params[i, 1]}})
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(reference_action(obs))
+            done = term or trunc
+        for k in ("f0", "f1", "centre", "penalty", "steer_change", "reached"):
+            assert got[k][i] == pytest.approx(float(info[k]), rel=1e-12, abs=1e-12), (i, k)
+    assert got["reached"][0] == 1.0  # nominal physics on A: the controller gets there

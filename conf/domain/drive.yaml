@@ -38,3 +38,5 @@ behaviour:
   task: {alpha: 1.3, beta: 0.7}
   position_key: position        # info["position"] = (x, y) in CARLA's frame
   y_down: true
+references:                     # played on the study's episodes (each variant's track): a floor only
+  heuristic: "envs.driving.reference:heuristic_reference"   # the fixed three-line rangefinder controller

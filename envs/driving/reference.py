@@ -41,6 +41,42 @@ def success_map(track: str, steps: int = 35, low: float = 0.65, high: float = 1.
             "f0": info["f0"].reshape(shape), "f1": info["f1"].reshape(shape)}
 
 
+def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None,
+                        chunk: int = 2048) -> dict[str, np.ndarray]:
+    """The study's floor hook (``references: {heuristic: ...}`` in conf/domain/drive.yaml): the fixed controller
+    on episodes given as a parameter matrix (names order), seeds and per-episode reset options (``track``)."""
+    import gymnasium
+    from gymnasium.vector import AutoresetMode
+
+    import envs  # noqa: F401
+
+    keys = ("f0", "f1", "centre", "penalty", "steer_change", "reached")
+    out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+    options = {k: np.asarray(v) for k, v in (options or {}).items()}
+    for s in range(0, len(seeds), chunk):
+        n = min(chunk, len(seeds) - s)
+        vec = gymnasium.make_vec("cskill/Driving-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                                 autoreset_mode=AutoresetMode.DISABLED)
+        try:
+            opts = {k: v[s:s + n] for k, v in options.items()}
+            obs, _ = vec.reset(seed=[int(x) for x in seeds[s:s + n]],
+                               options={**opts, "params": {name: np.asarray(params[s:s + n, j], dtype=np.float64)
+                                                           for j, name in enumerate(names)}})
+            done = np.zeros(n, dtype=bool)
+            last = {k: np.zeros(n) for k in keys}
+            while not done.all():
+                obs, _, terminated, truncated, info = vec.step(reference_action(obs))
+                ended = (terminated | truncated) & ~done
+                for k in keys:
+                    last[k] = np.where(ended, np.asarray(info[k], dtype=np.float64), last[k])
+                done |= ended
+        finally:
+            vec.close()
+        for k in keys:
+            out[k].append(last[k])
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
 def main(argv=None) -> None:
     import argparse
 
