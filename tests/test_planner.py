@@ -73,3 +73,22 @@ def test_normalized_score_between_heuristic_and_planner():
     assert normalized(np.array([20.0]), floor[:1], top[:1])[0] == 0.5  # half-way in hits
     assert np.isnan(normalized(np.array([3.0, 3.0, 3.0]), floor, top)[2])  # planner = heuristic: undefined
     assert normalized(np.array([60.0]), floor[:1], top[:1])[0] == -0.5  # worse than the heuristic
+
+
+def test_with_a_floor_alone_the_study_reports_where_each_group_beats_it(fb_domain):
+    """Two networks on 4 grid points (1 episode each) against a heuristic: shares counted by hand."""
+    from types import SimpleNamespace
+
+    from cskill.study.references import analyse
+
+    nets = [SimpleNamespace(arch="cs", seed=s, summary={"rule_met": True}, label=f"cs/seed{s}") for s in (0, 1)]
+    hits = np.array([0.0, 5.0, 9.0, 1.0, 3.0, 3.0, 3.0, 3.0])  # net 0 then net 1, tasks 0..3
+    pipes = np.array([20.0, 10.0, 5.0, 30.0, 8.0, 8.0, 8.0, 8.0])
+    table = {"network": np.repeat([0, 1], 4), "task": np.tile(np.arange(4), 2), "episode": np.zeros(8, int),
+             "f0": hits, "f1": pipes}
+    refs = {"heuristic": {"f0": np.array([[2.0], [2.0], [2.0], [2.0]]), "f1": np.array([[10.0], [10.0], [9.0], [9.0]])}}
+    st, arrays = analyse(table, nets, fb_domain, refs, seed=0, n_boot=100)
+    # hits below 2: net 0 on tasks 0 and 3 (2 of 4), net 1 never -> 25 %; pipes above the floor: net 0 on 0 and 3
+    assert st["better_than_floor"]["cs"] == {"hits": 0.25, "pipes": 0.25}
+    assert st["references"]["heuristic"]["mean"] == {"hits": 2.0, "pipes": 9.5}
+    assert "feasible" not in st and arrays == {}  # no planner: nothing normalized

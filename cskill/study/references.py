@@ -87,6 +87,16 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
     st: dict = {"references": {name: {"mean": dict(zip(domain.obj_names, m.mean(0).tolist()))}
                                for name, m in means.items()}}
     arrays: dict = {}
+    if FLOOR in refs:  # per group: on how much of the grid its networks beat the floor (each objective's sense)
+        st["better_than_floor"] = {}
+        for g, idx in groups_of(nets).items():
+            share = {}
+            for j, ob in enumerate(domain.objectives):
+                x = np.stack([_per_task(table, i, f"f{j}", n_tasks) for i in idx])
+                floor = means[FLOOR][:, j]
+                better = x < floor if ob.sense.value == "min" else x > floor
+                share[ob.name] = float(better.mean())
+            st["better_than_floor"][g] = share
     if TOP not in refs or FLOOR not in refs:
         return st, arrays
     feasible = domain.safe(means[TOP])

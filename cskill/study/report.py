@@ -123,6 +123,12 @@ def _references(st: dict, domain: Domain) -> list[str]:
            "| reference | " + " | ".join(f"mean {n}" for n in names) + " |", "|---|" + "---|" * len(names)]
     for name, r in ref["references"].items():
         out.append(f"| {name} | " + " | ".join(_f(r["mean"][n]) for n in names) + " |")
+    if ref.get("better_than_floor"):
+        out += ["", "Share of the grid points where a group's networks score better than the heuristic (per point: "
+                "the network's mean over the point's episodes against the heuristic's; averaged over networks):", "",
+                "| group | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for g, share in ref["better_than_floor"].items():
+            out.append(f"| {g} | " + " | ".join(f"{share[n]:.0%}" for n in names) + " |")
     if "feasible" not in ref:
         return out
     f = ref["feasible"]
@@ -179,8 +185,8 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
 def _networks(nets: list[Network], domain: Domain) -> list[str]:
     names = domain.obj_names
     out = ["## Networks", "", "| network | group | rule met at | " + " | ".join(f"validation {n}" for n in names)
-           + " | training env steps | training wall time | run |",
-           "|---|---|---|" + "---|" * len(names) + "---|---|---|"]
+           + " | parameters | training env steps | training wall time | run |",
+           "|---|---|---|" + "---|" * len(names) + "---|---|---|---|"]
     from cskill.study.runs import group
 
     for n in nets:
@@ -192,8 +198,11 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
         cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
         steps = f"{s['env_steps']:,}" if "env_steps" in s else "n/a"
         wall = f"{s['wall_time_s'] / 60:.0f} min" if "wall_time_s" in s else "n/a"
-        out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | {steps} | {wall} | `{n.run}` |")
-    out += ["", "Env steps: every step of every rollout of training (evolution: all individuals of all "
+        params = f"{s['n_params']:,}" if "n_params" in s else "n/a"
+        out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells)
+                   + f" | {params} | {steps} | {wall} | `{n.run}` |")
+    out += ["", "Parameters: the evolved genome's length, or the baseline policy's weights (actor and critic). "
+            "Env steps: every step of every rollout of training (evolution: all individuals of all "
             "generations; a baseline: its SB3 steps, its rule checks not counted). Wall time: training alone, "
             "on the machine and cores the run had."]
     return out
