@@ -212,9 +212,9 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     for col in ("seed", "task", "episode", *domain.names):
         np.testing.assert_array_equal(table[col][a], table[col][b])  # identical episodes
     assert a.sum() == tasks.n_episodes == 16
-    assert set(st["groups"]) == {"cs-unfinished", "recurrent_ppo-unfinished"}
+    assert set(st["groups"]) == {"cs-unfinished", "recurrent_ppo"}  # a baseline is finished at its budget
     report = (tmp_path / "study" / "report.md").read_text()
-    assert "| recurrent_ppo/seed0 | recurrent_ppo-unfinished | not met |" in report
+    assert "| recurrent_ppo/seed0 | recurrent_ppo | not met |" in report
     # the agent's test scores are what the engine gives when it plays the agent alone
     alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)
     np.testing.assert_array_equal(table["f0"][b], alone["f0"])

@@ -31,9 +31,21 @@ def rule_met(net: Network) -> bool:
     return bool(net.summary.get("rule_met", net.summary.get("stopped_by_rule", False)))
 
 
+def is_agent(net) -> bool:
+    """A gradient-RL baseline agent (no genome, no Context/Skill modules) rather than an evolved network."""
+    return not hasattr(net, "module")
+
+
+def finished(net) -> bool:
+    """An evolved run is finished when it met its stopping rule; a baseline run when it has trained to its end
+    (its budget, or the rule): what it learned in that budget is its result either way."""
+    return bool(net.summary) if is_agent(net) else rule_met(net)
+
+
 def group(net: Network) -> str:
-    """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its rule was not met."""
-    return net.arch if rule_met(net) else net.arch + UNFINISHED
+    """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its run is not
+    :func:`finished` (an evolved run that did not meet its stopping rule)."""
+    return net.arch if finished(net) else net.arch + UNFINISHED
 
 
 def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:
@@ -47,7 +59,7 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
     names = {n.domain.name for n in nets}
     if len(names) > 1:
         raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")
-    unfinished = [n.run for n in nets if not rule_met(n)]
+    unfinished = [n.run for n in nets if not finished(n)]
     if unfinished and not include_unfinished:
         raise ValueError(f"{len(unfinished)} run(s) did not meet their stopping rule: {', '.join(unfinished)}. "
                          "The study uses finished runs only; pass include_unfinished=true to study them too "

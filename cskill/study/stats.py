@@ -24,7 +24,7 @@ from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, Table, mean_scores
 from cskill.evaluation.engine import concat_tables, sort_table
 from cskill.network_file import Network
-from cskill.study.runs import UNFINISHED, group
+from cskill.study.runs import UNFINISHED, group, is_agent
 
 PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
          ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("recurrent_ppo", "ppo_stack"))
@@ -48,11 +48,6 @@ def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evalu
             part["network"] = np.full(len(part.pop("individual")), i)
             parts.append(part)
     return sort_table(concat_tables(parts), "network")
-
-
-def is_agent(net) -> bool:
-    """A gradient-RL baseline agent (no genome, no Context/Skill modules) rather than an evolved network."""
-    return not hasattr(net, "module")
 
 
 def columns(domain: Domain) -> list[tuple[str, str]]:
