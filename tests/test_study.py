@@ -132,6 +132,9 @@ def test_unfinished_runs_form_their_own_group_and_are_never_pooled(fb_domain):
     summary = seed_summary(table, nets, fb_domain, 0, 1000)
     assert set(summary) == {"cs", "s", "s-unfinished"} and summary["s"]["hits"]["per_seed"] == {0: 5.0}
     assert set(seed_tests(summary, fb_domain, 0, 1000)) == {"cs-s"}
+    every = seed_summary(table, nets, fb_domain, 0, 1000, by_arch=True)  # the secondary analysis: all runs
+    assert set(every) == {"cs", "s"} and every["s"]["hits"]["per_seed"] == {0: 5.0, 1: 9.0}
+    assert every["s"]["hits"]["mean"] == 7.0
 
 
 def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
@@ -241,6 +244,8 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     assert ok.returncode == 0, ok.stderr
     st = json.loads((out / "stats.json").read_text())
     assert set(st["groups"]) == {"cs-unfinished", "c-unfinished", "s-unfinished"} and st["seed_tests"] == {}
+    assert set(st["all_runs"]["groups"]) == {"cs", "c", "s"}  # the secondary analysis counts every run
+    assert "## Secondary analysis: all runs" in (out / "report.md").read_text()
     # Ctrl-C mid-evaluation: a message, no traceback, and the output marked incomplete
     slow = tmp_path / "slow"
     proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",

@@ -49,6 +49,11 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
                           "evaluation_seconds": eval_seconds}
     st["groups"] = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap)
     st["seed_tests"] = seed_tests(st["groups"], domain, cfg.seed, cfg.bootstrap)
+    if any(group(n) != n.arch for n in nets):  # secondary analysis, fixed before the results: every run counts
+        by_arch = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap, by_arch=True)
+        st["all_runs"] = {"note": "secondary analysis: every run of an architecture in one group, whether or not "
+                                  "it met its stopping rule (the primary analysis above keeps them apart)",
+                          "groups": by_arch, "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap)}
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
     figures = _figures(table, nets, domain, out, st)

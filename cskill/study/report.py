@@ -172,7 +172,8 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
              f"{len(nets)} networks x {st['episodes_per_network']} paired test episodes (all parameters varied at "
              f"once over the generalization ranges); {st['total_seconds']:.0f} s. Training protocol of the runs: "
              f"{', '.join(st['protocols']) or 'unknown'}.", ""]
-    lines += _networks(nets, domain) + _groups(st, domain) + _seed_tests(st) + _paper_view(st)
+    lines += _networks(nets, domain) + _groups(st, domain) + _seed_tests(st) + _all_runs(st, domain) \
+        + _paper_view(st)
     lines += _episodes(st) + _references(st, domain)
     if behaviour:
         lines += ["", "## Behaviour analysis (the paper's Table 3 layout)", "",
@@ -239,6 +240,22 @@ def _seed_tests(st: dict) -> list[str]:
             out.append(f"| {pair} | {name} | {e['mean_diff']:.3f} | {ci} | {_p(e['perm_p'])} | "
                        f"{_f(e['mw_U'])} ({_p(e['mw_p'])}) | {'yes' if e['first_better'] else 'no'} |")
     return out
+
+
+def _all_runs(st: dict, domain: Domain) -> list[str]:
+    """The secondary analysis: every run of an architecture together, met rule or not."""
+    if "all_runs" not in st:
+        return []
+    sub = {"groups": st["all_runs"]["groups"], "seed_tests": st["all_runs"]["seed_tests"]}
+    head = ["", "## Secondary analysis: all runs of each architecture, whether or not they met the rule", "",
+            "Fixed before any result was seen: the primary analysis above follows the paper (runs that missed "
+            "their stopping rule form their own groups); an architecture's runs that missed it in the same "
+            "budget are still what it produces, so here they count with the others."]
+    groups = _groups(sub, domain)[1:]
+    groups[0] = "### Scores per architecture"
+    tests = _seed_tests(sub)[1:]
+    tests[0] = "### Seed-level comparisons, all runs"
+    return head + [""] + groups + [""] + tests
 
 
 def _paper_view(st: dict) -> list[str]:

@@ -92,11 +92,13 @@ def _pairs_present(groups: dict[str, list[int]]) -> list[tuple[str, str]]:
     return [(a, b) for a, b in PAIRS if a in groups and b in groups]
 
 
-def groups_of(nets: list[Network]) -> dict[str, list[int]]:
-    """Network indices per group (architecture, or ARCH-unfinished), in seed order."""
+def groups_of(nets: list[Network], by_arch: bool = False) -> dict[str, list[int]]:
+    """Network indices per group (architecture, or ARCH-unfinished; ``by_arch``: architecture alone), in seed
+    order."""
+    key = (lambda n: n.arch) if by_arch else group
     out: dict[str, list[int]] = {}
-    for i in sorted(range(len(nets)), key=lambda i: (group(nets[i]), nets[i].seed)):
-        out.setdefault(group(nets[i]), []).append(i)
+    for i in sorted(range(len(nets)), key=lambda i: (key(nets[i]), nets[i].seed)):
+        out.setdefault(key(nets[i]), []).append(i)
     return out
 
 
@@ -143,10 +145,12 @@ def _diff_of_means(x, y, axis=-1):
     return np.mean(x, axis=axis) - np.mean(y, axis=axis)
 
 
-def seed_summary(table: Table, nets: list[Network], domain: Domain, seed: int, n_boot: int) -> dict:
-    """Per group and column: each network's mean and median, then across seeds mean, std and a 95 % interval."""
+def seed_summary(table: Table, nets: list[Network], domain: Domain, seed: int, n_boot: int,
+                 by_arch: bool = False) -> dict:
+    """Per group and column: each network's mean and median, then across seeds mean, std and a 95 % interval
+    (``by_arch``: every run of an architecture in one group, whether or not it met its rule)."""
     out = {}
-    for g, idx in groups_of(nets).items():
+    for g, idx in groups_of(nets, by_arch).items():
         entry = {}
         for col, name in columns(domain):
             means = network_scores(table, len(nets), col)[idx]
