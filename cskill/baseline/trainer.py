@@ -130,6 +130,10 @@ class BaselineTrainer:
         print(f"run directory: {self.run_dir}  ({self.label}, "
               f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
               "run the same command again to resume)", flush=True)
+        if cfg.domain.baseline:
+            print("the domain's own settings replace the algo's: " + ", ".join(
+                f"algo.{k}={v}" for k, v in cfg.domain.baseline.items()) + " (change them as domain.baseline.KEY=...)",
+                flush=True)
         model = self._model(state if state["timesteps"] else None)
         board = Dashboard(self.run_dir / "tb", purge_step=state["timesteps"] or None)
         if not state["timesteps"]:
