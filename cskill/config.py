@@ -173,6 +173,9 @@ class DomainConfig:
     selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
     # Reference controllers played on the study's episodes: name -> "module:function" (cskill/study/references.py)
     references: Dict[str, str] = field(default_factory=dict)
+    # the references play only the points of a coarser grid with this many steps per axis (each a point of the
+    # study's grid), when playing them everywhere costs too much (a planner that replays its copies)
+    reference_grid_steps: Optional[int] = None
     # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
     # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
     evolution: Dict[str, Any] = field(default_factory=dict)

@@ -54,6 +54,10 @@ class TaskSet:
         return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop],
                        {k: v[start:stop] for k, v in self.options.items()})
 
+    def take(self, idx: np.ndarray) -> TaskSet:
+        """The tasks ``idx``, in that order."""
+        return TaskSet(self.names, self.params[idx], self.seeds[idx], {k: v[idx] for k, v in self.options.items()})
+
     @staticmethod
     def concat(parts: list[TaskSet]) -> TaskSet:
         """Task sets one after the other."""

@@ -29,7 +29,7 @@ from cskill.rundir import RunLock
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
 FREE_KEYS = {"evolution.generations", "workers", "evaluator.kind", "evaluator.address", "evaluator.num_actors",
              "evaluator.cpus_per_actor", "stop_early", "validation_episodes", "domain.action_labels",
-             "domain.general_episodes", "domain.metrics"}
+             "domain.general_episodes", "domain.metrics", "domain.reference_grid_steps"}
 _VALIDATION_STREAM = 0x7A11D
 
 

@@ -92,3 +92,71 @@ def test_with_a_floor_alone_the_study_reports_where_each_group_beats_it(fb_domai
     assert st["better_than_floor"]["cs"] == {"hits": 0.25, "pipes": 0.25}
     assert st["references"]["heuristic"]["mean"] == {"hits": 2.0, "pipes": 9.5}
     assert "feasible" not in st and arrays == {}  # no planner: nothing normalized
+
+
+# ------------------------------------------------------------------ LunarLander
+def test_ll_rules_with_gymnasiums_gains_are_its_heuristic():
+    from envs.lunar_lander.planner import GAINS, rule_actions
+    from envs.lunar_lander.reference import heuristic_actions
+
+    rng = np.random.default_rng(0)
+    s = rng.normal(0, 0.6, size=(4000, 8)).astype(np.float32)
+    s[:, 6:] = rng.random((4000, 2)) < 0.2
+    np.testing.assert_array_equal(rule_actions(s, np.tile(GAINS, (4000, 1))), heuristic_actions(s))
+
+
+def test_ll_replayed_copies_reach_the_real_state_exactly():
+    from envs.lunar_lander.planner import _landers
+
+    params = {"main": np.array([20.0, 14.0]), "side": np.array([1.0, 1.3]), "mass": np.array([8.0, 11.0])}
+    seeds = np.array([5, 6])
+    real, obs = _landers(params, seeds, np.arange(2), 1)
+    actions = np.random.default_rng(1).integers(0, 4, size=(60, 2))
+    for a in actions:
+        obs, *_ = real.step(a)
+    copy, cobs = _landers(params, seeds, np.arange(2), 3)
+    for a in actions:
+        cobs, *_ = copy.step(np.repeat(a, 3))
+    np.testing.assert_array_equal(cobs, np.repeat(obs, 3, axis=0))
+
+
+def test_ll_planner_lands_beats_the_heuristic_and_is_batch_independent():
+    from envs.lunar_lander.planner import Budget, planner_reference
+    from envs.lunar_lander.reference import heuristic_reference
+
+    names = ("main", "side", "mass")
+    # nominal twice, then worlds where Gymnasium's heuristic crashes (weak main engine, heavy or light hull)
+    params = np.array([[20.0, 1.0, 8.0], [20.0, 1.0, 8.0], [18.47, 0.78, 8.23], [16.59, 0.66, 10.72]])
+    seeds = np.array([1, 2, 105, 112])
+    budget = Budget(8, 100, 25)
+    plan = planner_reference(names, params, seeds, budget=budget, workers=1, chunk=4)
+    floor = heuristic_reference(names, params, seeds, workers=1)
+    assert (plan["return"][:2] >= 200).all()  # nominal physics: it lands
+    assert plan["return"][2:].mean() > floor["return"][2:].mean() + 100  # where the heuristic fails, it does better
+    split = planner_reference(names, params, seeds, budget=budget, workers=1, chunk=1)
+    np.testing.assert_array_equal(plan["return"], split["return"])  # an episode's result is its own
+
+
+def test_ll_planner_reports_a_crash_it_cannot_avoid():
+    """No main engine: no controller can stop the fall, and the planner's episode ends in the crash."""
+    from envs.lunar_lander.planner import Budget, planner_reference
+
+    res = planner_reference(("main", "side", "mass"), np.array([[0.0, 1.0, 8.0]]), np.array([3]),
+                            budget=Budget(4, 60, 20), workers=1)
+    assert res["return"][0] < 0 and res["length"][0] < 1000
+
+
+def test_reference_sub_grid_keeps_whole_axes_with_their_ends():
+    from cskill.domain import TaskSet
+    from cskill.study.references import restrict, subset
+
+    axes = np.meshgrid(np.linspace(0, 1, 20), np.linspace(5, 6, 20), indexing="ij")
+    points = np.stack([a.ravel() for a in axes], 1)
+    tasks = TaskSet(("a", "b"), np.repeat(points[:, None], 2, 1), np.zeros((400, 2), dtype=np.int64))
+    idx = subset(tasks, 5)
+    assert len(idx) == 25 and set(np.unique(points[idx, 0])) >= {0.0, 1.0}
+    assert len(np.unique(points[idx, 1])) == 5 and np.all(subset(tasks, None) == np.arange(400))
+    assert len(subset(tasks, 30)) == 400  # a grid no finer: every task
+    table = {"task": np.array([0, idx[1], idx[1], 7]), "f0": np.array([1.0, 2.0, 3.0, 4.0])}
+    r = restrict(table, idx)
+    assert r["task"].tolist() == [0, 1, 1] and r["f0"].tolist() == [1.0, 2.0, 3.0]

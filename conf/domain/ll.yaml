@@ -22,5 +22,7 @@ stop:                           # the paper's rule: some individual with mean re
 safety:                         # final network: the fastest lander among those with mean reward >= 200
   - {objective: reward, op: ">=", value: 200.0}
 selection: best_performance_among_safe
-references:                     # played on the study's episodes; a floor only (no LL planner yet: see the README)
-  heuristic: "envs.lunar_lander.reference:heuristic_reference"   # Gymnasium's own fixed heuristic lander
+references:                     # played on the study's episodes (the planner replays its copies: a sub-grid)
+  planner: "envs.lunar_lander.planner:planner_reference"          # knows the physics, plans ahead (an upper bound)
+  heuristic: "envs.lunar_lander.reference:heuristic_reference"    # Gymnasium's own fixed heuristic lander
+reference_grid_steps: 5         # the references play the 5 x 5 x 5 points of the 20-step grid's

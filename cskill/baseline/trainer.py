@@ -36,7 +36,7 @@ from cskill.rundir import RunLock
 from cskill.trainer import code_version, flatten, validate
 
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress",
-             "domain.action_labels", "domain.general_episodes", "domain.metrics"}
+             "domain.action_labels", "domain.general_episodes", "domain.metrics", "domain.reference_grid_steps"}
 _CHECK_STREAM = 0xC4EC
 STATE = "state.json"
 

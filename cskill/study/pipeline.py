@@ -60,11 +60,17 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     if cfg.references and domain.cfg.references:
         from cskill.study import references
 
-        refs = references.evaluate(domain, tasks, Path(cfg.reference_cache))
-        st["references"], arrays = references.analyse(table, nets, domain, refs, cfg.seed, cfg.bootstrap)
+        sub = references.subset(tasks, domain.cfg.reference_grid_steps)
+        rtasks = tasks if len(sub) == tasks.n_tasks else tasks.take(sub)
+        refs = references.evaluate(domain, rtasks, Path(cfg.reference_cache))
+        rtable = table if len(sub) == tasks.n_tasks else references.restrict(table, sub)
+        st["references"], arrays = references.analyse(rtable, nets, domain, refs, cfg.seed, cfg.bootstrap)
+        if len(sub) < tasks.n_tasks:
+            st["references"]["grid_points"] = {"played": int(len(sub)), "of": int(tasks.n_tasks),
+                                               "steps_per_axis": domain.cfg.reference_grid_steps}
         if arrays and len(domain.names) >= 2:
             figures.append("references.png")
-            report.save(report.reference_maps(tasks.params[:, 0, :], arrays, domain), out / figures[-1])
+            report.save(report.reference_maps(rtasks.params[:, 0, :], arrays, domain), out / figures[-1])
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
     st["total_seconds"] = time.perf_counter() - start

@@ -65,6 +65,31 @@ def evaluate(domain: Domain, tasks: TaskSet, cache_dir: Path, progress=print) ->
     return out
 
 
+def subset(tasks: TaskSet, steps: int | None) -> np.ndarray:
+    """The tasks on a coarser grid: per parameter axis ``steps`` of its values, evenly spread and ends included
+    (all tasks when ``steps`` is None or the grid is no finer)."""
+    keep = np.ones(tasks.n_tasks, dtype=bool)
+    if steps is None:
+        return np.flatnonzero(keep)
+    for j in range(len(tasks.names)):
+        col = tasks.params[:, 0, j]
+        values = np.unique(col)
+        if len(values) > steps:
+            chosen = values[np.unique(np.round(np.linspace(0, len(values) - 1, steps)).astype(int))]
+            keep &= np.isin(col, chosen)
+    return np.flatnonzero(keep)
+
+
+def restrict(table: Table, idx: np.ndarray) -> Table:
+    """The rows of the tasks ``idx``, their task index renumbered 0..len(idx)-1 (as in ``tasks.take(idx)``)."""
+    rows = np.isin(table["task"], idx)
+    out = {k: v[rows] for k, v in table.items()}
+    renumber = np.full(max(int(table["task"].max()), int(idx.max())) + 1, -1)
+    renumber[idx] = np.arange(len(idx))
+    out["task"] = renumber[out["task"]]
+    return out
+
+
 def _per_task(table: Table, net: int, col: str, n_tasks: int) -> np.ndarray:
     m = table["network"] == net
     return np.bincount(table["task"][m], table[col][m], n_tasks) / np.maximum(np.bincount(table["task"][m],

@@ -119,8 +119,13 @@ def _references(st: dict, domain: Domain) -> list[str]:
     if not ref:
         return []
     names = domain.obj_names
-    out = ["", "## Against what is achievable (reference controllers on the same episodes)", "",
-           "| reference | " + " | ".join(f"mean {n}" for n in names) + " |", "|---|" + "---|" * len(names)]
+    out = ["", "## Against what is achievable (reference controllers on the same episodes)", ""]
+    if "grid_points" in ref:
+        gp = ref["grid_points"]
+        out += [f"The references played {gp['played']} of the {gp['of']} grid points (a grid of "
+                f"{gp['steps_per_axis']} steps per axis inside the study's); every number of this section, the "
+                "networks' included, is over those points only.", ""]
+    out += ["| reference | " + " | ".join(f"mean {n}" for n in names) + " |", "|---|" + "---|" * len(names)]
     for name, r in ref["references"].items():
         out.append(f"| {name} | " + " | ".join(_f(r["mean"][n]) for n in names) + " |")
     if ref.get("better_than_floor"):
