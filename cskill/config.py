@@ -422,14 +422,19 @@ def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
     return e
 
 
+def _apply(overrides: dict, target: Any, key: str, fixed: tuple[str, ...] = ()) -> None:
+    """Set ``overrides`` (a domain's own settings, ``domain.KEY``) on the dataclass ``target``."""
+    known = {f.name for f in dataclasses.fields(target)} - set(fixed)
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ConfigError(f"domain.{key}: unknown key(s) {unknown}; known: {sorted(known)}")
+    for name, value in overrides.items():
+        setattr(target, name, value)
+
+
 def apply_domain_evolution(cfg: TrainConfig) -> None:
     """Put the domain's own evolution settings (``domain.evolution``) into ``cfg.evolution``."""
-    known = {f.name for f in dataclasses.fields(EvolutionConfig)}
-    unknown = sorted(set(cfg.domain.evolution) - known)
-    if unknown:
-        raise ConfigError(f"domain.evolution: unknown key(s) {unknown}; known: {sorted(known)}")
-    for key, value in cfg.domain.evolution.items():
-        setattr(cfg.evolution, key, value)
+    _apply(cfg.domain.evolution, cfg.evolution, "evolution")
 
 
 def check_train(cfg: TrainConfig) -> None:
@@ -473,12 +478,7 @@ def check_study(cfg: StudyConfig) -> None:
 
 def apply_domain_baseline(cfg: BaselineConfig) -> None:
     """Put the domain's own baseline settings (``domain.baseline``) into ``cfg.algo``."""
-    known = {f.name for f in dataclasses.fields(AlgoConfig)} - {"name", "kind"}
-    unknown = sorted(set(cfg.domain.baseline) - known)
-    if unknown:
-        raise ConfigError(f"domain.baseline: unknown key(s) {unknown}; known: {sorted(known)}")
-    for key, value in cfg.domain.baseline.items():
-        setattr(cfg.algo, key, value)
+    _apply(cfg.domain.baseline, cfg.algo, "baseline", fixed=("name", "kind"))
 
 
 def check_baseline(cfg: BaselineConfig) -> None:

@@ -196,7 +196,7 @@ class Trainer:
                    "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
                    "env_steps": int(sum(h["time/env_steps"] for h in history)), "code": code_version()}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
-        _write_curve(final / "curve.csv", history)
+        write_curve(final / "curve.csv", history)
         board.hparams({"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
                        "sampling": cfg.tasks.sampling.value},
                       {**{f"final/{k}": v for k, v in result.items()},
@@ -252,7 +252,7 @@ def _scores_are(cfg: TrainConfig) -> str:
     return "means over the last generation's episodes, parents replayed (fair protocol)"
 
 
-def _write_curve(path: Path, history: list[dict]) -> None:
+def write_curve(path: Path, history: list[dict]) -> None:
     """The per-generation numbers as a small CSV (a learning curve)."""
     if not history:
         return

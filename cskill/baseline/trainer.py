@@ -12,7 +12,6 @@ checkpoint, not identical to an uninterrupted run: the envs' episodes restart).
 
 from __future__ import annotations
 
-import csv
 import json
 import signal
 import sys
@@ -33,7 +32,7 @@ from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
 from cskill.rundir import RunLock
-from cskill.trainer import code_version, flatten, validate
+from cskill.trainer import code_version, flatten, validate, write_curve
 
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress",
              "domain.action_labels", "domain.general_episodes", "domain.metrics", "domain.reference_grid_steps"}
@@ -215,7 +214,7 @@ class BaselineTrainer:
                    "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
                    "algo_config": plain(self.algo), "code": code_version()}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
-        _write_curve(final / "curve.csv", checks)
+        write_curve(final / "curve.csv", checks)
         board.hparams({"domain": d.name, "arch": self.algo.name, "seed": cfg.seed, "protocol": "baseline"},
                       {f"validation/{k}": v["mean"] for k, v in validation["scores"].items()})
         print(f"final agent: {final / FILE}  (stopping rule "
@@ -230,17 +229,6 @@ def _saved_steps(ckpt: Path) -> int:
         return int(json.loads((ckpt / STATE).read_text())["timesteps"])
     except (OSError, ValueError, KeyError):
         return 0
-
-
-def _write_curve(path: Path, checks: list[dict]) -> None:
-    if not checks:
-        return
-    keys = list(checks[0])
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(keys)
-        for c in checks:
-            w.writerow([f"{c.get(k):.6g}" if isinstance(c.get(k), float) else c.get(k) for k in keys])
 
 
 class _ObjectiveLogger:

@@ -127,21 +127,6 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/ll.yaml): the planner on
     episodes given as a parameter matrix (names order) and seeds, chunks over ``workers`` processes (default
     one per core; an episode's result does not depend on the split)."""
-    import os
-    from concurrent.futures import ProcessPoolExecutor
+    from envs.lunar_lander.reference import in_chunks
 
-    cols = {n: np.asarray(params[:, j], dtype=np.float64) for j, n in enumerate(names)}
-    seeds = np.asarray(seeds, dtype=np.int64)
-    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget)
-             for s in range(0, len(seeds), chunk)]
-    workers = min(workers or os.cpu_count() or 1, len(parts))
-    if workers <= 1:
-        done = [plan_episodes(*p) for p in parts]
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            done = list(pool.map(_part, parts))
-    return {k: np.concatenate([d[k] for d in done]) for k in ("return", "length")}
-
-
-def _part(args) -> dict[str, np.ndarray]:
-    return plan_episodes(*args)
+    return in_chunks(plan_episodes, names, params, seeds, (budget,), chunk, workers)

@@ -58,24 +58,36 @@ def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=No
                         workers: int | None = None, continuous: bool = False) -> dict[str, np.ndarray]:
     """The study's floor hook: the heuristic on episodes given as a parameter matrix (names order) and seeds,
     in chunks over ``workers`` processes (default one per core; results do not depend on the split)."""
+    return in_chunks(heuristic_episodes, names, params, seeds, (continuous,), chunk, workers)
+
+
+def in_chunks(play, names, params: np.ndarray, seeds: np.ndarray, extra: tuple, chunk: int,
+              workers: int | None) -> dict[str, np.ndarray]:
+    """``play(params dict, seeds, *extra)`` on chunks of the episodes over ``workers`` processes, results joined."""
     import os
     from concurrent.futures import ProcessPoolExecutor
 
     cols = {n: np.asarray(params[:, j], dtype=np.float64) for j, n in enumerate(names)}
     seeds = np.asarray(seeds, dtype=np.int64)
-    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], continuous)
+    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], *extra)
              for s in range(0, len(seeds), chunk)]
     workers = min(workers or os.cpu_count() or 1, len(parts))
     if workers <= 1:
-        done = [heuristic_episodes(*p) for p in parts]
+        done = [play(*p) for p in parts]
     else:
         with ProcessPoolExecutor(workers) as pool:
-            done = list(pool.map(_part, parts))
+            done = list(pool.map(_Part(play), parts))
     return {k: np.concatenate([d[k] for d in done]) for k in ("return", "length")}
 
 
-def _part(args) -> dict[str, np.ndarray]:
-    return heuristic_episodes(*args)
+class _Part:
+    """A picklable ``play(*args)`` for a process pool."""
+
+    def __init__(self, play):
+        self.play = play
+
+    def __call__(self, args) -> dict[str, np.ndarray]:
+        return self.play(*args)
 
 
 def heuristic_reference_continuous(names, params: np.ndarray, seeds: np.ndarray, options=None,
