@@ -25,7 +25,11 @@ hydra:
         python generalize.py runs='runs/sweeps/DATE/*' grid_steps=3 episodes=1   (a quick look)
         python generalize.py runs='runs/sweeps/DATE/*' include_unfinished=true  (runs that missed their rule, apart)
 
-      Only runs whose stopping rule was met are studied unless include_unfinished=true.
+      Only runs whose stopping rule was met are studied unless include_unfinished=true (a gradient-RL
+      baseline run of baseline.py counts as finished at the end of its budget). Runs of baseline.py
+      enter next to evolved ones: runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]'.
+      The domain's reference controllers (a planner that knows the physics, a fixed heuristic) play the
+      same episodes (references=false skips them); their results are cached in reference_cache.
       An interrupted study leaves out/INCOMPLETE; a finished one has no such file.
 
       == Settings and their defaults ==
