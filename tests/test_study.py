@@ -259,3 +259,33 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     _, err = proc.communicate(timeout=240)  # generous: on a loaded machine a signal waits for native code to return
     assert proc.returncode != 0 and "interrupted" in err and "Traceback" not in err
     assert (slow / "INCOMPLETE").exists() and not (slow / "stats.json").exists()
+
+
+def test_references_on_a_sub_grid_are_compared_on_those_points_only(ll_domain, tmp_path):
+    """LL's references play a coarser grid inside the study's: 8 of 27 points here, the networks' numbers in the
+    references section over the same 8, the floor's own scores those of its hook on exactly those episodes."""
+    from cskill.config import StudyConfig, load_domain
+    from cskill.domain import Domain
+    from cskill.study import pipeline
+    from cskill.study.references import subset
+    from envs.lunar_lander.reference import heuristic_reference
+
+    cfg_d = load_domain("ll")
+    cfg_d.references = {"heuristic": "envs.lunar_lander.reference:heuristic_reference"}
+    cfg_d.reference_grid_steps = 2
+    domain = Domain(cfg_d)
+    genome = np.random.default_rng(0).normal(size=count_params("s", domain.n_obs, domain.n_act)).astype(np.float32)
+    nets = [net("a", "s", 0, domain, genome=genome)]
+    cfg = StudyConfig(runs=[], out=str(tmp_path), grid_steps=3, episodes=1, bootstrap=200, animate=False,
+                      behaviour=False, progress=False, reference_cache=str(tmp_path / "cache"))
+    tasks = study_tasks(domain, cfg.seed, 3, 1)
+    st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
+    assert st["references"]["grid_points"] == {"played": 8, "of": 27, "steps_per_axis": 2}
+    idx = subset(tasks, 2)
+    floor = heuristic_reference(tasks.names, tasks.params[idx, 0], tasks.seeds[idx, 0], workers=1)
+    assert st["references"]["references"]["heuristic"]["mean"]["reward"] == pytest.approx(floor["return"].mean())
+    table = np.load(tmp_path / "study" / "episodes.npz")
+    on = np.isin(table["task"], idx)
+    better = (table["f0"][on] > floor["return"]).mean()  # one episode per point: the point's mean is the episode
+    assert st["references"]["better_than_floor"]["s"]["reward"] == pytest.approx(better)
+    assert "The references played 8 of the 27 grid points" in (tmp_path / "study" / "report.md").read_text()
