@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test test-fast lint bench train tensorboard record results clean
+.PHONY: install test test-fast lint bench train baseline tensorboard record results clean
 
 install: $(STAMP)
 
@@ -31,6 +31,10 @@ bench: install
 train: install  ## a short Flappy Ball run (CS, seed 0, paper protocol) in runs/quickstart-fb
 	$(BIN)/python train.py +domain=fb evolution.generations=30 hydra.run.dir=runs/quickstart-fb
 	@echo "Next: $(BIN)/python -m cskill.evaluate runs/quickstart-fb   |   make tensorboard"
+
+baseline: install  ## a short gradient-RL baseline on Flappy Ball (RecurrentPPO, 200k env steps) in runs/quickstart-fb-rppo
+	$(BIN)/python baseline.py +domain=fb algo=recurrent_ppo total_timesteps=200000 hydra.run.dir=runs/quickstart-fb-rppo
+	@echo "Next: $(BIN)/python generalize.py runs='[runs/quickstart-fb,runs/quickstart-fb-rppo]' grid_steps=3 episodes=1 include_unfinished=true"
 
 results: install  ## rebuild every study in results/ from the committed networks (tools/make_results.py)
 	$(BIN)/python tools/make_results.py
