@@ -18,7 +18,7 @@ import numpy as np
 
 from cskill.config import Algo, AlgoConfig, MemoryReset
 from cskill.domain import Domain
-from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, task_sampler
+from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, bits, task_sampler
 
 _ENV_STREAM = 0xE57  # seed stream of the training envs' parameter draws
 
@@ -134,8 +134,6 @@ class AgentPlayer:
     """
 
     def __init__(self, domain: Domain, algo: AlgoConfig, policy, slots: int):
-        from envs.wrappers import bits
-
         self.domain, self.algo, self.policy, self.slots = domain, algo, policy, slots
         self.recurrent = algo.kind is Algo.recurrent_ppo
         self.n_obs = domain.n_obs
@@ -145,7 +143,6 @@ class AgentPlayer:
         env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
         self.n_bits = int(env.action_space.n) if isinstance(env.action_space, gymnasium.spaces.MultiBinary) else 0
         env.close()
-        self._bits = bits
 
     def reset(self, mask: np.ndarray | None) -> None:
         mask = np.ones(self.slots, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
@@ -164,4 +161,4 @@ class AgentPlayer:
         self.starts = np.zeros(self.slots, dtype=bool)
         if isinstance(self.policy.action_space, gymnasium.spaces.Box) and np.isnan(action).any():
             raise FloatingPointError(f"the {self.algo.name} agent output NaN; check the agent file")
-        return self._bits(action, self.n_bits) if self.n_bits else action
+        return bits(action, self.n_bits) if self.n_bits else action
