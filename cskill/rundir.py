@@ -41,3 +41,15 @@ class RunLock:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+
+
+def write_config(run_dir: Path, plain: dict, hydra_files: dict[str, str]) -> None:
+    """The run's resolved ``config.yaml`` and, from a Hydra launch, ``.hydra/`` (written once the directory is ours)."""
+    import yaml
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(plain, sort_keys=False))
+    if hydra_files:
+        (run_dir / ".hydra").mkdir(exist_ok=True)
+        for name, text in hydra_files.items():
+            (run_dir / ".hydra" / name).write_text(text)

@@ -24,20 +24,24 @@ from cskill.evolution import Evolution, Generation
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
 from cskill.networks import count_params
-from cskill.rundir import RunLock
+from cskill.rundir import RunLock, write_config
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
 FREE_KEYS = {"evolution.generations", "workers", "evaluator.kind", "evaluator.address", "evaluator.num_actors",
-             "evaluator.cpus_per_actor", "stop_early", "validation_episodes", "domain.action_labels",
-             "domain.general_episodes", "domain.metrics", "domain.reference_grid_steps"}
+             "evaluator.cpus_per_actor", "stop_early", "validation_episodes"}
 _VALIDATION_STREAM = 0x7A11D
+
+
+def study_only(key: str) -> bool:
+    """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
+    return (key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps")
+            or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
+            or key.endswith((".general", ".grid_steps")))
 
 
 def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
-    return (key in FREE_KEYS or key.startswith(("log.", "domain.behaviour.", "domain.metrics", "domain.study_variants",
-                                                  "domain.references", "domain.baseline"))
-            or key.endswith((".general", ".grid_steps")))
+    return key in FREE_KEYS or key.startswith(("log.", "domain.baseline")) or study_only(key)
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -49,7 +53,8 @@ def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _interrupt(signum, frame):
+def interrupt(signum, frame):
+    """A SIGTERM handler: stop as Ctrl-C does (the last finished step is kept)."""
     raise KeyboardInterrupt(f"signal {signum}")
 
 
@@ -93,11 +98,7 @@ class Trainer:
 
     def _write_config(self) -> None:
         (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.plain, sort_keys=False))
-        if self.hydra_files:
-            (self.run_dir / ".hydra").mkdir(exist_ok=True)
-            for name, text in self.hydra_files.items():
-                (self.run_dir / ".hydra" / name).write_text(text)
+        write_config(self.run_dir, self.plain, self.hydra_files)
 
     def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
         cfg = self.cfg
@@ -117,7 +118,7 @@ class Trainer:
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         snapshot, saved, interrupted = None, True, False
-        previous = signal.signal(signal.SIGTERM, _interrupt)
+        previous = signal.signal(signal.SIGTERM, interrupt)
         try:
             while evo.generation < cfg.evolution.generations and not finished():
                 gen, stats = self._generation(evo, evaluator, board)

@@ -139,6 +139,8 @@ def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
     assert not all(torch.equal(wa[k], fresh[k]) for k in wa)  # it learned something (weights moved)
     state = json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())
     assert state["timesteps"] == 256 and len(state["checks"]) == 2
+    models = sorted(p.name for p in (tmp_path / "a" / "checkpoint").glob("model_*.zip"))
+    assert models == [state["model"]] == ["model_256.zip"]  # the state names its model; older ones are gone
     more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # resume for one more round
     assert more["timesteps"] == 384 and len(json.loads((tmp_path / "a" / "checkpoint" / "state.json")
                                                       .read_text())["checks"]) == 3

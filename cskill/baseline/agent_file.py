@@ -3,7 +3,7 @@
 An ``agent.pt`` holds the policy's ``state_dict`` (tensors), the algorithm config,
 the domain config (plain values), the seed and the env steps trained. The policy is
 rebuilt from the spaces and its kwargs; nothing in the file runs code when loaded
-(SB3's own ``model.zip`` is kept for resuming only, in ``checkpoint/``).
+(SB3's own model zip is kept for resuming only, in ``checkpoint/``).
 """
 
 from __future__ import annotations

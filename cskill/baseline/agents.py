@@ -17,7 +17,7 @@ import gymnasium
 import numpy as np
 
 from cskill.config import Algo, AlgoConfig, MemoryReset
-from cskill.domain import Domain
+from cskill.domain import ActionMap, Domain
 from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, bits, task_sampler
 
 _ENV_STREAM = 0xE57  # seed stream of the training envs' parameter draws
@@ -140,9 +140,7 @@ class AgentPlayer:
         self.stack = np.zeros((slots, algo.n_stack * self.n_obs), dtype=np.float32)
         self.state = None
         self.starts = np.ones(slots, dtype=bool)
-        env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
-        self.n_bits = int(env.action_space.n) if isinstance(env.action_space, gymnasium.spaces.MultiBinary) else 0
-        env.close()
+        self.n_bits = domain.n_act if domain.action is ActionMap.threshold else 0  # MultiBinary(n_act) envs
 
     def reset(self, mask: np.ndarray | None) -> None:
         mask = np.ones(self.slots, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)

@@ -4,8 +4,8 @@ Training goes in rounds of ``check_every`` env steps (rounded up to whole rollou
 ``n_steps x n_envs``). After each round the deterministic policy plays one fresh
 generation's training tasks through the rollout engine (the same episodes' kind as an
 evolved individual is scored on); when its mean scores meet the domain's stopping
-rule, the run stops (``stop_early``). Checkpoints (SB3's ``model.zip`` and a small
-JSON state) are written every ``checkpoint_every`` env steps and at the end; a
+rule, the run stops (``stop_early``). Checkpoints (SB3's ``model_STEP.zip`` and a small
+JSON state naming it) are written every ``checkpoint_every`` env steps and at the end; a
 resumed run continues from the last one with fresh envs (deterministic given the
 checkpoint, not identical to an uninterrupted run: the envs' episodes restart).
 """
@@ -31,24 +31,17 @@ from cskill.config import BaselineConfig, Sampling, check_baseline, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.rundir import RunLock
-from cskill.trainer import code_version, flatten, validate, write_curve
+from cskill.rundir import RunLock, write_config
+from cskill.trainer import code_version, flatten, interrupt, study_only, validate, write_curve
 
-FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress",
-             "domain.action_labels", "domain.general_episodes", "domain.metrics", "domain.reference_grid_steps"}
+FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
 _CHECK_STREAM = 0xC4EC
 STATE = "state.json"
 
 
 def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
-    return (key in FREE_KEYS or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants",
-                                                  "domain.references", "domain.evolution"))
-            or key.endswith((".general", ".grid_steps")))
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
+    return key in FREE_KEYS or key.startswith("domain.evolution") or study_only(key)
 
 
 class BaselineTrainer:
@@ -68,7 +61,7 @@ class BaselineTrainer:
         """Train to the budget or the stopping rule; save and return the final summary."""
         state = self._read_checkpoint()
         with RunLock(self.run_dir):
-            self._write_config()
+            write_config(self.run_dir, self.plain, self.hydra_files)
             return self._run(state)
 
     # ------------------------------------------------------------ checkpoint
@@ -82,26 +75,25 @@ class BaselineTrainer:
         except (ValueError, KeyError) as err:
             raise CheckpointError(f"{path} is not a readable baseline checkpoint ({err}); it was left untouched. "
                                   "Move the checkpoint/ folder away to start afresh") from None
-        if not (self.ckpt / "model.zip").exists():
-            raise CheckpointError(f"{self.ckpt / 'model.zip'} is missing next to {path}; move the checkpoint/ "
-                                  "folder away to start afresh")
+        if not (self.ckpt / state.get("model", "")).is_file():
+            raise CheckpointError(f"the model {state.get('model')!r} that {path} names is missing; move the "
+                                  "checkpoint/ folder away to start afresh")
         checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
         return state
 
     def _save(self, model, state: dict[str, Any]) -> None:
+        """SB3's model under a name of its own, then the state naming it (atomic): a kill between the two leaves
+        the previous pair intact; the model the state no longer names is removed last."""
         self.ckpt.mkdir(parents=True, exist_ok=True)
-        tmp = self.ckpt / f".model.{state['timesteps']}.zip"
+        old = state.get("model")
+        state["model"] = f"model_{state['timesteps']}.zip"
+        tmp = self.ckpt / f".{state['model']}.tmp.zip"
         model.save(str(tmp))
-        tmp.replace(self.ckpt / "model.zip")
+        tmp.replace(self.ckpt / state["model"])
         write_atomic(self.ckpt / STATE, json.dumps(state, indent=1).encode(), what="checkpoint state")
+        if old and old != state["model"]:
+            (self.ckpt / old).unlink(missing_ok=True)
 
-    def _write_config(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.plain, sort_keys=False))
-        if self.hydra_files:
-            (self.run_dir / ".hydra").mkdir(exist_ok=True)
-            for name, text in self.hydra_files.items():
-                (self.run_dir / ".hydra" / name).write_text(text)
 
     # ------------------------------------------------------------------ run
     def _model(self, state: dict[str, Any] | None):
@@ -114,7 +106,7 @@ class BaselineTrainer:
             model = agents.new_model(self.domain, self.algo, venv, cfg.seed)
         else:
             agents.set_reward_scale(venv, state.get("reward_scale"))
-            model = agents.algorithm(self.algo.kind).load(str(self.ckpt / "model.zip"), env=venv, device="cpu")
+            model = agents.algorithm(self.algo.kind).load(str(self.ckpt / state["model"]), env=venv, device="cpu")
             model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
         model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
         return model
@@ -141,8 +133,8 @@ class BaselineTrainer:
         every = -(-cfg.check_every // self.rollout) * self.rollout
         next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         bar = _Progress(cfg, state["timesteps"], self.label)
-        logger = _ObjectiveLogger(self.domain)
-        previous = signal.signal(signal.SIGTERM, _interrupt)
+        logger = _objective_logger(self.domain)
+        previous = signal.signal(signal.SIGTERM, interrupt)
         try:
             while not state["done"] and state["timesteps"] < cfg.total_timesteps:
                 t0 = time.perf_counter()
@@ -182,8 +174,8 @@ class BaselineTrainer:
         t0 = time.perf_counter()
         table = evaluator.evaluate(self.spec(model), np.zeros((1, 0), np.float32), tasks)
         scores = d.scores(table, 1)
-        out = {"timesteps": int(model.num_timesteps), "check_seconds": time.perf_counter() - t0,
-               "check_env_steps": int(table["length"].sum()),
+        out = {"timesteps": int(model.num_timesteps), "seconds": time.perf_counter() - t0,
+               "env_steps": int(table["length"].sum()),
                **{f"check_{name}": float(scores[0, j]) for j, name in enumerate(d.obj_names)},
                "meets_stop": bool(d.meets_stop(scores)[0])}
         return out
@@ -204,13 +196,12 @@ class BaselineTrainer:
                    "protocol": "baseline", "timesteps": state["timesteps"],
                    "rule_met": state["rule_met_at"] is not None, "rule_met_at": state["rule_met_at"],
                    "rule_met_at_unit": "env steps", "stopped_by_rule": state["done"],
-                   "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_") and
-                             k[6:] in d.obj_names} if checks else {},
+                   "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
                    "final_scores_are": "the last rule check: one fresh generation's training tasks",
                    "validation": validation, "wall_time_s": float(state["train_seconds"]),
-                   "check_seconds": float(sum(c["check_seconds"] for c in checks)),
+                   "check_seconds": float(sum(c["seconds"] for c in checks)),
                    "env_steps": int(state["timesteps"]),
-                   "eval_env_steps": int(sum(c["check_env_steps"] for c in checks) + validation["env_steps"]),
+                   "eval_env_steps": int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
                    "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
                    "algo_config": plain(self.algo), "code": code_version()}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -231,36 +222,34 @@ def _saved_steps(ckpt: Path) -> int:
         return 0
 
 
-class _ObjectiveLogger:
+def _objective_logger(domain: Domain):
     """An SB3 callback: the domain's objectives of the training episodes that ended (``train_NAME`` means)."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    def __new__(cls, domain: Domain):
-        from stable_baselines3.common.callbacks import BaseCallback
+    class ObjectiveLogger(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.values: dict[str, list[float]] = {o.name: [] for o in domain.objectives}
 
-        class Logger(BaseCallback):
-            def __init__(self):
-                super().__init__()
-                self.values: dict[str, list[float]] = {o.name: [] for o in domain.objectives}
+        def _on_step(self) -> bool:
+            for i in np.flatnonzero(self.locals["dones"]):  # the few envs whose task just ended
+                for ep in self.locals["infos"][i].get("inner_episodes", ()):
+                    for o in domain.objectives:
+                        self.values[o.name].append(_value(ep, o.source))
+            return True
 
-            def _on_step(self) -> bool:
-                for i in np.flatnonzero(self.locals["dones"]):
-                    for ep in self.locals["infos"][i].get("inner_episodes", ()):
-                        for o in domain.objectives:
-                            self.values[o.name].append(_value(ep, o.source))
-                return True
+        def _on_rollout_end(self) -> None:
+            for name, v in self.values.items():
+                if v:
+                    self.logger.record(f"train/{name}", float(np.mean(v[-100:])))
 
-            def _on_rollout_end(self) -> None:
-                for name, v in self.values.items():
-                    if v:
-                        self.logger.record(f"train/{name}", float(np.mean(v[-100:])))
+        def pop(self) -> dict[str, float]:
+            out = {f"train_{k}": float(np.mean(v)) if v else float("nan") for k, v in self.values.items()}
+            for v in self.values.values():
+                v.clear()
+            return out
 
-            def pop(self) -> dict[str, float]:
-                out = {f"train_{k}": float(np.mean(v)) if v else float("nan") for k, v in self.values.items()}
-                for v in self.values.values():
-                    v.clear()
-                return out
-
-        return Logger()
+    return ObjectiveLogger()
 
 
 def _value(ep: dict, source: str) -> float:
@@ -281,8 +270,7 @@ class _Progress:
         self.lines = cfg.progress and self.bar is None
 
     def update(self, check: dict) -> None:
-        scores = {k[6:]: round(v, 3) for k, v in check.items() if k.startswith("check_") and k != "check_seconds"
-                  and k != "check_env_steps"}
+        scores = {k[6:]: round(v, 3) for k, v in check.items() if k.startswith("check_")}  # the objectives
         if self.bar is not None:
             self.bar.set_postfix(scores)
             self.bar.update(check["timesteps"] - self.last)

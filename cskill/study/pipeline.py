@@ -19,12 +19,11 @@ from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, Table
 from cskill.network_file import Network
 from cskill.study import behaviour, report
-from cskill.study.runs import group
+from cskill.study.runs import group, is_agent
 from cskill.study.stats import (
     compare_episodes,
     evaluate_networks,
     groups_of,
-    is_agent,
     paper_view,
     seed_summary,
     seed_tests,
@@ -60,10 +59,10 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     if cfg.references and domain.cfg.references:
         from cskill.study import references
 
-        sub = references.subset(tasks, domain.cfg.reference_grid_steps)
-        rtasks = tasks if len(sub) == tasks.n_tasks else tasks.take(sub)
+        sub = references.subset(tasks, domain.cfg.reference_grid_steps)  # every task unless the domain asks
+        rtasks = tasks.take(sub)
         refs = references.evaluate(domain, rtasks, Path(cfg.reference_cache))
-        rtable = table if len(sub) == tasks.n_tasks else references.restrict(table, sub)
+        rtable = references.restrict(table, sub)
         st["references"], arrays = references.analyse(rtable, nets, domain, refs, cfg.seed, cfg.bootstrap)
         if len(sub) < tasks.n_tasks:
             st["references"]["grid_points"] = {"played": int(len(sub)), "of": int(tasks.n_tasks),
