@@ -26,6 +26,7 @@ from bench.bench_env import _TimedWorld
 from cskill.config import load_domain
 from cskill.domain import Domain
 from cskill.evaluation import engine, make_evaluator
+from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet, count_params, genome_to_module
 
 
@@ -48,16 +49,41 @@ def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
     return steps
 
 
-def _generation(evaluator, genomes, tasks) -> tuple[float, int]:
-    start = time.perf_counter()
-    table = evaluator.evaluate("cs", genomes, tasks)
-    return time.perf_counter() - start, int(table["length"].sum())
+def _generation(evaluator, genomes, tasks, repeat: int = 1) -> tuple[float, int]:
+    """The fastest of ``repeat`` evaluations (seconds) and its env steps."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        table = evaluator.evaluate("cs", genomes, tasks)
+        best = min(best, time.perf_counter() - start)
+    return best, int(table["length"].sum())
 
 
-def _network_alone(genomes: np.ndarray, tasks, steps: int) -> float:
+def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int = 3) -> float:
+    """One worker's share in this process (``engine.rollout``), the fastest of ``repeat``."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        engine.rollout(domain, "cs", genomes, tasks, backend=backend)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _network_alone(genomes: np.ndarray, tasks, steps: int, backend: str = "fused") -> float:
+    """The network's steps alone on the share's shapes (fixed observations)."""
+    T = tasks.n_tasks
+    if backend == "fused":
+        net = FusedPopulationNet(genomes, "cs", 6, 2, T)
+        net.reset(None)
+        obs = np.random.default_rng(0).random((len(genomes) * T, 6), dtype=np.float32)
+        net.act(obs)
+        start = time.perf_counter()
+        for _ in range(steps):
+            net.act(obs)
+        return time.perf_counter() - start
     net = PopulationNet(torch.as_tensor(genomes), "cs", 6, 2)
-    net.reset(None, tasks.n_tasks)
-    obs = torch.rand(len(genomes), tasks.n_tasks, 6)
+    net.reset(None, T)
+    obs = torch.rand(len(genomes), T, 6)
     start = time.perf_counter()
     with torch.no_grad():
         for _ in range(steps):
@@ -91,8 +117,8 @@ def _ray_generation(domain: Domain, genomes: np.ndarray, tasks, actors: int) -> 
         return None
     ev = RayEvaluator(domain, num_actors=actors)
     try:
-        ev.evaluate("cs", genomes[:8], tasks)  # actors up, kernels loaded
-        return _generation(ev, genomes, tasks)
+        ev.evaluate("cs", genomes, tasks)  # actors up, kernels loaded
+        return _generation(ev, genomes, tasks, repeat=3)
     finally:
         ev.close()
 
@@ -104,33 +130,40 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     genomes = np.random.default_rng(0).normal(size=(192, count_params("cs", 6, 2))).astype(np.float32)
     tasks = domain.training_tasks(np.random.default_rng(0))
     evaluator = make_evaluator(domain, 0)
-    evaluator.evaluate("cs", genomes[:8], tasks)  # start the workers (and load the compiled kernels)
+    evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels loaded
     rows = {}
     for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
-        rows[name] = _generation(evaluator, genomes[:P], tasks)
+        rows[name] = _generation(evaluator, genomes[:P], tasks, repeat=3)
     evaluator.close()
     ray_row = _ray_generation(domain, genomes[:96], tasks, workers)
     if ray_row:
         rows["paper on Ray (local cluster)"] = ray_row
-    start = time.perf_counter()
-    steps = naive_rollouts(genomes, domain, tasks, naive_sample)
-    slow = steps / (time.perf_counter() - start)
-    print(f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers:")
+    slow = 0.0
+    for _ in range(3):  # the fastest of 3, as the fast paths
+        start = time.perf_counter()
+        steps = naive_rollouts(genomes, domain, tasks, naive_sample)
+        slow = max(slow, steps / (time.perf_counter() - start))
+    print(f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers "
+          "(fastest of 3):")
     for name, (seconds, n) in rows.items():
         print(f"  {name:<30} {n / seconds:>12,.0f} rollout-steps/s, {seconds:.2f} s per generation, "
               f"{n / seconds / slow:.0f}x the authors' loop (target >= 1000x)")
-    print(f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts): {slow:>8,.0f} rollout-steps/s")
+    print(f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts, fastest of 3): "
+          f"{slow:>8,.0f} rollout-steps/s")
     share = genomes[:96 // workers]
-    local = make_evaluator(domain, 1)
-    _generation(local, share[:2], tasks)  # load the compiled kernels in this process too
-    whole, _ = _generation(local, share, tasks)
-    net_s = _network_alone(share, tasks, 5 * 500)
+    _share(domain, share[:2], tasks, "torch", 1)  # load the compiled kernels in this process too
+    _share(domain, share[:2], tasks, "fused", 1)
+    whole, whole_torch = _share(domain, share, tasks, "fused"), _share(domain, share, tasks, "torch")
+    net_s, net_torch = _network_alone(share, tasks, 5 * 500), _network_alone(share, tasks, 5 * 500, "torch")
     env_s = _env_alone(domain, share, tasks)
-    print(f"  one worker's share of the paper generation ({len(share)} individuals x 4 tasks, 2500 steps):")
+    print(f"  one worker's share of the paper generation ({len(share)} individuals x 4 tasks, 2500 steps, "
+          "in this process):")
     print(f"    whole {whole:.2f} s = network math alone {net_s:.2f} s + env physics alone {env_s:.2f} s "
           f"+ the rest {whole - net_s - env_s:.2f} s (engine bookkeeping, conversions, the table)")
     print(f"    the floor of this engine's design is the sum of the parts, {net_s + env_s:.2f} s: "
           f"the whole is {whole / (net_s + env_s):.2f}x it")
+    print(f"    with the torch network instead of the fused one (backend=torch): whole {whole_torch:.2f} s, "
+          f"network alone {net_torch:.2f} s ({net_torch / net_s:.1f}x the fused kernel's)")
 
 
 def bench_lunar_lander(population: int = 48) -> None:

@@ -335,6 +335,8 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
             raise ValueError(f"schedule has {schedule.seeds.shape[0]} slots for {self.num_envs} sub-envs")
         self.schedule = schedule
         self.cursor = np.full(self.num_envs, -1, dtype=np.int64)
+        self._none = np.zeros(self.num_envs, dtype=bool)  # "no start this step", shared read-only
+        self._none.flags.writeable = False
 
     @property
     def all_done(self) -> bool:
@@ -366,8 +368,7 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         return {k: v[rows, e] for k, v in self.schedule.options.items()}
 
     def _no_start(self):
-        return {"task_start": np.zeros(self.num_envs, dtype=bool), "active": self.active.copy(),
-                "episode_start": np.zeros(self.num_envs, dtype=bool)}
+        return {"task_start": self._none, "active": self.active.copy(), "episode_start": self._none}
 
 
 def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray],

@@ -19,6 +19,7 @@ from gymnasium.vector import AutoresetMode
 
 from cskill.config import MemoryReset
 from cskill.domain import Domain, TaskSet
+from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
 
@@ -63,31 +64,48 @@ class PlayerSpec(Protocol):
     def player(self, domain: Domain, n_individuals: int, n_tasks: int) -> Player: ...
 
 
-class GenomePlayer:
-    """Evolved genomes of one architecture as a :class:`Player` (one batched ``PopulationNet`` step)."""
+BACKENDS = ("fused", "torch")
 
-    def __init__(self, domain: Domain, arch: str, genomes: np.ndarray, n_tasks: int):
-        self.domain, self.arch, self.P, self.T = domain, arch, len(genomes), n_tasks
-        self.net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
+
+class GenomePlayer:
+    """Evolved genomes of one architecture as a :class:`Player`: one compiled step of the whole population
+    (``backend="fused"``, :class:`~cskill.fused.FusedPopulationNet`) or the torch reference
+    (``"torch"``, one batched ``PopulationNet`` step, about 20 torch calls)."""
+
+    def __init__(self, domain: Domain, arch: str, genomes: np.ndarray, n_tasks: int, backend: str = "fused"):
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown network backend {backend!r}; choose one of {BACKENDS}")
+        self.domain, self.arch, self.P, self.T, self.backend = domain, arch, len(genomes), n_tasks, backend
+        if backend == "fused":
+            self.net = FusedPopulationNet(genomes, arch, domain.n_obs, domain.n_act, n_tasks)
+        else:
+            self.net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
 
     def reset(self, mask: np.ndarray | None) -> None:
-        self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
+        if self.backend == "fused":
+            self.net.reset(mask)
+        else:
+            self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, self.domain.n_obs))
-        action = out["action"].numpy().reshape(self.P * self.T, self.domain.n_act)
+        if self.backend == "fused":
+            action = self.net.act(obs)
+        else:
+            out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, self.domain.n_obs))
+            action = out["action"].numpy().reshape(self.P * self.T, self.domain.n_act)
         if np.isnan(action).any():
             raise FloatingPointError(f"a network of architecture {self.arch!r} output NaN; "
                                      "check the genomes and the observations for non-finite values")
         return self.domain.map_actions(action)
 
 
-def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet) -> Table:
+def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet,
+            backend: str = "fused") -> Table:
     """Play every genome on every task; returns the per-episode table.
 
     ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
-    :class:`PlayerSpec` (``genomes`` (1, 0): one individual). Raises ``FloatingPointError`` if a
-    network outputs NaN.
+    :class:`PlayerSpec` (``genomes`` (1, 0): one individual). ``backend``: how genomes are
+    played (:class:`GenomePlayer`). Raises ``FloatingPointError`` if a network outputs NaN.
     """
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
@@ -96,7 +114,7 @@ def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: 
                                options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()})
     start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
     env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
-    player = GenomePlayer(domain, arch, genomes, T) if isinstance(arch, str) else arch.player(domain, P, T)
+    player = GenomePlayer(domain, arch, genomes, T, backend) if isinstance(arch, str) else arch.player(domain, P, T)
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}

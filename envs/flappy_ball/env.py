@@ -146,6 +146,7 @@ class FlappyBallVectorEnv(VectorEnv):
         self.sim = ENGINES[engine](num_envs)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._done = np.zeros(num_envs, dtype=bool)
+        self._params: dict[str, np.ndarray] | None = None
         self._started = False
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
@@ -155,6 +156,7 @@ class FlappyBallVectorEnv(VectorEnv):
             if seeds[i] is not None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
         self.sim.reset(mask, self._rngs, params)
+        self._params = None
         self._done[mask] = False
         self._started = True
         return self.sim.observe(), self._info()
@@ -163,20 +165,22 @@ class FlappyBallVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         actions = check_actions.binary(actions, (self.num_envs, 2))
-        auto = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-        restart = self._done if auto else np.zeros_like(self._done)
-        if restart.any():
-            self.sim.reset(restart, self._rngs, resolve_params(fb.PARAMETERS, None, self.num_envs))
-        live = ~self._done | restart
-        move = live & ~restart
-        rewards = np.where(move, self.sim.step(actions, move), 0.0)
+        restart = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP and self._done.any()
+        if restart:  # NEXT_STEP: the finished balls start again (nominal parameters), the rest move
+            self.sim.reset(self._done, self._rngs, resolve_params(fb.PARAMETERS, None, self.num_envs))
+            self._params = None
+        move = ~self._done
+        rewards = self.sim.step(actions, move)  # a ball that does not move earns 0
         truncated = move & (self.sim.t >= fb.EPISODE_STEPS)
-        self._done = np.where(live, truncated, self._done)
+        self._done = truncated if restart else self._done | truncated
         terminated = np.zeros(self.num_envs, dtype=bool)
         return self.sim.observe(), rewards, terminated, truncated, self._info()
 
     def _info(self) -> dict[str, Any]:
         s = self.sim
+        if self._params is None:  # parameters change only at resets: one read-only copy until the next
+            self._params = {k: v.copy() for k, v in s.params.items()}
+            for v in self._params.values():
+                v.flags.writeable = False
         return {"pipes": s.pipes.copy(), "hits": s.hits.copy(), "pipe_hits": s.pipe_hits.copy(),
-                "offscreen_steps": s.offscreen_steps.copy(),
-                "params": {k: v.copy() for k, v in s.params.items()}}
+                "offscreen_steps": s.offscreen_steps.copy(), "params": self._params}

@@ -105,7 +105,7 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
 
     def _build_space(self) -> None:  # the closed-form test needs no space
         self._rewards = np.zeros(self.n)
-        self._obs = np.zeros((self.n, 6))
+        self._obs = np.zeros((self.n, 6), dtype=np.float32)  # the kernel rounds each double as astype does
 
     def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
         p = self.params
@@ -120,7 +120,7 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
         if not getattr(self, "_fresh", False):  # after a reset: the base class's observation
             return super().observe()
         self._fresh = False
-        return self._obs.astype(np.float32)
+        return self._obs.copy()
 
     def reset(self, mask, rngs, params) -> None:
         super().reset(mask, rngs, params)
