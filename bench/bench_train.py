@@ -3,9 +3,11 @@
 - Flappy Ball, both protocols (96 offspring; 192 with the parents replayed), all cores,
   against the authors' way (one env and one torch module per rollout, Python loops).
 - The floor beside it, on one worker's share (its individuals x 4 tasks, the 2500
-  steps of a generation): the network math alone (``PopulationNet.step`` on those
-  shapes) and the env physics alone (the vector env and its episode wrapper with
+  steps of a generation): the network math alone (the fused kernel on those
+  shapes; the torch ``PopulationNet`` beside it) and the env physics alone (the vector env and its episode wrapper with
   fixed actions), so the reader sees how far the whole is from the sum of its parts.
+- One process's throughput with 48, 96 and 192 individuals (the case for batching
+  several populations per process: it pays only while per-step fixed costs dominate).
 - LunarLander: one worker's share of a generation, the whole against the time spent
   inside Box2D's ``world.Step`` on the same episodes (the policy and bookkeeping on
   top of the physics).
@@ -164,6 +166,9 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
           f"the whole is {whole / (net_s + env_s):.2f}x it")
     print(f"    with the torch network instead of the fused one (backend=torch): whole {whole_torch:.2f} s, "
           f"network alone {net_torch:.2f} s ({net_torch / net_s:.1f}x the fused kernel's)")
+    sizes = {P: 5 * 500 * 4 * P / _share(domain, genomes[:P], tasks, "fused", 2) for P in (48, 96, 192)}
+    print("  one process, more individuals per step (as several populations batched together would be): "
+          + ", ".join(f"{P}: {v:,.0f}" for P, v in sizes.items()) + " rollout-steps/s")
 
 
 def bench_lunar_lander(population: int = 48) -> None:
@@ -171,7 +176,7 @@ def bench_lunar_lander(population: int = 48) -> None:
 
     Timed on the same episodes: ``world.Step``; Gymnasium's ``reset`` (it builds a new
     Box2D world, terrain, hull, legs and joints for every episode, then takes one step);
-    the network alone (``PopulationNet.step``). The rest is our env's per-lander Box2D
+    the network alone (the fused kernel's ``act``). The rest is our env's per-lander Box2D
     calls (impulses, state reads) and the vectorized arithmetic, the episode wrapper and
     the engine.
     """
@@ -179,7 +184,8 @@ def bench_lunar_lander(population: int = 48) -> None:
     from envs.lunar_lander.vector import LunarLanderVectorEnv
 
     clock, resets, net_clock = [0.0], [0.0], [0.0]
-    original, original_reset, original_net = LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step
+    original, original_reset = LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset
+    original_net = FusedPopulationNet.act
 
     def timed_reset(self, i, seed, params):
         original(self, i, seed, params)
@@ -204,14 +210,14 @@ def bench_lunar_lander(population: int = 48) -> None:
     plain = time.perf_counter()
     table = engine.rollout(domain, "cs", genomes, tasks)
     plain = time.perf_counter() - plain
-    LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step = \
+    LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = \
         timed_reset, timed_gym_reset, timed_net
     try:
         start = time.perf_counter()
         engine.rollout(domain, "cs", genomes, tasks)
         timed = time.perf_counter() - start
     finally:
-        LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, PopulationNet.step = \
+        LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = \
             original, original_reset, original_net
     steps, episodes = int(table["length"].sum()), len(table["length"])
     scale = plain / timed  # the timers' own cost taken out proportionally
@@ -224,6 +230,30 @@ def bench_lunar_lander(population: int = 48) -> None:
     print(f"  of which Gymnasium's reset (a new Box2D world per episode) {reset:.2f} s, the network alone "
           f"{net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
           f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step")
+    calls = _box2d_calls_alone(steps)
+    print(f"  the per-lander Box2D calls alone (one impulse and the 10 state reads of a step, through pybox2d's "
+          f"SWIG proxies, {steps:,} times): {calls:.2f} s = {100 * calls / box2d:.0f} % of world.Step; with "
+          f"Gymnasium's resets that is a floor of {100 * (calls + reset) / box2d:.0f} % for any per-lander engine")
+
+
+def _box2d_calls_alone(steps: int, n: int = 144) -> float:
+    """What every lander-step must call through SWIG besides ``world.Step``: one impulse, the state reads."""
+    from envs.lunar_lander.vector import LunarLanderVectorEnv
+
+    env = LunarLanderVectorEnv(n)
+    env.reset(seed=0)
+    bodies, rows = env._box2d, []
+    start = time.perf_counter()
+    for _ in range(-(-steps // n)):
+        rows.clear()
+        for _world, hull, leg0, leg1, lander in bodies:
+            hull.ApplyLinearImpulse((0.0, 0.0), (0.0, 0.0), True)
+            p, v = hull.position, hull.linearVelocity
+            rows.append((p.x, p.y, v.x, v.y, hull.angle, hull.angularVelocity, leg0.ground_contact,
+                         leg1.ground_contact, lander.game_over, hull.awake))
+    seconds = (time.perf_counter() - start) * steps / (-(-steps // n) * n)
+    env.close()
+    return seconds
 
 
 def bench_driving() -> None:
