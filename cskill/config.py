@@ -169,6 +169,9 @@ class DomainConfig:
     study_variants: Dict[str, Dict[str, str]] = field(default_factory=dict)
     stop: List[RuleConfig] = field(default_factory=list)  # all must hold for one individual
     safety: List[RuleConfig] = field(default_factory=list)
+    # The study's feasible part of the grid: the points where the planner's mean scores meet this rule (default:
+    # the safety rule), e.g. driving's "the planner reaches the target"
+    feasible: List[RuleConfig] = field(default_factory=list)
     selection: Selection = Selection.best_performance_among_safe
     selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
     # Reference controllers played on the study's episodes: name -> "module:function" (cskill/study/references.py)
@@ -396,7 +399,7 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
               f"{prefix}objectives/metrics[{i}].source", src, "must be 'return', 'length' or 'info:KEY'")
     for o in d.objectives:
         _need(e, _finite(o.hv_ref), f"{prefix}objectives.{o.name}.hv_ref", o.hv_ref, "must be finite")
-    for part in ("stop", "safety"):
+    for part in ("stop", "safety", "feasible"):
         for r in getattr(d, part):
             _need(e, r.objective in names, f"{prefix}{part}.objective", r.objective, f"must be one of {names}")
             _need(e, _finite(r.value), f"{prefix}{part}.value", r.value, "must be finite")

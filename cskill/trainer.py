@@ -34,7 +34,8 @@ _VALIDATION_STREAM = 0x7A11D
 
 def study_only(key: str) -> bool:
     """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
-    return (key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps")
+    return (key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps",
+                    "domain.feasible")
             or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
             or key.endswith((".general", ".grid_steps")))
 

@@ -64,6 +64,10 @@ def test_domain_values_are_checked_too():
     with pytest.raises(ConfigError) as err:
         check_train(TrainConfig(domain=bad))
     assert "domain.episodes_per_task=0" in str(err.value) and "domain.stop.objective='hitz'" in str(err.value)
+    drive = load_domain("drive")
+    bad = dataclasses.replace(drive, feasible=[dataclasses.replace(drive.feasible[0], objective="target")])
+    with pytest.raises(ConfigError, match="domain.feasible.objective='target'"):
+        check_train(TrainConfig(domain=bad))
 
 
 def test_plain_and_typed_round_trip():

@@ -160,3 +160,92 @@ def test_reference_sub_grid_keeps_whole_axes_with_their_ends():
     table = {"task": np.array([0, idx[1], idx[1], 7]), "f0": np.array([1.0, 2.0, 3.0, 4.0])}
     r = restrict(table, idx)
     assert r["task"].tolist() == [0, 1, 1] and r["f0"].tolist() == [1.0, 2.0, 3.0]
+
+
+# ----------------------------------------------------------------------------- driving
+def _drive(points, track):
+    a = np.array([p[0] for p in points], dtype=np.float64)
+    b = np.array([p[1] for p in points], dtype=np.float64)
+    return {"alpha": a, "beta": b}, [track] * len(points)
+
+
+def test_driving_rule_with_the_fixed_gains_is_the_fixed_controller():
+    from envs.driving.planner import GAINS, rule_actions
+    from envs.driving.reference import reference_action
+
+    obs = np.random.default_rng(0).uniform(0, 25, (200, 5)).astype(np.float32)
+    np.testing.assert_array_equal(rule_actions(obs, np.tile(GAINS, (200, 1))), reference_action(obs))
+
+
+def test_driving_copies_are_exact_and_progress_is_arc_length():
+    from gymnasium.vector import AutoresetMode
+
+    from envs.driving import track as tk
+    from envs.driving.env import DrivingVectorEnv
+    from envs.driving.planner import _copy_state, _Geometry
+
+    params, tracks = _drive([(1.0, 1.0), (0.7, 1.3), (1.3, 0.7)], "A")
+    tracks[2] = "B"
+    real = DrivingVectorEnv(3, autoreset_mode=AutoresetMode.DISABLED)
+    copy = DrivingVectorEnv(6, autoreset_mode=AutoresetMode.DISABLED)
+    real.reset(options={"track": tracks, "params": params})
+    copy.reset(options={"track": list(np.repeat(tracks, 2)), "params": {k: np.repeat(v, 2) for k, v in params.items()}})
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        real.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+    _copy_state(real, copy, 2)
+    for _ in range(60):  # the same actions from the copied state: the same car, double for double
+        a = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        *_, info = real.step(a)
+        *_, cinfo = copy.step(np.repeat(a, 2, axis=0))
+    for key in ("f0", "f1", "position", "heading", "speed", "reached"):
+        np.testing.assert_array_equal(np.repeat(info[key], 2, axis=0), cinfo[key])
+    geo = _Geometry(real)
+    for name in ("A", "B"):  # points on the centre line, piece by piece: their arc length back
+        tr = tk.track_index(name)[0]
+        pieces = tk.load(name).pieces
+        start = 0.0
+        for x0, y0, h0, length, k in pieces:
+            for frac in (0.1, 0.5, 0.9):
+                x, y, _ = tk.piece_point(x0, y0, h0, length, k, frac * length)
+                got = geo.along(np.array([x]), np.array([y]), np.array([tr]))[0]
+                assert abs(got - (start + frac * length)) < 1e-6
+            start += length
+
+
+def test_driving_planner_reaches_the_target_where_the_fixed_controller_fails_and_replays_in_the_env():
+    import gymnasium
+
+    from envs.driving.planner import Budget, plan_episodes
+    from envs.driving.reference import heuristic_reference
+
+    # nominal, and the two training-track corners where the fixed controller does not arrive (measured)
+    points = [(1.0, 1.0), (0.65, 0.65), (1.35, 0.65)]
+    params, tracks = _drive(points, "A")
+    plan = plan_episodes(params, tracks, np.arange(3), Budget(16, 150, 15), actions=True)
+    floor = heuristic_reference(("alpha", "beta"), np.array(points), np.arange(3), {"track": np.array(tracks)})
+    assert plan["reached"].all() and floor["reached"][0] and not floor["reached"][1:].any()
+    assert (plan["f0"] < floor["f0"]).all()  # and along a cheaper path
+    env = gymnasium.make("cskill/Driving-v0")  # the single highway-env car, the same actions: the same costs
+    for i, (a, b) in enumerate(points):
+        env.reset(options={"track": "A", "params": {"alpha": a, "beta": b}})
+        for t in range(600):
+            *_, term, trunc, info = env.step(plan["actions"][i, t])
+            if term or trunc:
+                break
+        assert info["reached"] and abs(info["f0"] - plan["f0"][i]) < 1e-9 and abs(info["f1"] - plan["f1"][i]) < 1e-9
+
+
+def test_driving_planner_on_the_unseen_track_and_batch_independence():
+    from envs.driving.planner import Budget, planner_reference
+    from envs.driving.reference import heuristic_reference
+
+    params = np.array([[1.0, 1.0], [1.35, 1.35], [0.65, 1.35]])  # the fixed controller leaves track B at the last two
+    opts = {"track": np.array(["B"] * 3)}
+    budget = Budget(16, 150, 15)
+    plan = planner_reference(("alpha", "beta"), params, np.arange(3), opts, budget=budget, workers=1, chunk=3)
+    floor = heuristic_reference(("alpha", "beta"), params, np.arange(3), opts)
+    assert plan["reached"].all() and not floor["reached"][1:].any()
+    split = planner_reference(("alpha", "beta"), params, np.arange(3), opts, budget=budget, workers=1, chunk=1)
+    for key in plan:
+        np.testing.assert_array_equal(plan[key], split[key])  # an episode's result is its own

@@ -38,5 +38,8 @@ behaviour:
   task: {alpha: 1.3, beta: 0.7}
   position_key: position        # info["position"] = (x, y) in CARLA's frame
   y_down: true
-references:                     # played on the study's episodes (each variant's track): a floor only
+references:                     # played on the study's episodes (each variant's track)
+  planner: "envs.driving.planner:planner_reference"         # knows the physics, plans ahead (an upper bound)
   heuristic: "envs.driving.reference:heuristic_reference"   # the fixed three-line rangefinder controller
+feasible:                       # a world counts as feasible where the planner reaches the target (f1 <= 10 sqrt(10))
+  - {objective: target_cost, op: "<=", value: 31.63}

@@ -12,7 +12,7 @@ scores; each network's safety score normalized between them (0 = heuristic, 1 =
 planner), as maps and distributions; the share of each group's f0 that falls in
 worlds the planner itself does not solve; and the seed-level comparisons repeated on
 the feasible part of the grid, the points where the planner's mean scores meet the
-domain's safety rule.
+domain's ``feasible`` rule (default: its safety rule).
 """
 
 from __future__ import annotations
@@ -124,8 +124,11 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
             st["better_than_floor"][g] = share
     if TOP not in refs or FLOOR not in refs:
         return st, arrays
-    feasible = domain.safe(means[TOP])
-    st["feasible"] = {"rule": "the planner's mean scores at the point meet the domain's safety rule",
+    rules = domain.cfg.feasible or domain.cfg.safety
+    feasible = domain.rule_mask(means[TOP], rules)
+    which = "feasible rule" if domain.cfg.feasible else "safety rule"
+    text = " and ".join(f"{r.objective} {r.op.value} {r.value:g}" for r in rules) or "none (every point)"
+    st["feasible"] = {"rule": f"the planner's mean scores at the point meet the domain's {which}: {text}",
                       "points": int(feasible.sum()), "of": int(n_tasks), "share": float(feasible.mean())}
     arrays["feasible"] = feasible
     sense = domain.objectives[0].sense.value
