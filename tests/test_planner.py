@@ -249,3 +249,20 @@ def test_driving_planner_on_the_unseen_track_and_batch_independence():
     split = planner_reference(("alpha", "beta"), params, np.arange(3), opts, budget=budget, workers=1, chunk=1)
     for key in plan:
         np.testing.assert_array_equal(plan[key], split[key])  # an episode's result is its own
+
+
+def test_a_reference_modules_version_is_part_of_its_cache_key(monkeypatch):
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.study.grid import study_tasks
+    from cskill.study.references import _key
+    from envs.driving import planner
+
+    domain = Domain(load_domain("drive"))
+    tasks = study_tasks(domain, 0, steps=3, options={"track": "B"})
+    target = domain.cfg.references["planner"]
+    before = _key(domain, "planner", target, tasks)
+    monkeypatch.setattr(planner, "VERSION", planner.VERSION + 1)
+    assert _key(domain, "planner", target, tasks) != before  # a changed planner is not read from an old cache
+    assert _key(domain, "planner", target, study_tasks(domain, 0, steps=3, options={"track": "A"})) != \
+        _key(domain, "planner", target, tasks)

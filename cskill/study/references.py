@@ -4,8 +4,9 @@ A domain names its references as data (``references: {planner: "module:function"
 reached by import path like an env id; each function takes ``(names, params (N, n),
 seeds (N,), options {name: (N,)})`` for the study's N episodes and returns per-episode
 arrays keyed by the env's info keys (``info:KEY`` sources), or ``return`` / ``length``.
-Results are cached per domain, reference and episode set (a hash of the parameters,
-seeds and options) in ``cache_dir``, so a study does not recompute them.
+Results are cached per domain, reference, episode set (a hash of the parameters,
+seeds and options) and the reference module's ``VERSION`` in ``cache_dir``, so a study
+does not recompute them.
 
 With a ``planner`` and a ``heuristic`` reference the study adds: per grid point both
 scores; each network's safety score normalized between them (0 = heuristic, 1 =
@@ -32,8 +33,14 @@ FLOOR, TOP = "heuristic", "planner"
 
 
 def _key(domain: Domain, name: str, target: str, tasks: TaskSet) -> str:
+    """The cache key: the domain, the reference, the episodes and the reference module's ``VERSION`` (when it
+    has one: a module bumps it when its results change, e.g. a new default budget)."""
     h = hashlib.sha256()
-    h.update(json.dumps([domain.name, name, target, list(tasks.names)]).encode())
+    words = [domain.name, name, target, list(tasks.names)]
+    version = getattr(importlib.import_module(target.partition(":")[0]), "VERSION", None)
+    if version is not None:
+        words.append(version)
+    h.update(json.dumps(words).encode())
     for arr in (tasks.params, tasks.seeds, *[tasks.options[k] for k in sorted(tasks.options)]):
         h.update(np.ascontiguousarray(arr).tobytes())
     return h.hexdigest()[:16]

@@ -40,6 +40,7 @@ GAINS = np.array([0.04, 0.02, 0.5, 20.0, -1.0])
 STATE = ("x", "y", "heading", "speed", "prev_steer", "track", "t", "reached", "sliding", "rays", "_done")
 KEYS = ("f0", "f1", *PARTS, "reached")
 PER_METRE = 10.0  # f1's price of a metre left to the target
+VERSION = 2  # part of the study's cache key (cskill/study/references.py): bump when results change
 
 
 @dataclass(frozen=True)
@@ -47,8 +48,8 @@ class Budget:
     """Copies per plan, steps each copy looks ahead, steps between plans."""
 
     candidates: int = 32
-    horizon: int = 60
-    replan: int = 10
+    horizon: int = 150  # 5 s: with no brake, slowing from 15 to 7 m/s for track B's hairpin takes about that long
+    replan: int = 15
 
     def __post_init__(self):
         if self.candidates < 2 or self.horizon < 1 or not 1 <= self.replan <= self.horizon:
