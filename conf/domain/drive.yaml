@@ -41,5 +41,7 @@ behaviour:
 references:                     # played on the study's episodes (each variant's track)
   planner: "envs.driving.planner:planner_reference"         # knows the physics, plans ahead (an upper bound)
   heuristic: "envs.driving.reference:heuristic_reference"   # the fixed three-line rangefinder controller
+reference_grid_steps: 18        # the references play every other point of the 35-step grid (the planner: ~0.5 s
+                                # an episode; tools/planner_budget.py --domain drive)
 feasible:                       # a world counts as feasible where the planner reaches the target (f1 <= 10 sqrt(10))
   - {objective: target_cost, op: "<=", value: 31.63}
