@@ -192,24 +192,14 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/drive.yaml): the planner on
     episodes given as a parameter matrix (names order), seeds and reset options (``track``), chunks over
     ``workers`` processes (default one per core; an episode's result does not depend on the split)."""
-    import os
-    from concurrent.futures import ProcessPoolExecutor
+    from envs.chunks import in_chunks
 
     cols = {nm: np.asarray(params[:, j], dtype=np.float64) for j, nm in enumerate(names)}
-    seeds = np.asarray(seeds, dtype=np.int64)
-    tracks = np.asarray((options or {}).get("track", ["A"] * len(seeds))).astype(str)
-    if tracks.shape != seeds.shape:
-        tracks = np.broadcast_to(tracks, seeds.shape)
-    parts = [({nm: v[s:s + chunk] for nm, v in cols.items()}, list(tracks[s:s + chunk]), seeds[s:s + chunk], budget)
-             for s in range(0, len(seeds), chunk)]
-    workers = min(workers or os.cpu_count() or 1, len(parts))
-    if workers <= 1:
-        done = [plan_episodes(*p) for p in parts]
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            done = list(pool.map(_play, parts))
-    return {key: np.concatenate([d[key] for d in done]) for key in KEYS}
+    tracks = np.broadcast_to(np.asarray((options or {}).get("track", "A")).astype(str), np.shape(seeds))
+    return in_chunks(_play, {**cols, "track": tracks}, seeds, (budget,), chunk, workers, KEYS)
 
 
-def _play(args) -> dict[str, np.ndarray]:
-    return plan_episodes(*args)
+def _play(columns: dict[str, np.ndarray], seeds: np.ndarray, budget: Budget) -> dict[str, np.ndarray]:
+    """One chunk: the parameters and the track of each episode from its columns."""
+    tracks = columns.pop("track")
+    return plan_episodes(columns, list(tracks), seeds, budget)

@@ -64,30 +64,10 @@ def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=No
 def in_chunks(play, names, params: np.ndarray, seeds: np.ndarray, extra: tuple, chunk: int,
               workers: int | None) -> dict[str, np.ndarray]:
     """``play(params dict, seeds, *extra)`` on chunks of the episodes over ``workers`` processes, results joined."""
-    import os
-    from concurrent.futures import ProcessPoolExecutor
+    from envs.chunks import in_chunks as chunks
 
     cols = {n: np.asarray(params[:, j], dtype=np.float64) for j, n in enumerate(names)}
-    seeds = np.asarray(seeds, dtype=np.int64)
-    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], *extra)
-             for s in range(0, len(seeds), chunk)]
-    workers = min(workers or os.cpu_count() or 1, len(parts))
-    if workers <= 1:
-        done = [play(*p) for p in parts]
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            done = list(pool.map(_Part(play), parts))
-    return {k: np.concatenate([d[k] for d in done]) for k in ("return", "length")}
-
-
-class _Part:
-    """A picklable ``play(*args)`` for a process pool."""
-
-    def __init__(self, play):
-        self.play = play
-
-    def __call__(self, args) -> dict[str, np.ndarray]:
-        return self.play(*args)
+    return chunks(play, cols, seeds, extra, chunk, workers, ("return", "length"))
 
 
 def heuristic_reference_continuous(names, params: np.ndarray, seeds: np.ndarray, options=None,
