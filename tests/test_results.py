@@ -28,4 +28,4 @@ def test_committed_small_study_is_reproduced(domain, tmp_path):
 
 
 def test_there_are_committed_studies_to_check():
-    assert "drive" in COMMITTED  # FB and LL join when their sweeps finish
+    assert {"drive", "fb"} <= set(COMMITTED)  # LL joins when its sweep finishes
