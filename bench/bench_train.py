@@ -29,7 +29,7 @@ from cskill.config import load_domain
 from cskill.domain import Domain
 from cskill.evaluation import engine, make_evaluator
 from cskill.fused import FusedPopulationNet
-from cskill.networks import PopulationNet, count_params, genome_to_module
+from cskill.networks import count_params, genome_to_module
 
 
 def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
@@ -72,24 +72,14 @@ def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int
 
 
 def _network_alone(genomes: np.ndarray, tasks, steps: int, backend: str = "fused") -> float:
-    """The network's steps alone on the share's shapes (fixed observations)."""
-    T = tasks.n_tasks
-    if backend == "fused":
-        net = FusedPopulationNet(genomes, "cs", 6, 2, T)
-        net.reset(None)
-        obs = np.random.default_rng(0).random((len(genomes) * T, 6), dtype=np.float32)
-        net.act(obs)
-        start = time.perf_counter()
-        for _ in range(steps):
-            net.act(obs)
-        return time.perf_counter() - start
-    net = PopulationNet(torch.as_tensor(genomes), "cs", 6, 2)
-    net.reset(None, T)
-    obs = torch.rand(len(genomes), T, 6)
+    """The network's steps alone on the share's shapes (fixed observations), as the engine calls them."""
+    net = engine.BACKENDS[backend](genomes, "cs", 6, 2, tasks.n_tasks)
+    net.reset(None)
+    obs = np.random.default_rng(0).random((len(genomes) * tasks.n_tasks, 6), dtype=np.float32)
+    net.act(obs)
     start = time.perf_counter()
-    with torch.no_grad():
-        for _ in range(steps):
-            net.step(obs)
+    for _ in range(steps):
+        net.act(obs)
     return time.perf_counter() - start
 
 

@@ -64,35 +64,40 @@ class PlayerSpec(Protocol):
     def player(self, domain: Domain, n_individuals: int, n_tasks: int) -> Player: ...
 
 
-BACKENDS = ("fused", "torch")
+class TorchPopulationNet:
+    """The torch reference (``PopulationNet``, one batched step of about 20 torch calls) behind the slot
+    interface of :class:`~cskill.fused.FusedPopulationNet`: ``reset(mask (S,))``, ``act(obs (S, n_obs))``."""
+
+    def __init__(self, genomes: np.ndarray, arch: str, n_obs: int, n_act: int, n_tasks: int):
+        self.net = PopulationNet(torch.as_tensor(genomes), arch, n_obs, n_act)
+        self.P, self.T, self.n_act = len(genomes), n_tasks, n_act
+
+    def reset(self, mask: np.ndarray | None) -> None:
+        self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, -1))
+        return out["action"].numpy().reshape(self.P * self.T, self.n_act)
+
+
+BACKENDS = {"fused": FusedPopulationNet, "torch": TorchPopulationNet}
 
 
 class GenomePlayer:
     """Evolved genomes of one architecture as a :class:`Player`: one compiled step of the whole population
-    (``backend="fused"``, :class:`~cskill.fused.FusedPopulationNet`) or the torch reference
-    (``"torch"``, one batched ``PopulationNet`` step, about 20 torch calls)."""
+    (``backend="fused"``, the default) or the torch reference (``"torch"``)."""
 
     def __init__(self, domain: Domain, arch: str, genomes: np.ndarray, n_tasks: int, backend: str = "fused"):
         if backend not in BACKENDS:
-            raise ValueError(f"unknown network backend {backend!r}; choose one of {BACKENDS}")
-        self.domain, self.arch, self.P, self.T, self.backend = domain, arch, len(genomes), n_tasks, backend
-        if backend == "fused":
-            self.net = FusedPopulationNet(genomes, arch, domain.n_obs, domain.n_act, n_tasks)
-        else:
-            self.net = PopulationNet(torch.as_tensor(genomes), arch, domain.n_obs, domain.n_act)
+            raise ValueError(f"unknown network backend {backend!r}; choose one of {tuple(BACKENDS)}")
+        self.domain, self.arch = domain, arch
+        self.net = BACKENDS[backend](genomes, arch, domain.n_obs, domain.n_act, n_tasks)
 
     def reset(self, mask: np.ndarray | None) -> None:
-        if self.backend == "fused":
-            self.net.reset(mask)
-        else:
-            self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
+        self.net.reset(mask)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if self.backend == "fused":
-            action = self.net.act(obs)
-        else:
-            out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, self.domain.n_obs))
-            action = out["action"].numpy().reshape(self.P * self.T, self.domain.n_act)
+        action = self.net.act(obs)
         if np.isnan(action).any():
             raise FloatingPointError(f"a network of architecture {self.arch!r} output NaN; "
                                      "check the genomes and the observations for non-finite values")
