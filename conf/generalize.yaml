@@ -30,6 +30,8 @@ hydra:
       enter next to evolved ones: runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]'.
       The domain's reference controllers (a planner that knows the physics, a fixed heuristic) play the
       same episodes (references=false skips them); their results are cached in reference_cache.
+      Each network's episodes are kept in episode_cache once played (null: off), so an interrupted
+      study, or one with a run added, plays only what it has not played with the same code.
       An interrupted study leaves out/INCOMPLETE; a finished one has no such file.
 
       == Settings and their defaults ==

@@ -300,6 +300,7 @@ class StudyConfig:
     bootstrap: int = 10000  # resamples of the seed-level bootstrap intervals
     references: bool = True  # play the domain's reference controllers (planner, heuristic) on the same episodes
     reference_cache: str = "runs/cache/references"  # their results, kept per domain and episode set
+    episode_cache: Optional[str] = "runs/cache/episodes"  # each network's episodes once played (resume; null: off)
 
 
 def register() -> None:

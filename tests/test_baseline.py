@@ -206,7 +206,7 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     assert [n.arch for n in nets] == ["cs", "recurrent_ppo"]
     domain = Domain(nets[0].domain)
     cfg = StudyConfig(runs=[], out=str(tmp_path / "study"), grid_steps=2, episodes=1, bootstrap=200,
-                      references=False, animate=False, progress=False)
+                      references=False, animate=False, progress=False, episode_cache=str(tmp_path / "episodes"))
     tasks = study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes)
     st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
     table = np.load(tmp_path / "study" / "episodes.npz")
@@ -220,6 +220,15 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     # the agent's test scores are what the engine gives when it plays the agent alone
     alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)
     np.testing.assert_array_equal(table["f0"][b], alone["f0"])
+    # the agent's episodes are kept like a network's: a second study reads both back, plays nothing
+    assert len(list((tmp_path / "episodes").glob("fb_*.npz"))) == 2
+
+    class Refusing(LocalEvaluator):
+        def evaluate(self, *args, **kwargs):
+            raise AssertionError("played again although cached")
+
+    again = pipeline.run(nets, domain, tasks, Refusing(domain), tmp_path / "again", cfg)
+    assert json.dumps(again["groups"]) == json.dumps(st["groups"])  # (NaN-safe)
 
 
 @pytest.mark.e2e

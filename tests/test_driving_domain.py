@@ -126,7 +126,8 @@ def test_a_tiny_driving_run_resumes_and_enters_a_two_track_study(tmp_path):
     assert yaml.safe_load((sweep / "drive_cs_seed0" / "config.yaml").read_text())["evolution"]["population"] == 48
     out = tmp_path / "study"
     proc = subprocess.run([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={out}", "grid_steps=3",
-                           "workers=1", "animate=false", "progress=false", "bootstrap=200"], cwd=root,
+                           "workers=1", "animate=false", "progress=false", "bootstrap=200",
+                           f"episode_cache={tmp_path / 'episodes'}"], cwd=root,
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     for track in ("A", "B"):

@@ -68,6 +68,62 @@ def test_every_network_meets_exactly_the_same_episodes(fb_domain):
     assert len(table["f0"]) == 3 * 16 * 2
 
 
+class _Counting:
+    """The real local evaluator, counting its calls; ``stop_at`` raises KeyboardInterrupt at that call (Ctrl-C)."""
+
+    def __init__(self, domain, stop_at=None):
+        self.inner, self.calls, self.stop_at = LocalEvaluator(domain), 0, stop_at
+
+    def evaluate(self, *args, **kwargs):
+        self.calls += 1
+        if self.calls == self.stop_at:
+            raise KeyboardInterrupt
+        return self.inner.evaluate(*args, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["fb", "ll"])
+def test_the_episode_cache_resumes_an_interrupted_study_and_misses_on_any_change(name, request, tmp_path,
+                                                                                 monkeypatch):
+    from cskill.study import episode_cache
+
+    domain = request.getfixturevalue(f"{name}_domain")
+    rng = np.random.default_rng(1)
+    nets = [net(f"r{i}", arch, i, domain,
+                genome=rng.normal(size=count_params(arch, domain.n_obs, domain.n_act)).astype(np.float32))
+            for i, arch in enumerate(["cs", "s", "cs"])]
+    tasks = study_tasks(domain, seed=3, steps=2, episodes=2)
+    plain = evaluate_networks(nets, domain, tasks, LocalEvaluator(domain))  # batched per architecture
+    cache = tmp_path / "episodes"
+
+    def run(nets, tasks, stop_at=None):
+        ev = _Counting(domain, stop_at)
+        return evaluate_networks(nets, domain, tasks, ev, cache_dir=cache, batch_episodes=1), ev.calls
+
+    with pytest.raises(KeyboardInterrupt):  # one network per batch: interrupted while playing the second
+        run(nets, tasks, stop_at=2)
+    assert len(list(cache.glob(f"{name}_*.npz"))) == 1 and not list(cache.glob("*.tmp*"))
+    for expected_calls in (2, 0):  # resumed: only the two unplayed networks; then nothing at all
+        table, calls = run(nets, tasks)
+        assert calls == expected_calls
+        assert table.keys() == plain.keys()
+        for k in plain:  # one network at a time or all at once, from the cache or not: the same episodes
+            np.testing.assert_array_equal(table[k], plain[k], err_msg=k)
+    changed = [nets[0], nets[1], net("r2", "cs", 2, domain, genome=nets[2].genome + np.float32(0.01))]
+    assert run(changed, tasks)[1] == 1  # another genome is another network
+    assert run(nets, study_tasks(domain, seed=4, steps=2, episodes=2))[1] == 3  # other episodes: all new
+    victim = sorted(cache.glob(f"{name}_s_seed1_*.npz"))
+    assert len(victim) == 2  # seeds 3 and 4
+    for v in victim:
+        v.write_bytes(v.read_bytes()[:40])  # truncated (a crash mid-write of some other tool)
+    table, calls = run(nets, tasks)
+    assert calls == 1 and np.array_equal(table["f0"], plain["f0"])  # played again, overwritten
+    assert run(nets, tasks)[1] == 0
+    before = episode_cache.code_fingerprint(domain)  # the source of what plays an episode is in the key
+    monkeypatch.setattr(episode_cache, "PLAYING_MODULES", (*episode_cache.PLAYING_MODULES, "cskill.study.grid"))
+    assert episode_cache.code_fingerprint(domain) != before
+    assert run(nets, tasks)[1] == 3
+
+
 def test_wilcoxon_against_hand_computed_values():
     st = wilcoxon(np.array([1.0, 2.0, -3.0, 4.0, 5.0, 0.0]))
     # zero dropped; |d| ranks 1..5; W+ = 1+2+4+5 = 12, W- = 3; effect (12-3)/15
@@ -188,7 +244,8 @@ def test_a_small_study_end_to_end(tmp_path):
     _sweep(sweep, "evolution.generations=1", "domain.stop=[{objective:hits,op:'<=',value:1e9}]")  # rule met at 0
     out = tmp_path / "study"
     proc = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
-                  "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}")
+                  "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}",
+                  f"episode_cache={tmp_path / 'episodes'}")
     assert proc.returncode == 0, proc.stderr
     for name in ("episodes.npz", "report.md", "stats.json", "differences.png", "map_hits.png", "map_pipes.png",
                  "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
@@ -236,11 +293,11 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     sweep = tmp_path / "sweep"
     _sweep(sweep, "evolution.generations=1")  # the real rule is not met in one generation
     out = tmp_path / "study"
-    refused = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1")
+    refused = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "episode_cache=null")
     assert refused.returncode != 0 and "did not meet their stopping rule" in refused.stderr
     assert "fb_cs_seed0" in refused.stderr and "include_unfinished=true" in refused.stderr and not out.exists()
     ok = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
-                "include_unfinished=true", "bootstrap=500", "progress=false")
+                "include_unfinished=true", "bootstrap=500", "progress=false", "episode_cache=null")
     assert ok.returncode == 0, ok.stderr
     st = json.loads((out / "stats.json").read_text())
     assert set(st["groups"]) == {"cs-unfinished", "c-unfinished", "s-unfinished"} and st["seed_tests"] == {}
@@ -249,7 +306,8 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     # Ctrl-C mid-evaluation: a message, no traceback, and the output marked incomplete
     slow = tmp_path / "slow"
     proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",
-                             "include_unfinished=true"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "include_unfinished=true", f"episode_cache={tmp_path / 'episodes'}"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     deadline = time.time() + 120
     while not (slow / "INCOMPLETE").exists() and time.time() < deadline:
@@ -277,7 +335,7 @@ def test_references_on_a_sub_grid_are_compared_on_those_points_only(ll_domain, t
     genome = np.random.default_rng(0).normal(size=count_params("s", domain.n_obs, domain.n_act)).astype(np.float32)
     nets = [net("a", "s", 0, domain, genome=genome)]
     cfg = StudyConfig(runs=[], out=str(tmp_path), grid_steps=3, episodes=1, bootstrap=200, animate=False,
-                      behaviour=False, progress=False, reference_cache=str(tmp_path / "cache"))
+                      behaviour=False, progress=False, reference_cache=str(tmp_path / "cache"), episode_cache=None)
     tasks = study_tasks(domain, cfg.seed, 3, 1)
     st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
     assert st["references"]["grid_points"] == {"played": 8, "of": 27, "steps_per_axis": 2}

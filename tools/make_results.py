@@ -38,12 +38,14 @@ def domain_of(folder: str) -> str:
     return json.loads(first.read_text())["domain"]
 
 
-def study(folder: str, out: Path, extra: list[str], cache: Path) -> None:
+def study(folder: str, out: Path, extra: list[str], cache: Path, episode_cache: Path | None = None) -> None:
+    """One study of results/FOLDER into ``out``; ``episode_cache`` None plays every episode again."""
     tmp = out.with_name(out.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
     cmd = [sys.executable, "generalize.py", f"runs={RESULTS / folder}/*_seed*", f"+domain={domain_of(folder)}",
            f"out={tmp}",
-           "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}", *extra]
+           "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}",
+           f"episode_cache={episode_cache if episode_cache is not None else 'null'}", *extra]
     subprocess.run(cmd, cwd=ROOT, check=True)
     for p in tmp.rglob("*"):  # keep what is small and readable; the per-episode tables and TensorBoard stay out
         if p.is_file() and (p.suffix in (".npz", ".gif") or "tb" in p.relative_to(tmp).parts):
@@ -67,11 +69,15 @@ def main(argv=None) -> None:
     ap.add_argument("--small-only", action="store_true", help="only the 3-step grid (a few minutes)")
     ap.add_argument("--cache", default=str(ROOT / "runs" / "cache" / "references"),
                     help="where the reference controllers' results are kept")
+    ap.add_argument("--episode-cache", default=str(ROOT / "runs" / "cache" / "episodes"),
+                    help="where each network's study episodes are kept once played, so an interrupted rebuild "
+                         "resumes ('none': play everything again)")
     args = ap.parse_args(argv)
+    episodes = None if args.episode_cache.lower() == "none" else Path(args.episode_cache)
     for domain in args.domains or domains():
-        study(domain, RESULTS / domain / "study_small", SMALL, Path(args.cache))
+        study(domain, RESULTS / domain / "study_small", SMALL, Path(args.cache), episodes)
         if not args.small_only:
-            study(domain, RESULTS / domain / "study", [], Path(args.cache))
+            study(domain, RESULTS / domain / "study", [], Path(args.cache), episodes)
         print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
 
 

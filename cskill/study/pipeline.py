@@ -39,7 +39,7 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     (out / MARKER).write_text("This study was interrupted or failed before it finished; its files are partial.\n")
-    table = evaluate_networks(nets, domain, tasks, evaluator, progress)
+    table = evaluate_networks(nets, domain, tasks, evaluator, progress, cfg.episode_cache)
     eval_seconds = time.perf_counter() - start
     save_table(out / "episodes.npz", table, nets)
     st: dict[str, Any] = {"domain": domain.name, "episodes_per_network": tasks.n_episodes,

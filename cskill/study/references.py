@@ -28,6 +28,7 @@ import numpy as np
 
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Table
+from cskill.study.episode_cache import tasks_digest
 
 FLOOR, TOP = "heuristic", "planner"
 
@@ -41,8 +42,7 @@ def _key(domain: Domain, name: str, target: str, tasks: TaskSet) -> str:
     if version is not None:
         words.append(version)
     h.update(json.dumps(words).encode())
-    for arr in (tasks.params, tasks.seeds, *[tasks.options[k] for k in sorted(tasks.options)]):
-        h.update(np.ascontiguousarray(arr).tobytes())
+    tasks_digest(h, tasks)
     return h.hexdigest()[:16]
 
 

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 from math import comb
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
@@ -23,7 +24,9 @@ from scipy import stats
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, Table, mean_scores
 from cskill.evaluation.engine import concat_tables, sort_table
+from cskill.evaluation.evaluators import MAX_SLOTS
 from cskill.network_file import Network
+from cskill.study import episode_cache
 from cskill.study.runs import UNFINISHED, group, is_agent
 
 PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
@@ -32,21 +35,46 @@ _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
 
 def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluator,
-                      progress=None) -> Table:
-    """Play every network on every test episode, batched per architecture; the table's ``network`` column."""
-    parts = []
-    evolved = [n for n in nets if not is_agent(n)]
-    for arch in sorted({n.arch for n in evolved}):
-        idx = np.array([i for i, n in enumerate(nets) if n.arch == arch and not is_agent(n)])
-        genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
-        part = evaluator.evaluate(arch, genomes, tasks, progress)
+                      progress=None, cache_dir: str | Path | None = None, batch_episodes: int = 2 * MAX_SLOTS) -> Table:
+    """Play every network on every test episode, batched per architecture; the table's ``network`` column.
+
+    With ``cache_dir`` each network's part is read from there when it was played before with the same
+    code, domain and episodes, and stored there as soon as it is played (:mod:`cskill.study.episode_cache`);
+    networks are then played in batches of about ``batch_episodes`` episodes (enough to fill the vector
+    envs; a network is never split), so an interrupted study loses at most the batch in progress.
+    """
+    cached: dict[int, Table] = {}
+    paths: dict[int, Path] = {}
+    if cache_dir is not None:
+        fingerprint = episode_cache.code_fingerprint(domain)
+        for i, n in enumerate(nets):
+            paths[i] = episode_cache.path_of(Path(cache_dir), domain, n,
+                                             episode_cache.key(n, domain, tasks, fingerprint))
+            part = episode_cache.load(paths[i], tasks.n_episodes)
+            if part is not None:
+                cached[i] = part
+                if progress:
+                    progress(tasks.n_tasks)
+    parts = [{**part, "network": np.full(tasks.n_episodes, i)} for i, part in cached.items()]
+
+    def played(idx: np.ndarray, part: Table) -> None:
         part["network"] = idx[part.pop("individual")]
         parts.append(part)
+        for i in idx[np.isin(idx, list(paths))]:  # stored at once: a later interruption keeps it
+            rows = part["network"] == i
+            episode_cache.save(paths[int(i)], {k: v[rows] for k, v in part.items() if k != "network"})
+
+    per_batch = max(1, -(-batch_episodes // tasks.n_episodes)) if cache_dir is not None else len(nets)
+    evolved = [i for i, n in enumerate(nets) if not is_agent(n) and i not in cached]
+    for arch in sorted({nets[i].arch for i in evolved}):
+        same = np.array([i for i in evolved if nets[i].arch == arch])
+        for start in range(0, len(same), per_batch):
+            idx = same[start:start + per_batch]
+            genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
+            played(idx, evaluator.evaluate(arch, genomes, tasks, progress))
     for i, n in enumerate(nets):  # baseline agents: one player each, on the same episodes
-        if is_agent(n):
-            part = evaluator.evaluate(n.spec(), np.zeros((1, 0), np.float32), tasks, progress)
-            part["network"] = np.full(len(part.pop("individual")), i)
-            parts.append(part)
+        if is_agent(n) and i not in cached:
+            played(np.array([i]), evaluator.evaluate(n.spec(), np.zeros((1, 0), np.float32), tasks, progress))
     return sort_table(concat_tables(parts), "network")
 
 
