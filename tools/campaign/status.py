@@ -1,0 +1,82 @@
+"""Where the reproduction campaign stands: every planned run, done (in results/), started, queued or not yet queued.
+
+    python tools/campaign/status.py                       # a table, then a count per domain
+    python tools/campaign/status.py --remaining           # the planned runs not yet in results/ (a new queue.txt)
+    python tools/campaign/status.py --campaign DIR        # another campaign directory (default /work/campaign)
+
+A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/``; *finished* when its
+run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
+``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
+exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
+steps those of its last checkpoint); else *queued* (in queue.txt) or *not queued*.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PLAN = Path(__file__).resolve().parent / "plan.txt"
+
+
+def plan() -> list[str]:
+    return [ln.strip() for ln in PLAN.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+
+
+def where(line: str, campaign: Path) -> tuple[Path, Path]:
+    """(run directory in the campaign, its folder in results/) of a plan line."""
+    words = line.split()
+    if words[0] == "baseline":
+        domain, name, seed = words[1:]
+        run = campaign / f"baseline_{domain}" / f"{domain}_{name}_seed{seed}"
+    else:
+        domain, name, seed = words
+        run = campaign / domain / f"{domain}_{name}_seed{seed}"
+    return run, ROOT / "results" / domain / f"{name}_seed{seed}"
+
+
+def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
+    run, result = where(line, campaign)
+    if (result / "summary.json").exists():
+        s = json.loads((result / "summary.json").read_text())
+        rule = f"rule met at {s['rule_met_at']}" if s.get("rule_met") else "rule not met"
+        return "done", f"{rule}, {s.get('wall_time_s', 0) / 60:.0f} min"
+    if (run / "final" / "summary.json").exists():
+        return "finished", f"not yet in results/: python tools/collect_results.py {run.parent} {result.parent}"
+    if run.exists():
+        ckpt = run / "checkpoint" / "state.json"
+        if ckpt.exists():
+            return "started", f"{json.loads(ckpt.read_text())['timesteps']:,} env steps ({run})"
+        gens = len(list((run / "tables").glob("gen_*.npz")))
+        return "started", f"generation {gens} ({run}){', queued to resume' if line in queued else ''}"
+    return ("queued", "") if line in queued else ("not queued", "")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--campaign", type=Path, default=Path("/work/campaign"), help="the campaign directory")
+    ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
+    args = ap.parse_args(argv)
+    queue = args.campaign / "queue.txt"
+    queued = set(queue.read_text().splitlines()) if queue.exists() else set()
+    rows = [(line, *state(line, args.campaign, queued)) for line in plan()]
+    if args.remaining:
+        print("\n".join(line for line, st, _ in rows if st != "done"))
+        return
+    width = max(len(line) for line, _, _ in rows)
+    for line, st, detail in rows:
+        print(f"{line:<{width}}  {st:<10}  {detail}".rstrip())
+    counts: dict[str, dict[str, int]] = {}
+    for line, st, _ in rows:
+        key = " ".join(line.split()[:2]) if line.startswith("baseline") else line.split()[0]
+        counts.setdefault(key, {}).setdefault(st, 0)
+        counts[key][st] += 1
+    print()
+    for key, c in counts.items():
+        print(f"{key}: " + ", ".join(f"{n} {st}" for st, n in sorted(c.items())))
+
+
+if __name__ == "__main__":
+    main()
