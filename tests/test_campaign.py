@@ -1,0 +1,52 @@
+"""tools/campaign/status.py reads the campaign's plan, results/ and a campaign directory as they are laid out."""
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tools" / "campaign"))
+import status  # noqa: E402
+
+
+def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys):
+    lines = status.plan()
+    assert len(lines) == len(set(lines)) == 24 + 15 + 12  # FB 4 archs x 6 seeds, LL 3 x 5, baselines 2 x 2 x 3
+    assert {ln for ln in lines if ln.startswith("fb ")} == {f"fb {a} {s}" for a in ("cs", "c", "s", "s_large")
+                                                             for s in range(6)}
+    assert {ln for ln in lines if ln.startswith("ll ")} == {f"ll {a} {s}" for a in ("cs", "c", "s") for s in range(5)}
+    kinds = [ln.split()[0] for ln in lines]
+    assert kinds == sorted(kinds, key=["fb", "ll", "baseline"].index)  # FB first, then LL, then the baselines
+    committed = {p.parent.name for p in (ROOT / "results" / "fb").glob("*_seed*/summary.json")}
+    for line in lines:
+        done = status.state(line, tmp_path, set())[0] == "done"
+        if line.startswith("fb "):
+            assert done and f"{line.split()[1]}_seed{line.split()[2]}" in committed
+    status.main(["--campaign", str(tmp_path), "--remaining"])
+    remaining = capsys.readouterr().out.split("\n")[:-1]
+    assert not any(ln.startswith("fb ") for ln in remaining)  # the FB sweep is committed
+    assert remaining == [ln for ln in lines if not (status.where(ln, tmp_path)[1] / "summary.json").exists()]
+    assert "ll s 4" in remaining and remaining[-1] == "baseline ll ppo_stack 2"  # in the plan's order
+
+
+def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys):
+    run = tmp_path / "ll" / "ll_cs_seed4"
+    (run / "tables").mkdir(parents=True)
+    for g in range(7):
+        (run / "tables" / f"gen_{g:05d}.npz").write_bytes(b"")
+    (tmp_path / "queue.txt").write_text("ll cs 4\nll c 4\n")
+    base = tmp_path / "baseline_ll" / "ll_ppo_stack_seed2" / "checkpoint"
+    base.mkdir(parents=True)
+    (base / "state.json").write_text(json.dumps({"timesteps": 123456}))
+    done = tmp_path / "ll" / "ll_s_seed4" / "final"
+    done.mkdir(parents=True)
+    (done / "summary.json").write_text("{}")
+    assert status.state("ll cs 4", tmp_path, {"ll cs 4"}) == (
+        "started", f"generation 7 ({run}), queued to resume")
+    assert status.state("ll c 4", tmp_path, {"ll c 4"}) == ("queued", "")
+    assert status.state("ll s 4", tmp_path, set())[0] == "finished"
+    assert status.state("baseline ll ppo_stack 2", tmp_path, set())[1].startswith("123,456 env steps")
+    assert status.state("baseline ll ppo_stack 1", tmp_path, set()) == ("not queued", "")
+    status.main(["--campaign", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "fb: 24 done" in out and "ll: " in out and "1 finished" in out
