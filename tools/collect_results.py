@@ -6,6 +6,8 @@ Per finished run (final/summary.json present): config.yaml, final/summary.json,
 final/network.pt (a baseline run's final/agent.pt) and final/curve.csv go to
 results/DOMAIN/ARCH_seedN/. No checkpoints, no per-episode training tables. Runs still
 going are listed. Baseline campaigns: python tools/collect_results.py /work/campaign/baseline_fb results/fb
+
+    python tools/collect_results.py --rows results/ll      # a results/README.md table row per committed run
 """
 
 from __future__ import annotations
@@ -14,6 +16,21 @@ import json
 import shutil
 import sys
 from pathlib import Path
+
+
+def row(s: dict) -> str:
+    """One run as a row of results/README.md's table: run, stopping rule, final network's scores on its
+    training episodes and on the validation episodes (the two objectives, in the summary's order), wall time."""
+    names = list(s["final"])[:2]
+    arch = s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()
+    budget = f"{s['generations']} generations" if "generations" in s else f"{s.get('timesteps', 0):,} env steps"
+    rule = f"met at generation {s['rule_met_at']}" if s["rule_met"] else f"**not met** in {budget}"
+    final = ", ".join(f"{s['final'][n]:.2f}" for n in names)
+    if s.get("final_is_safe") is False:
+        final += " (no safe individual)"
+    val = s.get("validation", {}).get("scores", {})
+    valid = ", ".join(f"{val[n]['mean']:.2f}" for n in names if n in val) or "n/a"
+    return f"| {arch} seed {s['seed']} | {rule} | {final} | {valid} | {s['wall_time_s'] / 60:.0f} min |"
 
 
 def collect(campaign: Path, out: Path) -> None:
@@ -37,4 +54,10 @@ def collect(campaign: Path, out: Path) -> None:
 
 
 if __name__ == "__main__":
-    collect(Path(sys.argv[1]), Path(sys.argv[2]))
+    if sys.argv[1:2] == ["--rows"]:
+        for p in sorted(Path(sys.argv[2]).glob("*_seed*/summary.json"), key=lambda p: p.parent.name):
+            print(row(json.loads(p.read_text())))
+    elif len(sys.argv) == 3:
+        collect(Path(sys.argv[1]), Path(sys.argv[2]))
+    else:
+        sys.exit(__doc__)
