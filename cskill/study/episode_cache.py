@@ -8,13 +8,13 @@ decides those episodes:
 - the network itself (architecture and genome, or a baseline agent's algorithm and weights);
 - the study's domain (its whole resolved config) and its episodes (parameters, seeds, options);
 - the code that plays them (a hash of the source files of the env's package and of cskill's
-  rollout engine, network and baseline player) and the versions of the simulators and
-  numeric libraries installed.
+  rollout engine, network and baseline player) and the versions of every installed
+  distribution (the simulators and numeric libraries among them).
 
 So a study stopped by a session's end, a Ctrl-C or a crash plays again only the networks it
 had not finished, and a study with one more run (a new seed, a baseline) plays only that
-run. Any change to that code or to a library version misses the cache (it is conservative:
-an edit that changes no episode also misses it). ``episode_cache=null`` turns it off.
+run. Any change to that code or to an installed package misses the cache (it is conservative:
+an edit or an upgrade that changes no episode also misses it). ``episode_cache=null`` turns it off.
 """
 
 from __future__ import annotations
@@ -32,8 +32,6 @@ from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Table
 
 VERSION = 1  # of the stored tables' layout
-LIBRARIES = ("numpy", "numba", "torch", "gymnasium", "box2d", "pymunk", "highway-env", "stable-baselines3",
-             "sb3-contrib")
 PLAYING_MODULES = ("cskill.evaluation", "cskill.fused", "cskill.networks", "cskill.domain", "cskill.baseline.agents",
                    "cskill.baseline.agent_file")
 
@@ -60,11 +58,9 @@ def _env_packages(domain: Domain) -> list[str]:
     return sorted({p.split(":")[0].split(".")[0] for p in points if isinstance(p, str)})
 
 
-def _version(name: str) -> str | None:
-    try:
-        return importlib.metadata.version(name)
-    except importlib.metadata.PackageNotFoundError:
-        return None
+def _installed() -> list[str]:
+    """Every installed distribution with its version (the simulators and numeric libraries among them)."""
+    return sorted({f"{d.metadata['Name']}=={d.version}" for d in importlib.metadata.distributions()})
 
 
 def code_fingerprint(domain: Domain) -> str:
@@ -74,7 +70,7 @@ def code_fingerprint(domain: Domain) -> str:
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
-    h.update(json.dumps({lib: _version(lib) for lib in LIBRARIES}).encode())
+    h.update(json.dumps(_installed()).encode())
     return h.hexdigest()
 
 
