@@ -8,6 +8,7 @@ results/DOMAIN/ARCH_seedN/. No checkpoints, no per-episode training tables. Runs
 going are listed. Baseline campaigns: python tools/collect_results.py /work/campaign/baseline_fb results/fb
 
     python tools/collect_results.py --rows results/ll      # a results/README.md table row per committed run
+    python tools/collect_results.py --costs results/fb     # env steps and wall time per approach, side by side
 """
 
 from __future__ import annotations
@@ -24,13 +25,33 @@ def row(s: dict) -> str:
     names = list(s["final"])[:2]
     arch = s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()
     budget = f"{s['generations']} generations" if "generations" in s else f"{s.get('timesteps', 0):,} env steps"
-    rule = f"met at generation {s['rule_met_at']}" if s["rule_met"] else f"**not met** in {budget}"
+    unit = s.get("rule_met_at_unit", "generation")
+    at = f"env step {s['rule_met_at']:,}" if unit == "env steps" else f"generation {s['rule_met_at']}"
+    rule = f"met at {at}" if s["rule_met"] else f"**not met** in {budget}"
     final = ", ".join(f"{s['final'][n]:.2f}" for n in names)
     if s.get("final_is_safe") is False:
         final += " (no safe individual)"
     val = s.get("validation", {}).get("scores", {})
     valid = ", ".join(f"{val[n]['mean']:.2f}" for n in names if n in val) or "n/a"
     return f"| {arch} seed {s['seed']} | {rule} | {final} | {valid} | {s['wall_time_s'] / 60:.0f} min |"
+
+
+def costs(summaries: list[dict]) -> list[str]:
+    """Per architecture or algorithm: runs, how many met the rule, parameters, env steps and wall time
+    per run (mean and range): what each approach cost, side by side."""
+    by: dict[str, list[dict]] = {}
+    for s in summaries:
+        by.setdefault(s["arch"], []).append(s)
+    out = ["| approach | runs | met the rule | parameters | env steps per run (mean; min-max) | "
+           "wall time per run, one core (mean; min-max) |", "|---|---|---|---|---|---|"]
+    order = ["cs", "c", "s", "s_large"]
+    for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
+        steps = [r["env_steps"] for r in runs]
+        mins = [r["wall_time_s"] / 60 for r in runs]
+        out.append(f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "
+                   f"{sum(steps) / len(steps) / 1e6:,.1f} M; {min(steps) / 1e6:,.1f}-{max(steps) / 1e6:,.1f} M | "
+                   f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min |")
+    return out
 
 
 def collect(campaign: Path, out: Path) -> None:
@@ -54,9 +75,10 @@ def collect(campaign: Path, out: Path) -> None:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["--rows"]:
-        for p in sorted(Path(sys.argv[2]).glob("*_seed*/summary.json"), key=lambda p: p.parent.name):
-            print(row(json.loads(p.read_text())))
+    if sys.argv[1:2] in (["--rows"], ["--costs"]) and len(sys.argv) == 3:
+        found = [json.loads(p.read_text()) for p in sorted(Path(sys.argv[2]).glob("*_seed*/summary.json"),
+                                                             key=lambda p: p.parent.name)]
+        print("\n".join(costs(found) if sys.argv[1] == "--costs" else map(row, found)))
     elif len(sys.argv) == 3:
         collect(Path(sys.argv[1]), Path(sys.argv[2]))
     else:
