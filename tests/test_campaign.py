@@ -50,3 +50,24 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
     status.main(["--campaign", str(tmp_path)])
     out = capsys.readouterr().out
     assert "fb: 24 done" in out and "ll: " in out and "1 finished" in out
+
+
+def test_results_rows_and_costs_read_the_committed_summaries():
+    sys.path.insert(0, str(ROOT / "tools"))
+    import collect_results
+
+    c1 = json.loads((ROOT / "results" / "fb" / "c_seed1" / "summary.json").read_text())
+    cs5 = json.loads((ROOT / "results" / "fb" / "cs_seed5" / "summary.json").read_text())
+    # the values typed into results/README.md's FB table before this tool existed
+    assert collect_results.row(c1) == "| C seed 1 | met at generation 1178 | 0.00, 25.00 | 3.30, 23.48 | 26 min |"
+    assert collect_results.row(cs5).startswith(
+        "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |")
+    fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb").glob("*_seed*/summary.json"))]
+    table = collect_results.costs(fb)
+    assert [ln.split(" | ")[0] for ln in table[2:]] == ["| cs", "| c", "| s", "| s_large"]
+    assert table[2].startswith("| cs | 6 | 0 | 1,207 | 2,400.0 M; 2,400.0-2,400.0 M |")  # 2500 generations each
+    assert table[4].startswith("| s | 6 | 4 | 287 |")  # S met the rule in 4 of 6 runs
+    baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps",
+                "timesteps": 3000000}
+    del baseline["generations"]
+    assert "met at env step 120,000" in collect_results.row(baseline)
