@@ -20,8 +20,8 @@ an edit or an upgrade that changes no episode also misses it). ``episode_cache=n
 from __future__ import annotations
 
 import hashlib
-import importlib
 import importlib.metadata
+import importlib.util
 import json
 from pathlib import Path
 
@@ -43,9 +43,12 @@ def tasks_digest(h, tasks: TaskSet) -> None:
 
 
 def _sources(module_name: str) -> list[Path]:
-    """The source files of a module, or of every module in its package when it is one."""
-    mod = importlib.import_module(module_name)
-    path = Path(mod.__file__)
+    """The source files of a module, or of every module in its package when it is one (found, not imported:
+    the baseline player's module needs the optional baseline libraries)."""
+    spec = importlib.util.find_spec(module_name)
+    if spec is None or spec.origin is None:
+        return []
+    path = Path(spec.origin)
     return sorted(path.parent.rglob("*.py")) if path.name == "__init__.py" else [path]
 
 
