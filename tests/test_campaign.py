@@ -47,9 +47,12 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
     assert status.state("ll s 4", tmp_path, set())[0] == "finished"
     assert status.state("baseline ll ppo_stack 2", tmp_path, set())[1].startswith("123,456 env steps")
     assert status.state("baseline ll ppo_stack 1", tmp_path, set()) == ("not queued", "")
+    (tmp_path / "queue.txt").write_text("ll c 4\n")
+    (tmp_path / "running_1.txt").write_text("ll cs 4\n")  # the line worker 1 was on when it was stopped
     status.main(["--campaign", str(tmp_path)])
     out = capsys.readouterr().out
     assert "fb: 24 done" in out and "ll: " in out and "1 finished" in out
+    assert f"generation 7 ({run}), queued to resume" in out
 
 
 def test_results_rows_and_costs_read_the_committed_summaries():

@@ -8,7 +8,8 @@ A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/``
 run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
 ``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
 exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
-steps those of its last checkpoint); else *queued* (in queue.txt) or *not queued*.
+steps those of its last checkpoint; "queued to resume" when a worker's running_N.txt or queue.txt names it);
+else *queued* or *not queued*.
 """
 
 from __future__ import annotations
@@ -59,8 +60,9 @@ def main(argv=None) -> None:
     ap.add_argument("--campaign", type=Path, default=Path("/work/campaign"), help="the campaign directory")
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
     args = ap.parse_args(argv)
-    queue = args.campaign / "queue.txt"
-    queued = set(queue.read_text().splitlines()) if queue.exists() else set()
+    queued = set()
+    for f in [args.campaign / "queue.txt", *sorted(args.campaign.glob("running_*.txt"))]:  # a worker's own line
+        queued |= set(f.read_text().splitlines()) if f.exists() else set()
     rows = [(line, *state(line, args.campaign, queued)) for line in plan()]
     if args.remaining:
         print("\n".join(line for line, st, _ in rows if st != "done"))
