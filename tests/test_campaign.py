@@ -74,3 +74,31 @@ def test_results_rows_and_costs_read_the_committed_summaries():
                 "timesteps": 3000000}
     del baseline["generations"]
     assert "met at env step 120,000" in collect_results.row(baseline)
+
+
+def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_path):
+    """worker.sh with a stand-in interpreter that exits with the seed's value (0 done, 130 interrupted, 1 failed)."""
+    import subprocess
+
+    for d in ("logs", "code", "code_v2", "code_baseline"):
+        (tmp_path / d).mkdir()
+    (tmp_path / "code_v1_runs.txt").write_text("fb cs 0\n")
+    (tmp_path / "queue.lock").touch()
+    fake = tmp_path / "fakepy"
+    fake.write_text('#!/bin/bash\nfor a in "$@"; do case $a in seed=*) s=${a#seed=};; esac; done\n'
+                    'echo "$(pwd) $*" >> "$CAMPAIGN/calls.txt"; exit $s\n')
+    fake.chmod(0o755)
+    worker = ROOT / "tools" / "campaign" / "worker.sh"
+    env = {"CAMPAIGN": str(tmp_path), "PY": str(fake), "PATH": "/usr/bin:/bin"}
+    (tmp_path / "running_1.txt").write_text("ll s 0\n")  # what worker 1 was on when the last session ended
+    (tmp_path / "queue.txt").write_text("fb cs 0\nll c 1\nbaseline ll ppo_stack 130\nll cs 0\n")
+    subprocess.run(["bash", str(worker), "1"], env=env, check=True, timeout=60)
+    calls = (tmp_path / "calls.txt").read_text().splitlines()
+    assert [c.split()[0] for c in calls] == [str(tmp_path / d) for d in ("code_v2", "code", "code_v2", "code_baseline")]
+    assert "train.py -m +domain=ll arch=s seed=0" in calls[0] and f"hydra.sweep.dir={tmp_path}/ll" in calls[0]
+    assert "baseline.py -m +domain=ll algo=ppo_stack seed=130" in calls[3]
+    assert (tmp_path / "failed.txt").read_text() == "ll c 1\n"  # exit 1: set aside, the worker went on
+    assert (tmp_path / "running_1.txt").read_text() == "baseline ll ppo_stack 130\n"  # interrupted: kept, stopped
+    assert (tmp_path / "queue.txt").read_text() == "ll cs 0\n"
+    log = (tmp_path / "logs" / "queue.log").read_text()
+    assert "worker 1 end ll s 0 rc=0" in log and "failed: ll c 1" in log and "stopped: baseline ll ppo_stack 130" in log
