@@ -55,6 +55,27 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
     assert f"generation 7 ({run}), queued to resume" in out
 
 
+def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_does_not(tmp_path):
+    import os
+    import time
+    run = tmp_path / "ll" / "ll_c_seed3"
+    (run / "tables").mkdir(parents=True)
+    (run / "config.yaml").write_text("arch: c\nevolution:\n  population: 96\n  generations: 100\n")
+    now = time.time()
+    # 10 generations 4 s apart, with a 2-hour pause (a session's end) after the fourth: the median gap is 4 s
+    stamps = [now - 7200 - 4 * (3 - g) if g < 4 else now - 4 * (9 - g) for g in range(10)]
+    for g, t in enumerate(stamps):
+        f = run / "tables" / f"gen_{g:05d}.npz"
+        f.write_bytes(b"")
+        os.utime(f, (t, t))
+    # (100 - 10) generations x 4 s = 360 s
+    assert status.state("ll c 3", tmp_path, set()) == (
+        "started", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
+    for g, t in enumerate(stamps):  # the same run, its last table written an hour ago: not running, no estimate
+        os.utime(run / "tables" / f"gen_{g:05d}.npz", (t - 3600, t - 3600))
+    assert status.state("ll c 3", tmp_path, {"ll c 3"}) == ("started", f"generation 10 ({run}), queued to resume")
+
+
 def test_results_rows_and_costs_read_the_committed_summaries():
     sys.path.insert(0, str(ROOT / "tools"))
     import collect_results

@@ -8,15 +8,19 @@ A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/``
 run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
 ``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
 exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
-steps those of its last checkpoint; "queued to resume" when a worker's running_N.txt or queue.txt names it);
-else *queued* or *not queued*.
+steps those of its last checkpoint; "queued to resume" when a worker's running_N.txt or queue.txt names it;
+while an evolved run is writing tables, its recent seconds per generation and the time left to its config's
+last generation, from the tables' modification times); else *queued* or *not queued*.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 PLAN = Path(__file__).resolve().parent / "plan.txt"
@@ -38,6 +42,24 @@ def where(line: str, campaign: Path) -> tuple[Path, Path]:
     return run, ROOT / "results" / domain / f"{name}_seed{seed}"
 
 
+def pace(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> str:
+    """", S s/generation, ~T to generation G" from the last ``window`` tables' times (the median gap), or "" when the run has not
+    written a table for ``idle_s`` seconds (it is not running) or its target cannot be read."""
+    if len(tables) < 2 or not (run / "config.yaml").exists():
+        return ""
+    times = sorted(t.stat().st_mtime for t in tables)[-window:]
+    if time.time() - times[-1] > idle_s or times[-1] <= times[0]:
+        return ""
+    target = (yaml.safe_load((run / "config.yaml").read_text()).get("evolution") or {}).get("generations")
+    if not target:
+        return ""
+    gaps = sorted(b - a for a, b in zip(times, times[1:]))
+    per_gen = gaps[len(gaps) // 2]  # the median: a pause (a session's end) inside the window does not count
+    left = max(int(target) - len(tables), 0) * per_gen
+    hours, minutes = divmod(round(left / 60), 60)
+    return f", {per_gen:.1f} s/generation, ~{f'{hours} h ' if hours else ''}{minutes} min to generation {target}"
+
+
 def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
     run, result = where(line, campaign)
     if (result / "summary.json").exists():
@@ -50,8 +72,9 @@ def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
         ckpt = run / "checkpoint" / "state.json"
         if ckpt.exists():
             return "started", f"{json.loads(ckpt.read_text())['timesteps']:,} env steps ({run})"
-        gens = len(list((run / "tables").glob("gen_*.npz")))
-        return "started", f"generation {gens} ({run}){', queued to resume' if line in queued else ''}"
+        tables = list((run / "tables").glob("gen_*.npz"))
+        return "started", (f"generation {len(tables)} ({run}){pace(run, tables)}"
+                           f"{', queued to resume' if line in queued else ''}")
     return ("queued", "") if line in queued else ("not queued", "")
 
 
