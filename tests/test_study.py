@@ -193,6 +193,29 @@ def test_unfinished_runs_form_their_own_group_and_are_never_pooled(fb_domain):
     assert every["s"]["hits"]["mean"] == 7.0
 
 
+def test_a_report_without_comparable_groups_says_which_runs_it_lacks(fb_domain):
+    from cskill.study.report import _episodes, _paper_view, _seed_tests
+    # every run missed its rule (LL's seed 0 of CS and C): the paper's sections have nothing, and say why
+    table = _table([([0, 1], [20, 20]), ([5, 5], [10, 10])])
+    nets = [net("a", "cs", 0, fb_domain, met=False), net("b", "c", 0, fb_domain, met=False)]
+    summary = seed_summary(table, nets, fb_domain, 0, 1000)
+    st = {"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
+          "paper_view": paper_view(table, nets, fb_domain), "episode_tests": compare_episodes(table, nets, fb_domain)}
+    assert st["seed_tests"] == {} and st["paper_view"]["pairs"] == {} and st["episode_tests"] == {}
+    for section in (_seed_tests(st), _paper_view(st), _episodes(st)):
+        assert section[-1].endswith("and no run here did (c-unfinished, cs-unfinished); the secondary analysis "
+                                    "compares all runs.")
+    # one architecture met it: the report names it and the others
+    nets[0] = net("a", "cs", 0, fb_domain)
+    summary = seed_summary(table, nets, fb_domain, 0, 1000)
+    assert _seed_tests({"groups": summary, "seed_tests": {}})[-1].endswith(
+        "of two architectures; here only cs did (the others: c-unfinished).")
+    # all met, one architecture (or the secondary analysis's groups): two architectures are needed
+    every = seed_summary(table, nets, fb_domain, 0, 1000, by_arch=True)
+    assert _seed_tests({"groups": {"cs": every["cs"]}, "seed_tests": {}})[-1] == (
+        "None: a comparison needs two architectures; this study has cs.")
+
+
 def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
     # seed 1 of cs is better on the test table, but seed 0 validated safe with more pipes: seed 0 is chosen
     table = _table([([3, 3], [20, 20]), ([0, 0], [25, 25]), ([5, 5], [10, 10])])

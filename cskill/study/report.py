@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from cskill.domain import Domain  # noqa: E402
 from cskill.network_file import Network  # noqa: E402
+from cskill.study.runs import UNFINISHED  # noqa: E402
 from cskill.study.stats import columns, groups_of, paired  # noqa: E402
 
 # (pair name, [(network a, network b), ...], what the pairs are)
@@ -231,10 +232,24 @@ def _groups(st: dict, domain: Domain) -> list[str]:
     return out
 
 
+def _why_no_pair(st: dict, what: str) -> str:
+    """Why a section that compares two architectures has nothing to show, from the groups the study has."""
+    groups = list(st.get("groups", {}))
+    met = [g for g in groups if not g.endswith(UNFINISHED)]
+    missed = [g for g in groups if g.endswith(UNFINISHED)]
+    if not missed:
+        return f"None: {what} needs two architectures; this study has {', '.join(groups) or 'none'}."
+    if not met:
+        return (f"None: {what} takes only runs that met their stopping rule, and no run here did "
+                f"({', '.join(missed)}); the secondary analysis compares all runs.")
+    return (f"None: {what} takes only runs that met their stopping rule, of two architectures; here only "
+            f"{', '.join(met)} did (the others: {', '.join(missed)}).")
+
+
 def _seed_tests(st: dict) -> list[str]:
     out = ["", "## Seed-level comparisons (the unit is the training seed)", ""]
     if not st["seed_tests"]:
-        return out + ["None: give runs of two or more architectures (cs, c, s) to compare them."]
+        return out + [_why_no_pair(st, "a comparison")]
     out += ["Per-seed means of the first group against the second: difference of means with a 95 % bootstrap "
             "interval, exact permutation test on the difference of means, Mann-Whitney U.", "",
             "| pair | column | mean diff | 95 % interval | permutation p | Mann-Whitney U (p) | first better |",
@@ -267,7 +282,7 @@ def _paper_view(st: dict) -> list[str]:
     pv = st["paper_view"]
     out = ["", "## The paper's view (one network per architecture, chosen by its validation score)", ""]
     if not pv["pairs"]:
-        return out + ["No pair: needs runs of two architectures with validation scores."]
+        return out + [_why_no_pair(st, "the paper's view (validation-chosen networks)")]
     out += [f"Chosen: {', '.join(f'{g}: {lab}' for g, lab in pv['chosen'].items())}. Per-episode differences "
             "(Wilcoxon signed-rank, descriptive).", "",
             "| pair | objective | median diff | mean diff | effect (rank-biserial) | p |", "|---|---|---|---|---|---|"]
@@ -281,7 +296,7 @@ def _paper_view(st: dict) -> list[str]:
 def _episodes(st: dict) -> list[str]:
     out = ["", "## Per-episode comparisons of same-seed networks (descriptive; Wilcoxon pooled over seed pairs)", ""]
     if not st["episode_tests"]:
-        return out + ["None: the study has one architecture; give runs of two or more (cs, c, s) to compare them."]
+        return out + [_why_no_pair(st, "a per-episode comparison of same-seed networks")]
     out += ["| pair | objective | median diff | mean diff | effect (rank-biserial) | p | first wins on seeds |",
             "|---|---|---|---|---|---|---|"]
     for pair, entry in st["episode_tests"].items():
