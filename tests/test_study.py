@@ -223,6 +223,12 @@ def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
             net("b", "cs", 1, fb_domain, {"hits": 0.0, "pipes": 22.0}),
             net("c", "s", 0, fb_domain, {"hits": 0.0, "pipes": 23.0})]
     assert validation_choice(nets, fb_domain) == {"cs": 0, "s": 2}
+    # seed 0 of cs missed its rule: the paper's grouping chooses seed 1, all runs still seed 0
+    nets[0].summary["rule_met"] = False
+    assert validation_choice(nets, fb_domain) == {"cs": 1, "s": 2}
+    assert validation_choice(nets, fb_domain, by_arch=True) == {"cs": 0, "s": 2}
+    assert paper_view(table, nets, fb_domain, by_arch=True)["chosen"] == {"cs": "cs/seed0", "s": "s/seed0"}
+    nets[0].summary["rule_met"] = True
     pv = paper_view(table, nets, fb_domain)
     assert pv["chosen"] == {"cs": "cs/seed0", "s": "s/seed0"} and pv["pairs"]["cs-s"]["hits"]["mean_diff"] == -2.0
 
@@ -325,7 +331,14 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     st = json.loads((out / "stats.json").read_text())
     assert set(st["groups"]) == {"cs-unfinished", "c-unfinished", "s-unfinished"} and st["seed_tests"] == {}
     assert set(st["all_runs"]["groups"]) == {"cs", "c", "s"}  # the secondary analysis counts every run
-    assert "## Secondary analysis: all runs" in (out / "report.md").read_text()
+    report_md = (out / "report.md").read_text()
+    assert "## Secondary analysis: all runs" in report_md
+    # no run met its rule: the paper's view is empty, its all-runs version has every pair and their histograms
+    assert st["paper_view"]["pairs"] == {} and not (out / "differences.png").exists()
+    chosen = st["all_runs"]["paper_view"]["chosen"]  # by validation score among seeds 0 and 1
+    assert set(chosen) == {"cs", "c", "s"} and all(chosen[a] in (f"{a}/seed0", f"{a}/seed1") for a in chosen)
+    assert set(st["all_runs"]["paper_view"]["pairs"]) == {"cs-s", "cs-c", "c-s"}
+    assert "### The paper's view, all runs (descriptive)" in report_md and (out / "differences_all_runs.png").exists()
     # Ctrl-C mid-evaluation: a message, no traceback, and the output marked incomplete
     slow = tmp_path / "slow"
     proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",

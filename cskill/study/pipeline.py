@@ -52,10 +52,17 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
         by_arch = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap, by_arch=True)
         st["all_runs"] = {"note": "secondary analysis: every run of an architecture in one group, whether or not "
                                   "it met its stopping rule (the primary analysis above keeps them apart)",
-                          "groups": by_arch, "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap)}
+                          "groups": by_arch, "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap),
+                          # descriptive, added after the FB study: the paper's view when runs missed their rule
+                          "paper_view": paper_view(table, nets, domain, by_arch=True)}
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
     figures = _figures(table, nets, domain, out, st)
+    if "all_runs" in st:
+        pairs = _histogram_pairs(nets, domain, by_arch=True)
+        if pairs:
+            figures.append("differences_all_runs.png")
+            report.save(report.difference_histograms(table, domain, pairs), out / figures[-1])
     if cfg.references and domain.cfg.references:
         from cskill.study import references
 
@@ -96,18 +103,20 @@ def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: d
     return names
 
 
-def _histogram_pairs(nets: list[Network], domain: Domain) -> report.PairSet:
-    """The paper's view (validation-chosen networks) when every run has validation scores, else seed pairs."""
+def _histogram_pairs(nets: list[Network], domain: Domain, by_arch: bool = False) -> report.PairSet:
+    """The paper's view (validation-chosen networks) when every run has validation scores, else seed pairs;
+    ``by_arch``: the validation-chosen networks among all runs of each architecture, and nothing else."""
     from cskill.study.stats import PAIRS
 
-    chosen = validation_choice(nets, domain)
+    chosen = validation_choice(nets, domain, by_arch)
     groups = groups_of(nets)
     out = []
     for a, b in PAIRS:
         if a in chosen and b in chosen:
             out.append((f"{a}-{b}", [(chosen[a], chosen[b])],
-                        f"{nets[chosen[a]].label} vs {nets[chosen[b]].label}, chosen by validation score"))
-        elif a in groups and b in groups:
+                        f"{nets[chosen[a]].label} vs {nets[chosen[b]].label}, chosen by validation score"
+                        f"{' among all runs' if by_arch else ''}"))
+        elif not by_arch and a in groups and b in groups:
             by_b = {nets[i].seed: i for i in groups[b]}
             seed_pairs = [(i, by_b[nets[i].seed]) for i in groups[a] if nets[i].seed in by_b]
             if seed_pairs:

@@ -35,7 +35,7 @@ def difference_histograms(table, domain: Domain, pairs: PairSet):
             ax.axvline(0, color="k", linestyle="--", linewidth=1)
             side = "left" if ob.sense.value == "min" else "right"
             ax.set_title(f"{a} - {b}: {ob.name} ({side} is better for {a})", fontsize=9)
-            ax.set_xlabel(f"difference per episode\n({what}, {len(d)} episodes; "
+            ax.set_xlabel(f"difference per episode\n({what};\n{len(d)} episodes, "
                           f"{len(d) - len(inside)} outside the central 99 % not drawn)", fontsize=7)
     fig.tight_layout()
     return fig
@@ -275,7 +275,15 @@ def _all_runs(st: dict, domain: Domain) -> list[str]:
     groups[0] = "### Scores per architecture"
     tests = _seed_tests(sub)[1:]
     tests[0] = "### Seed-level comparisons, all runs"
-    return head + [""] + groups + [""] + tests
+    view = []
+    if "paper_view" in st["all_runs"]:
+        view = _paper_view({"groups": sub["groups"], "paper_view": st["all_runs"]["paper_view"]})[1:]
+        view[0] = "### The paper's view, all runs (descriptive)"
+        view[1:1] = ["", "Added after the FB study, outside the analysis plan: one network per architecture chosen "
+                         "by its validation score among all its runs, met rule or not, so that a domain whose runs "
+                         "missed the rule still has the paper's per-episode differences "
+                         "(`differences_all_runs.png`). Never used to decide the claim."]
+    return head + [""] + groups + [""] + tests + ([""] + view if view else [])
 
 
 def _paper_view(st: dict) -> list[str]:

@@ -227,15 +227,16 @@ def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: in
 
 
 # ------------------------------------------------------------ paper's view
-def validation_choice(nets: list[Network], domain: Domain) -> dict[str, int]:
-    """Per architecture (finished runs), the network the paper would test, chosen by validation scores only.
+def validation_choice(nets: list[Network], domain: Domain, by_arch: bool = False) -> dict[str, int]:
+    """Per architecture, the network the paper would test, chosen by validation scores only.
 
     The domain's final-selection rule on each network's validation means (fresh
     training-range episodes, recorded when its run finished); runs without
-    validation scores are skipped.
+    validation scores are skipped. Among finished runs (the paper's grouping), or with
+    ``by_arch`` among all runs of an architecture, met rule or not (the secondary analysis).
     """
     chosen = {}
-    for g, idx in groups_of(nets).items():
+    for g, idx in groups_of(nets, by_arch).items():
         if g.endswith(UNFINISHED):
             continue
         have = [i for i in idx if "validation" in nets[i].summary]
@@ -247,9 +248,10 @@ def validation_choice(nets: list[Network], domain: Domain) -> dict[str, int]:
     return chosen
 
 
-def paper_view(table: Table, nets: list[Network], domain: Domain) -> dict:
-    """The chosen networks' per-episode differences per pair and objective (descriptive Wilcoxon)."""
-    chosen = validation_choice(nets, domain)
+def paper_view(table: Table, nets: list[Network], domain: Domain, by_arch: bool = False) -> dict:
+    """The chosen networks' per-episode differences per pair and objective (descriptive Wilcoxon); ``by_arch``:
+    chosen among all runs of each architecture."""
+    chosen = validation_choice(nets, domain, by_arch)
     out = {"chosen": {g: nets[i].label for g, i in chosen.items()}, "pairs": {}}
     for a, b in PAIRS:
         if a in chosen and b in chosen:
