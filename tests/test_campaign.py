@@ -4,6 +4,8 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools" / "campaign"))
 import status  # noqa: E402
@@ -71,6 +73,12 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
     # (100 - 10) generations x 4 s = 360 s
     assert status.state("ll c 3", tmp_path, set()) == (
         "started", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
+    assert status.time_left("ll c 3", tmp_path) == pytest.approx(360.0)
+    # a run not started: the median wall time of the committed runs of its kind; a baseline without any: unknown
+    walls = sorted(json.loads(f.read_text())["wall_time_s"]
+                   for f in (ROOT / "results" / "ll").glob("cs_seed*/summary.json"))
+    assert walls and status.time_left("ll cs 4", tmp_path) == walls[len(walls) // 2]
+    assert status.time_left("baseline ll ppo_stack 2", tmp_path) is None
     for g, t in enumerate(stamps):  # the same run, its last table written an hour ago: not running, no estimate
         os.utime(run / "tables" / f"gen_{g:05d}.npz", (t - 3600, t - 3600))
     assert status.state("ll c 3", tmp_path, {"ll c 3"}) == ("started", f"generation 10 ({run}), queued to resume")

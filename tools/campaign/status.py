@@ -42,22 +42,57 @@ def where(line: str, campaign: Path) -> tuple[Path, Path]:
     return run, ROOT / "results" / domain / f"{name}_seed{seed}"
 
 
-def pace(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> str:
-    """", S s/generation, ~T to generation G" from the last ``window`` tables' times (the median gap), or "" when the run has not
-    written a table for ``idle_s`` seconds (it is not running) or its target cannot be read."""
+def pace_s(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> tuple[float, int] | None:
+    """(seconds per generation, the config's last generation) from the last ``window`` tables' times (the
+    median gap), or None when the run has not written a table for ``idle_s`` seconds (it is not running) or
+    its target cannot be read."""
     if len(tables) < 2 or not (run / "config.yaml").exists():
-        return ""
+        return None
     times = sorted(t.stat().st_mtime for t in tables)[-window:]
     if time.time() - times[-1] > idle_s or times[-1] <= times[0]:
-        return ""
+        return None
     target = (yaml.safe_load((run / "config.yaml").read_text()).get("evolution") or {}).get("generations")
     if not target:
-        return ""
+        return None
     gaps = sorted(b - a for a, b in zip(times, times[1:]))
-    per_gen = gaps[len(gaps) // 2]  # the median: a pause (a session's end) inside the window does not count
-    left = max(int(target) - len(tables), 0) * per_gen
-    hours, minutes = divmod(round(left / 60), 60)
-    return f", {per_gen:.1f} s/generation, ~{f'{hours} h ' if hours else ''}{minutes} min to generation {target}"
+    return gaps[len(gaps) // 2], int(target)  # the median: a pause (a session's end) inside the window does not count
+
+
+def _hm(seconds: float) -> str:
+    hours, minutes = divmod(round(seconds / 60), 60)
+    return f"{f'{hours} h ' if hours else ''}{minutes} min"
+
+
+def pace(run: Path, tables: list[Path]) -> str:
+    """", S s/generation, ~T to generation G" while the run is writing tables, else ""."""
+    got = pace_s(run, tables)
+    if got is None:
+        return ""
+    per_gen, target = got
+    return f", {per_gen:.1f} s/generation, ~{_hm(max(target - len(tables), 0) * per_gen)} to generation {target}"
+
+
+def time_left(line: str, campaign: Path) -> float | None:
+    """Core-seconds a run not yet done still needs: from its pace while it runs, else the median wall time of
+    the committed runs of its domain and architecture (of its domain if none); None without either."""
+    run, result = where(line, campaign)
+    tables = list((run / "tables").glob("gen_*.npz")) if run.exists() else []
+    got = pace_s(run, tables)
+    if got is not None:
+        return max(got[1] - len(tables), 0) * got[0]
+    baseline = line.split()[0] == "baseline"
+    walls = []
+    for pattern in (f"{result.name.rsplit('_seed', 1)[0]}_seed*", *([] if baseline else ["*_seed*"])):
+        summaries = [json.loads(f.read_text()) for f in result.parent.glob(f"{pattern}/summary.json")]
+        walls = sorted(s["wall_time_s"] for s in summaries if s.get("wall_time_s") and "generations" in s)
+        if baseline:
+            walls = sorted(s["wall_time_s"] for s in summaries if s.get("wall_time_s"))
+        if walls:
+            break
+    if not walls:
+        return None
+    done = len(tables) / 2500 if tables and not baseline else 0.0  # a stopped evolved run's share
+    return walls[len(walls) // 2] * max(1.0 - done, 0.0)
 
 
 def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
@@ -82,6 +117,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--campaign", type=Path, default=Path("/work/campaign"), help="the campaign directory")
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
+    ap.add_argument("--workers", type=int, default=2, help="workers sharing the runs left, for the time estimate")
     args = ap.parse_args(argv)
     queued = set()
     for f in [args.campaign / "queue.txt", *sorted(args.campaign.glob("running_*.txt"))]:  # a worker's own line
@@ -101,6 +137,14 @@ def main(argv=None) -> None:
     print()
     for key, c in counts.items():
         print(f"{key}: " + ", ".join(f"{n} {st}" for st, n in sorted(c.items())))
+    left = [(line, time_left(line, args.campaign)) for line, st, _ in rows if st not in ("done", "finished")]
+    known = [t for _, t in left if t is not None]
+    if left:
+        unknown = [line for line, t in left if t is None]
+        print(f"\nleft: about {_hm(sum(known))} of one core for {len(known)} runs (a running run from its pace, "
+              f"the others from the median wall time of their committed kind), {_hm(sum(known) / args.workers)} "
+              f"with {args.workers} workers" + (f"; {len(unknown)} without an estimate ({unknown[0]}, ...)"
+                                                 if unknown else ""))
 
 
 if __name__ == "__main__":
