@@ -216,6 +216,21 @@ def test_a_report_without_comparable_groups_says_which_runs_it_lacks(fb_domain):
         "None: a comparison needs two architectures; this study has cs.")
 
 
+def test_the_seed_figure_draws_every_seed_of_every_group_with_its_mean(fb_domain):
+    from cskill.study.report import seed_plot
+    table = _table([([1, 3], [20, 20]), ([5, 5], [10, 12]), ([9, 9], [1, 1]), ([0, 2], [24, 22])])
+    nets = [net("a", "cs", 0, fb_domain), net("b", "s", 0, fb_domain), net("c", "s", 1, fb_domain, met=False),
+            net("d", "cs", 1, fb_domain)]
+    fig = seed_plot({"groups": seed_summary(table, nets, fb_domain, 0, 1000)}, fb_domain)
+    hits = fig.axes[0]
+    assert [t.get_text() for t in hits.get_xticklabels()] == ["cs\nmet", "s\nmet", "s\nmissed"]  # cs first
+    dots = [sorted(c.get_offsets()[:, 1].tolist()) for c in hits.collections]
+    assert dots == [[1.0, 2.0], [5.0], [9.0]]  # each seed's mean hits: cs seeds 0 and 1, s seed 0, s seed 1
+    assert hits.collections[2].get_facecolors().size == 0 or hits.collections[2].get_facecolors()[0][3] == 0
+    means = [line.get_ydata()[0] for line in hits.get_lines() if len(set(line.get_ydata())) == 1]
+    assert means == [1.5, 5.0, 9.0]
+
+
 def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
     # seed 1 of cs is better on the test table, but seed 0 validated safe with more pipes: seed 0 is chosen
     table = _table([([3, 3], [20, 20]), ([0, 0], [25, 25]), ([5, 5], [10, 10])])
@@ -276,8 +291,8 @@ def test_a_small_study_end_to_end(tmp_path):
                   "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}",
                   f"episode_cache={tmp_path / 'episodes'}")
     assert proc.returncode == 0, proc.stderr
-    for name in ("episodes.npz", "report.md", "stats.json", "differences.png", "map_hits.png", "map_pipes.png",
-                 "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
+    for name in ("episodes.npz", "report.md", "stats.json", "seeds.png", "differences.png", "map_hits.png",
+                 "map_pipes.png", "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
         assert (out / name).exists(), name
     assert not (out / "INCOMPLETE").exists()
     st = json.loads((out / "stats.json").read_text())

@@ -89,7 +89,8 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
 
 
 def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: dict) -> list[str]:
-    names = []
+    names = ["seeds.png"]
+    report.save(report.seed_plot(st, domain), out / names[-1])
     pairs = _histogram_pairs(nets, domain)
     if pairs:
         names.append("differences.png")

@@ -78,6 +78,41 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
     return fig
 
 
+def seed_plot(st: dict, domain: Domain):
+    """What the claim is decided on: each training seed's mean over the grid, per group (filled: runs that met
+    their rule; hollow: ``-unfinished``), with the group's mean and its 95 % bootstrap interval, per objective;
+    one colour per architecture."""
+    order = ["cs", "c", "s", "s_large"]
+    arch = {g: g.removesuffix(UNFINISHED) for g in st["groups"]}
+    archs = sorted(set(arch.values()), key=lambda a: (order.index(a) if a in order else len(order), a))
+    groups = sorted(st["groups"], key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
+    fig, axes = plt.subplots(1, len(domain.objectives), figsize=(max(4.2, 0.9 * len(groups) + 1.5)
+                                                                  * len(domain.objectives), 3.6),
+                             squeeze=False, dpi=90, layout="constrained")
+    rng = np.random.default_rng(0)  # the horizontal jitter of the dots only
+    for j, ob in enumerate(domain.objectives):
+        ax = axes[0, j]
+        for x, g in enumerate(groups):
+            e = st["groups"][g][ob.name]
+            y = np.array(list(e["per_seed"].values()))
+            colour = f"C{archs.index(arch[g]) % 10}"
+            ax.scatter(x + rng.uniform(-0.12, 0.12, len(y)), y, s=24, zorder=3, edgecolors=colour,
+                       facecolors="none" if g.endswith(UNFINISHED) else colour)
+            ax.plot([x - 0.25, x + 0.25], [e["mean"]] * 2, color="k", linewidth=1.5, zorder=2)
+            lo, hi = e["ci95"]
+            if np.isfinite(lo) and np.isfinite(hi):
+                ax.plot([x, x], [lo, hi], color="k", linewidth=0.8, zorder=2)
+        labels = [f"{arch[g]}\n{'missed' if g.endswith(UNFINISHED) else 'met'}" for g in groups]
+        ax.set_xticks(range(len(groups)), labels, fontsize=7)
+        ax.set_xlim(-0.6, len(groups) - 0.4)
+        ax.set_ylabel(f"mean {ob.name} over the test grid", fontsize=8)
+        better = "lower" if ob.sense.value == "min" else "higher"
+        ax.set_title(f"{ob.name} per training seed ({better} is better)", fontsize=9)
+    fig.suptitle("dots: training seeds (met / missed: the run's stopping rule; hollow: missed); bar: the group's "
+                 "mean; line: its 95 % bootstrap interval", fontsize=8)
+    return fig
+
+
 def reference_maps(points: np.ndarray, arrays: dict, domain: Domain):
     """Per grid point: the planner's feasibility and each group's normalized f0 (0 = heuristic, 1 = planner),
     over every pair of parameter axes (medians over the other axes, NaN points left out); and their histograms."""
