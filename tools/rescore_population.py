@@ -1,0 +1,105 @@
+"""How lucky were a run's survivors? Its final population replayed on fresh training-range episodes.
+
+Under the paper's protocol (pymoo's NSGA-II evaluates only offspring) an individual keeps the scores of the
+episodes it was born on for as long as it survives, so the best recorded scores of a late population can be
+luck that does not repeat. This replays every individual of a finished run's ``final/population.npz`` on the
+run's validation episodes (the same fresh episodes as ``final/summary.json``'s validation, so the final
+network's row reproduces its validation scores, a check that is printed) and sets the recorded scores beside
+the fresh ones.
+
+    python tools/rescore_population.py /work/campaign/ll/ll_cs_seed0 [RUN ...] [--json OUT] [--workers N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy import stats
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from cskill.config import Sampling  # noqa: E402
+from cskill.domain import Domain  # noqa: E402
+from cskill.evaluation import make_evaluator  # noqa: E402
+from cskill.study.runs import load_networks  # noqa: E402
+from cskill.trainer import _VALIDATION_STREAM  # noqa: E402
+
+
+def rescore(run: Path, workers: int = 1) -> dict:
+    """Recorded and fresh scores of every individual of the run's final population, and their summary."""
+    final = run / "final"
+    if not (final / "population.npz").exists():
+        raise FileNotFoundError(f"{final / 'population.npz'} not found: is {run} a finished evolved run?")
+    net = load_networks([run], include_unfinished=True)[0]
+    summary, cfg = net.summary, yaml.safe_load((run / "config.yaml").read_text())
+    domain = Domain(net.domain)
+    pop = np.load(final / "population.npz")
+    X, recorded = pop["X"], pop["scores"]
+    rng = np.random.default_rng([net.seed, _VALIDATION_STREAM])  # the run's validation episodes
+    tasks = domain.validation_tasks(rng, int(cfg.get("validation_episodes", 100)), Sampling(summary["sampling"]))
+    evaluator = make_evaluator(domain, workers)
+    try:
+        fresh = domain.scores(evaluator.evaluate(net.arch, X, tasks), len(X))
+    finally:
+        evaluator.close()
+    row = int(np.flatnonzero((X == net.genome[None]).all(axis=1))[0])  # the final network in the population
+    out = {"run": str(run), "arch": net.arch, "seed": net.seed, "episodes": int(tasks.n_episodes),
+           "population": len(X), "final_row": row, "objectives": {}}
+    for j, ob in enumerate(domain.objectives):
+        sign = 1 if ob.sense.value == "max" else -1
+        best_rec = int(np.argmax(sign * recorded[:, j]))
+        best_fresh = int(np.argmax(sign * fresh[:, j]))
+        rho = stats.spearmanr(recorded[:, j], fresh[:, j]).statistic
+        out["objectives"][ob.name] = {
+            "sense": ob.sense.value,
+            "recorded_median": float(np.median(recorded[:, j])), "fresh_median": float(np.median(fresh[:, j])),
+            "best_recorded": {"recorded": float(recorded[best_rec, j]), "fresh": float(fresh[best_rec, j])},
+            "best_fresh": {"recorded": float(recorded[best_fresh, j]), "fresh": float(fresh[best_fresh, j])},
+            "spearman": float(rho),
+            "final": {"recorded": float(recorded[row, j]), "fresh": float(fresh[row, j]),
+                      "validation": float(summary["validation"]["scores"][ob.name]["mean"])}}
+    out["meet_rule"] = {"recorded": int(domain.meets_stop(recorded).sum()),
+                        "fresh": int(domain.meets_stop(fresh).sum())}
+    return out
+
+
+def table(results: list[dict]) -> str:
+    lines = ["| run | objective | median recorded / fresh | best recorded: its fresh score | best fresh: its recorded "
+             "score | Spearman (recorded, fresh) | final network: recorded / fresh (validation) | meet the rule: "
+             "recorded / fresh |", "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        for name, o in r["objectives"].items():
+            f = o["final"]
+            lines.append(f"| {r['arch']} seed {r['seed']} | {name} ({o['sense']}) | {o['recorded_median']:.2f} / "
+                         f"{o['fresh_median']:.2f} | {o['best_recorded']['recorded']:.2f}: "
+                         f"{o['best_recorded']['fresh']:.2f} | {o['best_fresh']['fresh']:.2f}: "
+                         f"{o['best_fresh']['recorded']:.2f} | {o['spearman']:.2f} | {f['recorded']:.2f} / "
+                         f"{f['fresh']:.2f} ({f['validation']:.2f}) | {r['meet_rule']['recorded']} / "
+                         f"{r['meet_rule']['fresh']} of {r['population']} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> list[dict]:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+", type=Path, help="finished evolved run directories (final/population.npz)")
+    ap.add_argument("--json", type=Path, help="also write the numbers here")
+    ap.add_argument("--workers", type=int, default=1, help="processes (0: one per core)")
+    args = ap.parse_args(argv)
+    try:
+        results = [rescore(run, args.workers) for run in args.runs]
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(f"error: {err}") from None
+    print(table(results))
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return results
+
+
+if __name__ == "__main__":
+    main()
