@@ -3,7 +3,8 @@
     python tools/collect_results.py /work/campaign/fb results/fb
 
 Per finished run (final/summary.json present): config.yaml, final/summary.json,
-final/network.pt (a baseline run's final/agent.pt) and final/curve.csv go to
+final/network.pt (a baseline run's final/agent.pt), final/curve.csv and an evolved run's
+final/population.npz (its last population, for tools/rescore_population.py) go to
 results/DOMAIN/ARCH_seedN/. No checkpoints, no per-episode training tables. Runs still
 going are listed. Baseline campaigns: python tools/collect_results.py /work/campaign/baseline_fb results/fb
 
@@ -68,6 +69,8 @@ def collect(campaign: Path, out: Path) -> None:
         weights = "agent.pt" if (run / "final" / "agent.pt").exists() else "network.pt"
         for name in ("summary.json", weights, "curve.csv"):
             shutil.copy2(run / "final" / name, dest / name)
+        if (run / "final" / "population.npz").exists():  # an evolved run's last population (0.1 MB): rescoring
+            shutil.copy2(run / "final" / "population.npz", dest / "population.npz")
         budget = f"{s['generations']} generations" if "generations" in s else f"{s['timesteps']} env steps"
         rule = f"met at {s['rule_met_at']}" if s["rule_met"] else f"not met in {budget}"
         done.append(f"{dest.name}: rule {rule}, {s['wall_time_s'] / 60:.0f} min")

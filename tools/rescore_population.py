@@ -8,6 +8,7 @@ network's row reproduces its validation scores, a check that is printed) and set
 the fresh ones.
 
     python tools/rescore_population.py /work/campaign/ll/ll_cs_seed0 [RUN ...] [--json OUT] [--workers N]
+    python tools/rescore_population.py results/fb/*_seed* --json results/fb/rescored.json   (committed runs)
 """
 
 from __future__ import annotations
@@ -33,9 +34,9 @@ from cskill.trainer import _VALIDATION_STREAM  # noqa: E402
 
 def rescore(run: Path, workers: int = 1) -> dict:
     """Recorded and fresh scores of every individual of the run's final population, and their summary."""
-    final = run / "final"
-    if not (final / "population.npz").exists():
-        raise FileNotFoundError(f"{final / 'population.npz'} not found: is {run} a finished evolved run?")
+    final = next((f for f in (run / "final", run) if (f / "population.npz").exists()), None)  # a run, or results/
+    if final is None:
+        raise FileNotFoundError(f"{run / 'final' / 'population.npz'} not found: is {run} a finished evolved run?")
     net = load_networks([run], include_unfinished=True)[0]
     summary, cfg = net.summary, yaml.safe_load((run / "config.yaml").read_text())
     domain = Domain(net.domain)
@@ -69,6 +70,17 @@ def rescore(run: Path, workers: int = 1) -> dict:
     return out
 
 
+MD_HEAD = """# Final populations replayed on fresh episodes
+
+`python tools/rescore_population.py RUN ...` (written by `--md`). Every individual of each run's last
+population plays the run's validation episodes (fresh training-range episodes, the same for all of them).
+*Recorded*: the scores the individual kept from the episodes it was born on (the paper's protocol evaluates
+only offspring). *Fresh*: its mean on the validation episodes. The final network's fresh score is its
+validation score, printed in brackets from `summary.json` as a check.
+
+"""
+
+
 def table(results: list[dict]) -> str:
     lines = ["| run | objective | median recorded / fresh | best recorded: its fresh score | best fresh: its recorded "
              "score | Spearman (recorded, fresh) | final network: recorded / fresh (validation) | meet the rule: "
@@ -89,6 +101,7 @@ def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", type=Path, help="finished evolved run directories (final/population.npz)")
     ap.add_argument("--json", type=Path, help="also write the numbers here")
+    ap.add_argument("--md", type=Path, help="also write the table here, with what its columns mean")
     ap.add_argument("--workers", type=int, default=1, help="processes (0: one per core)")
     args = ap.parse_args(argv)
     try:
@@ -96,6 +109,8 @@ def main(argv=None) -> list[dict]:
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"error: {err}") from None
     print(table(results))
+    if args.md:
+        args.md.write_text(MD_HEAD + table(results) + "\n")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return results
