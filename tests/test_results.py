@@ -29,3 +29,15 @@ def test_committed_small_study_is_reproduced(domain, tmp_path):
 
 def test_there_are_committed_studies_to_check():
     assert {"drive", "fb"} <= set(COMMITTED)  # LL joins when its sweep finishes
+
+
+RESCORED = sorted(p.parent.name for p in (ROOT / "results").glob("*/rescored.json"))
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("domain", [d for d in RESCORED if d == "fb"])  # one FB run: 13 s; an LL run takes a minute
+def test_a_committed_rescored_population_is_reproduced(domain):
+    import rescore_population
+    first = json.loads((ROOT / "results" / domain / "rescored.json").read_text())[0]
+    mine = rescore_population.rescore(ROOT / first["run"])
+    assert json.loads(json.dumps(mine)) == first, "run make results: rescored.json is not what the tool computes"

@@ -7,7 +7,8 @@ domain file's current study settings (``+domain=DOMAIN``), runs whose
 rule was not met included (reported as their own groups), into
 ``results/DOMAIN/study/`` (the full grid) and ``results/DOMAIN/study_small/`` (a
 3-step grid, one episode per point: what ``tests/test_results.py`` recomputes and
-compares with the committed ``stats.json``).
+compares with the committed ``stats.json``), and ``results/DOMAIN/rescored.md`` (each run's final population
+replayed on its validation episodes, ``tools/rescore_population.py``).
 
     python tools/make_results.py [DOMAIN ...] [--small-only]
 """
@@ -79,6 +80,19 @@ def main(argv=None) -> None:
         if not args.small_only:
             study(domain, RESULTS / domain / "study", [], Path(args.cache), episodes)
         print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
+        if not args.small_only and rescore(domain):
+            print(f"{domain}: results/{domain}/rescored.md rebuilt")
+
+
+def rescore(folder: str) -> bool:
+    """results/FOLDER/rescored.{md,json}: the committed final populations replayed on their validation episodes."""
+    runs = sorted(p.parent for p in (RESULTS / folder).glob("*_seed*/population.npz"))
+    if runs:
+        out = RESULTS / folder
+        subprocess.run([sys.executable, str(ROOT / "tools" / "rescore_population.py"), *map(str, runs),
+                        "--md", str(out / "rescored.md"), "--json", str(out / "rescored.json")],
+                       cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    return bool(runs)
 
 
 if __name__ == "__main__":

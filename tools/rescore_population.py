@@ -50,7 +50,9 @@ def rescore(run: Path, workers: int = 1) -> dict:
     finally:
         evaluator.close()
     row = int(np.flatnonzero((X == net.genome[None]).all(axis=1))[0])  # the final network in the population
-    out = {"run": str(run), "arch": net.arch, "seed": net.seed, "episodes": int(tasks.n_episodes),
+    where = run.resolve()
+    where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # results/... in a checkout
+    out = {"run": str(where), "arch": net.arch, "seed": net.seed, "episodes": int(tasks.n_episodes),
            "population": len(X), "final_row": row, "objectives": {}}
     for j, ob in enumerate(domain.objectives):
         sign = 1 if ob.sense.value == "max" else -1
