@@ -18,7 +18,7 @@ from tqdm import tqdm
 from cskill import checkpoint
 from cskill.config import EvaluatorKind, Sampling, TrainConfig, check_train, plain
 from cskill.dashboard import Dashboard, pareto_figure
-from cskill.domain import Domain
+from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
 from cskill.evolution import Evolution, Generation
 from cskill.metrics import generation_stats
@@ -210,12 +210,17 @@ class Trainer:
                         self.cfg.tasks.sampling)
 
 
+def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:
+    """The run's validation episodes: at least ``episodes`` fresh training-range episodes from the validation
+    stream of the run's seed (the same for every network validated with that seed)."""
+    return d.validation_tasks(np.random.default_rng([seed, _VALIDATION_STREAM]), episodes, sampling)
+
+
 def validate(d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int,
              sampling: Sampling) -> dict[str, Any]:
     """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
     training (new seeds, the validation stream of the run's seed)."""
-    rng = np.random.default_rng([seed, _VALIDATION_STREAM])
-    tasks = d.validation_tasks(rng, episodes, sampling)
+    tasks = validation_tasks(d, seed, episodes, sampling)
     table = evaluator.evaluate(arch, genomes, tasks)
     means = d.scores(table, 1)[0]
     cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}

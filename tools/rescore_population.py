@@ -29,7 +29,7 @@ from cskill.config import Sampling  # noqa: E402
 from cskill.domain import Domain  # noqa: E402
 from cskill.evaluation import make_evaluator  # noqa: E402
 from cskill.study.runs import load_networks  # noqa: E402
-from cskill.trainer import _VALIDATION_STREAM  # noqa: E402
+from cskill.trainer import validation_tasks  # noqa: E402
 
 
 def rescore(run: Path, workers: int = 1) -> dict:
@@ -42,8 +42,7 @@ def rescore(run: Path, workers: int = 1) -> dict:
     domain = Domain(net.domain)
     pop = np.load(final / "population.npz")
     X, recorded = pop["X"], pop["scores"]
-    rng = np.random.default_rng([net.seed, _VALIDATION_STREAM])  # the run's validation episodes
-    tasks = domain.validation_tasks(rng, int(cfg.get("validation_episodes", 100)), Sampling(summary["sampling"]))
+    tasks = validation_tasks(domain, net.seed, int(cfg.get("validation_episodes", 100)), Sampling(summary["sampling"]))
     evaluator = make_evaluator(domain, workers)
     try:
         fresh = domain.scores(evaluator.evaluate(net.arch, X, tasks), len(X))

@@ -58,11 +58,6 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
     figures = _figures(table, nets, domain, out, st)
-    if "all_runs" in st:
-        pairs = _histogram_pairs(nets, domain, by_arch=True)
-        if pairs:
-            figures.append("differences_all_runs.png")
-            report.save(report.difference_histograms(table, domain, pairs), out / figures[-1])
     if cfg.references and domain.cfg.references:
         from cskill.study import references
 
@@ -91,10 +86,11 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
 def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: dict) -> list[str]:
     names = ["seeds.png"]
     report.save(report.seed_plot(st, domain), out / names[-1])
-    pairs = _histogram_pairs(nets, domain)
-    if pairs:
-        names.append("differences.png")
-        report.save(report.difference_histograms(table, domain, pairs), out / names[-1])
+    for name, by_arch in (("differences.png", False), ("differences_all_runs.png", True)):
+        pairs = _histogram_pairs(nets, domain, by_arch) if not by_arch or "all_runs" in st else []
+        if pairs:
+            names.append(name)
+            report.save(report.difference_histograms(table, domain, pairs), out / names[-1])
     if len(domain.names) >= 2:
         senses = {ob.name: ob.sense.value for ob in domain.objectives}
         for j, name in enumerate(domain.obj_names + domain.metric_names):

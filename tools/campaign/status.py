@@ -46,16 +46,22 @@ def pace_s(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.
     """(seconds per generation, the config's last generation) from the last ``window`` tables' times (the
     median gap), or None when the run has not written a table for ``idle_s`` seconds (it is not running) or
     its target cannot be read."""
-    if len(tables) < 2 or not (run / "config.yaml").exists():
+    target = _target(run)
+    if len(tables) < 2 or target is None:
         return None
     times = sorted(t.stat().st_mtime for t in tables)[-window:]
     if time.time() - times[-1] > idle_s or times[-1] <= times[0]:
         return None
-    target = (yaml.safe_load((run / "config.yaml").read_text()).get("evolution") or {}).get("generations")
-    if not target:
-        return None
     gaps = sorted(b - a for a, b in zip(times, times[1:]))
-    return gaps[len(gaps) // 2], int(target)  # the median: a pause (a session's end) inside the window does not count
+    return gaps[len(gaps) // 2], target  # the median: a pause (a session's end) inside the window does not count
+
+
+def _target(run: Path) -> int | None:
+    """The last generation of an evolved run's config (None without one)."""
+    if not (run / "config.yaml").exists():
+        return None
+    target = (yaml.safe_load((run / "config.yaml").read_text()).get("evolution") or {}).get("generations")
+    return int(target) if target else None
 
 
 def _hm(seconds: float) -> str:
@@ -84,14 +90,14 @@ def time_left(line: str, campaign: Path) -> float | None:
     walls = []
     for pattern in (f"{result.name.rsplit('_seed', 1)[0]}_seed*", *([] if baseline else ["*_seed*"])):
         summaries = [json.loads(f.read_text()) for f in result.parent.glob(f"{pattern}/summary.json")]
-        walls = sorted(s["wall_time_s"] for s in summaries if s.get("wall_time_s") and "generations" in s)
-        if baseline:
-            walls = sorted(s["wall_time_s"] for s in summaries if s.get("wall_time_s"))
+        walls = sorted(s["wall_time_s"] for s in summaries  # an evolved run's kind: evolved runs only
+                       if s.get("wall_time_s") and (baseline or "generations" in s))
         if walls:
             break
     if not walls:
         return None
-    done = len(tables) / 2500 if tables and not baseline else 0.0  # a stopped evolved run's share
+    target = _target(run)
+    done = len(tables) / target if tables and target else 0.0  # a stopped evolved run's share
     return walls[len(walls) // 2] * max(1.0 - done, 0.0)
 
 
