@@ -57,20 +57,33 @@ def test_ray_table_is_byte_identical_to_the_in_process_one(cluster, fb_domain):
         ev.close()
 
 
+def _cpu_seconds(pid: int) -> float:
+    fields = open(f"/proc/{pid}/stat").read().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
 def test_a_killed_actor_is_replaced_and_the_result_unchanged(cluster, fb_domain):
     from cskill.evaluation.ray_evaluator import RayEvaluator
 
-    g, tasks = _work(fb_domain, P=24, episodes=5, seed=1)
+    g, small = _work(fb_domain, P=24, episodes=5, seed=1)
+    reps = 20  # seconds of work per actor, so the kill lands inside its job on any machine
+    tasks = TaskSet(small.names, np.tile(small.params, (1, reps, 1)),
+                    np.concatenate([small.seeds + 1000 * r for r in range(reps)], axis=1))
     want = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
     ev = RayEvaluator(fb_domain, num_actors=2)
     try:
         victim = ray.get(ev.actors[0].pid.remote())
+        idle = _cpu_seconds(victim)
         out = {}
         worker = threading.Thread(target=lambda: out.update(table=ev.evaluate("cs", g, tasks)))
         worker.start()
-        time.sleep(0.5)  # mid-generation
+        deadline = time.monotonic() + 120
+        while _cpu_seconds(victim) < idle + 0.3 and time.monotonic() < deadline:  # the victim is in its job
+            time.sleep(0.02)
+        assert worker.is_alive(), "the evaluation ended before the kill: make the work larger"
         os.kill(victim, signal.SIGKILL)
         worker.join(timeout=300)
+        assert not worker.is_alive() and "table" in out
         assert ray.get(ev.actors[0].pid.remote()) != victim  # a new actor took the job
         _assert_same(out["table"], want)
     finally:

@@ -2,6 +2,7 @@
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -23,7 +24,14 @@ def test_training_on_ray_stops_with_a_message_and_a_checkpoint_when_the_cluster_
     run = tmp_path / "run"
     proc = None
     try:
-        time.sleep(5)
+        deadline = time.time() + 120  # the head answers on its port once its GCS is up (10-20 s here)
+        while time.time() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", 6399), timeout=1.0).close()
+                break
+            except OSError:
+                time.sleep(0.5)
+        time.sleep(2)  # the raylet registers just after the GCS
         proc = subprocess.Popen([sys.executable, "train.py", "+domain=fb", "arch=s", "evolution.population=8",
                                  "domain.episodes_per_task=1", "evolution.generations=100000", "evaluator=ray",
                                  "evaluator.address=127.0.0.1:6399", "log.checkpoint_every=1000",
