@@ -71,8 +71,8 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
         f.write_bytes(b"")
         os.utime(f, (t, t))
     # (100 - 10) generations x 4 s = 360 s
-    assert status.state("ll c 3", tmp_path, set()) == (
-        "started", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
+    assert status.state("ll c 3", tmp_path, {"ll c 3"}) == (  # a running run is not "queued to resume"
+        "running", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
     assert status.time_left("ll c 3", tmp_path) == pytest.approx(360.0)
     # a run not started: the median wall time of the committed runs of its kind; a baseline without any: unknown
     walls = sorted(json.loads(f.read_text())["wall_time_s"]

@@ -8,7 +8,8 @@ A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/``
 run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
 ``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
 exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
-steps those of its last checkpoint; "queued to resume" when a worker's running_N.txt or queue.txt names it;
+steps those of its last checkpoint; "running" while it writes tables; "queued to resume" when it is not running
+and a worker's running_N.txt or queue.txt names it;
 while an evolved run is writing tables, its recent seconds per generation and the time left to its config's
 last generation, from the tables' modification times); else *queued* or *not queued*.
 """
@@ -114,8 +115,9 @@ def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
         if ckpt.exists():
             return "started", f"{json.loads(ckpt.read_text())['timesteps']:,} env steps ({run})"
         tables = list((run / "tables").glob("gen_*.npz"))
-        return "started", (f"generation {len(tables)} ({run}){pace(run, tables)}"
-                           f"{', queued to resume' if line in queued else ''}")
+        going = pace(run, tables)  # non-empty while the run writes tables
+        return ("running" if going else "started"), (f"generation {len(tables)} ({run}){going}"
+                                                     f"{', queued to resume' if line in queued and not going else ''}")
     return ("queued", "") if line in queued else ("not queued", "")
 
 
