@@ -40,3 +40,31 @@ def test_the_final_network_row_reproduces_the_run_s_validation_and_every_row_kee
 def test_a_directory_without_a_final_population_is_refused_with_its_name(tmp_path):
     with pytest.raises(SystemExit, match="population.npz not found"):
         rescore_population.main([str(tmp_path)])
+
+
+def test_a_clone_of_the_final_network_does_not_stand_in_for_it():
+    """A child identical to its parent is the same genome with another recorded score: the final network is the
+    copy whose recorded scores the trainer chose, wherever it sits among its copies."""
+    X = np.array([[1.0, 2.0], [0.5, 0.5], [1.0, 2.0], [3.0, 1.0]], dtype=np.float32)
+    recorded = np.array([[42.27, 99.9], [10.0, 50.0], [74.0, 138.9], [0.0, 60.0]])
+    assert rescore_population.final_row(X, recorded, np.array([1.0, 2.0], np.float32), [74.0, 138.9]) == (2, 2)
+    assert rescore_population.final_row(X, recorded, np.array([3.0, 1.0], np.float32), [0.0, 60.0]) == (3, 1)
+    with pytest.raises(ValueError, match="not in the final population"):
+        rescore_population.final_row(X, recorded, np.array([9.0, 9.0], np.float32), [0.0, 0.0])
+
+
+@pytest.mark.parametrize("domain", ["fb", "ll"])
+def test_the_committed_rescored_final_rows_are_the_trainer_s_final_networks(domain):
+    """Each committed rescored.json names, as its final network, the copy whose recorded scores are summary.json's
+    final scores and whose fresh scores are its validation scores."""
+    path = ROOT / "results" / domain / "rescored.json"
+    if not path.exists():
+        pytest.skip(f"no {path}")
+    results = json.loads(path.read_text())
+    assert results
+    for r in results:
+        summary = json.loads((ROOT / r["run"] / "summary.json").read_text())
+        for name, o in r["objectives"].items():
+            assert o["final"]["recorded"] == pytest.approx(summary["final"][name], abs=1e-6), (r["run"], name)
+            assert o["final"]["fresh"] == pytest.approx(summary["validation"]["scores"][name]["mean"], abs=0.01)
+        assert 1 <= r["final_copies"] and r["distinct_genomes"] <= r["population"]

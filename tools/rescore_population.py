@@ -32,6 +32,19 @@ from cskill.study.runs import load_networks  # noqa: E402
 from cskill.trainer import validation_tasks  # noqa: E402
 
 
+def final_row(X: np.ndarray, recorded: np.ndarray, genome: np.ndarray, final_scores: list[float]) -> tuple[int, int]:
+    """(the final network's row in the population, how many rows hold its genome).
+
+    Offspring are evaluated once, on the episodes they are born on, so a clone of a parent (a child that
+    crossover and mutation left unchanged) is the same genome with another recorded score. Among the copies,
+    the final network is the one whose recorded scores the trainer chose (``summary.json``'s ``final``)."""
+    rows = np.flatnonzero((X == genome[None]).all(axis=1))
+    if not len(rows):
+        raise ValueError("the final network's genome is not in the final population")
+    exact = [r for r in rows if np.allclose(recorded[r], final_scores, rtol=0, atol=1e-9)]
+    return int((exact or rows)[0]), len(rows)
+
+
 def rescore(run: Path, workers: int = 1) -> dict:
     """Recorded and fresh scores of every individual of the run's final population, and their summary."""
     final = next((f for f in (run / "final", run) if (f / "population.npz").exists()), None)  # a run, or results/
@@ -48,11 +61,12 @@ def rescore(run: Path, workers: int = 1) -> dict:
         fresh = domain.scores(evaluator.evaluate(net.arch, X, tasks), len(X))
     finally:
         evaluator.close()
-    row = int(np.flatnonzero((X == net.genome[None]).all(axis=1))[0])  # the final network in the population
+    row, copies = final_row(X, recorded, net.genome, [summary["final"][ob.name] for ob in domain.objectives])
     where = run.resolve()
     where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # results/... in a checkout
     out = {"run": str(where), "arch": net.arch, "seed": net.seed, "episodes": int(tasks.n_episodes),
-           "population": len(X), "final_row": row, "objectives": {}}
+           "population": len(X), "final_row": row, "final_copies": copies,
+           "distinct_genomes": len(np.unique(X, axis=0)), "objectives": {}}
     for j, ob in enumerate(domain.objectives):
         sign = 1 if ob.sense.value == "max" else -1
         best_rec = int(np.argmax(sign * recorded[:, j]))
@@ -77,7 +91,9 @@ MD_HEAD = """# Final populations replayed on fresh episodes
 population plays the run's validation episodes (fresh training-range episodes, the same for all of them).
 *Recorded*: the scores the individual kept from the episodes it was born on (the paper's protocol evaluates
 only offspring). *Fresh*: its mean on the validation episodes. The final network's fresh score is its
-validation score, printed in brackets from `summary.json` as a check.
+validation score, printed in brackets from `summary.json` as a check. *Distinct*: how many different genomes
+the population holds; a child that crossover and mutation left unchanged is a clone of its parent with a
+score of its own, and the final network is the copy the trainer chose (its recorded score is `summary.json`'s).
 
 """
 
@@ -85,7 +101,7 @@ validation score, printed in brackets from `summary.json` as a check.
 def table(results: list[dict]) -> str:
     lines = ["| run | objective | median recorded / fresh | best recorded: its fresh score | best fresh: its recorded "
              "score | Spearman (recorded, fresh) | final network: recorded / fresh (validation) | meet the rule: "
-             "recorded / fresh |", "|---|---|---|---|---|---|---|---|"]
+             "recorded / fresh | distinct |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         for name, o in r["objectives"].items():
             f = o["final"]
@@ -94,7 +110,7 @@ def table(results: list[dict]) -> str:
                          f"{o['best_recorded']['fresh']:.2f} | {o['best_fresh']['fresh']:.2f}: "
                          f"{o['best_fresh']['recorded']:.2f} | {o['spearman']:.2f} | {f['recorded']:.2f} / "
                          f"{f['fresh']:.2f} ({f['validation']:.2f}) | {r['meet_rule']['recorded']} / "
-                         f"{r['meet_rule']['fresh']} of {r['population']} |")
+                         f"{r['meet_rule']['fresh']} of {r['population']} | {r['distinct_genomes']} |")
     return "\n".join(lines)
 
 
