@@ -51,6 +51,8 @@ def test_a_clone_of_the_final_network_does_not_stand_in_for_it():
     assert rescore_population.final_row(X, recorded, np.array([3.0, 1.0], np.float32), [0.0, 60.0]) == (3, 1)
     with pytest.raises(ValueError, match="not in the final population"):
         rescore_population.final_row(X, recorded, np.array([9.0, 9.0], np.float32), [0.0, 0.0])
+    with pytest.raises(ValueError, match="recorded scores"):  # the genome is there, but no copy has those scores
+        rescore_population.final_row(X, recorded, np.array([1.0, 2.0], np.float32), [74.0, 99.9])
 
 
 @pytest.mark.parametrize("domain", ["fb", "ll"])
@@ -58,8 +60,7 @@ def test_the_committed_rescored_final_rows_are_the_trainer_s_final_networks(doma
     """Each committed rescored.json names, as its final network, the copy whose recorded scores are summary.json's
     final scores and whose fresh scores are its validation scores."""
     path = ROOT / "results" / domain / "rescored.json"
-    if not path.exists():
-        pytest.skip(f"no {path}")
+    assert path.exists(), f"{path} is missing: rebuild it with make_results.rescore({domain!r})"
     results = json.loads(path.read_text())
     assert results
     for r in results:

@@ -41,8 +41,12 @@ def final_row(X: np.ndarray, recorded: np.ndarray, genome: np.ndarray, final_sco
     rows = np.flatnonzero((X == genome[None]).all(axis=1))
     if not len(rows):
         raise ValueError("the final network's genome is not in the final population")
-    exact = [r for r in rows if np.allclose(recorded[r], final_scores, rtol=0, atol=1e-9)]
-    return int((exact or rows)[0]), len(rows)
+    exact = [r for r in rows if np.allclose(recorded[r], final_scores, rtol=0, atol=1e-6)]
+    if not exact:
+        raise ValueError(f"no copy of the final network in the final population has its recorded scores "
+                         f"{list(final_scores)} (copies: {recorded[rows].tolist()}): do summary.json and "
+                         f"final/population.npz come from the same run?")
+    return int(exact[0]), len(rows)
 
 
 def rescore(run: Path, workers: int = 1) -> dict:
