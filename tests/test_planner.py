@@ -1,7 +1,10 @@
 """The Flappy Ball planner and floor on hand-picked worlds whose achievable score is known."""
 
+import importlib
+
 import gymnasium
 import numpy as np
+import pytest
 
 import envs  # noqa: F401
 from envs.flappy_ball import planner as pl
@@ -266,3 +269,13 @@ def test_a_reference_modules_version_is_part_of_its_cache_key(monkeypatch):
     assert _key(domain, "planner", target, tasks) != before  # a changed planner is not read from an old cache
     assert _key(domain, "planner", target, study_tasks(domain, 0, steps=3, options={"track": "A"})) != \
         _key(domain, "planner", target, tasks)
+
+
+@pytest.mark.parametrize("module", ["envs.flappy_ball.planner", "envs.lunar_lander.planner", "envs.driving.planner"])
+@pytest.mark.parametrize("bad", [(1, 50, 5), (32, 0, 1), (32, 50, 0), (32, 10, 20)])
+def test_every_planner_refuses_a_budget_it_cannot_plan_with(module, bad):
+    """One candidate leaves nothing to choose; a plan must look ahead at least one step and act for 1..horizon."""
+    budget = importlib.import_module(module).Budget
+    with pytest.raises(ValueError, match="replan <= horizon"):
+        budget(*bad)
+    assert budget(2, 1, 1).candidates == 2  # the smallest budget that can plan

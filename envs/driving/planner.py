@@ -33,6 +33,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from envs.driving.env import EPISODE_STEPS, PARTS, DrivingVectorEnv
+from envs.planning import PlanBudget
 
 # the fixed controller as numbers: gain on (r+35 - r-35), gain on (r+70 - r-70), throttle output when the
 # road ahead is clear, the clear distance [m], throttle output otherwise
@@ -44,16 +45,12 @@ VERSION = 2  # part of the study's cache key (cskill/study/references.py): bump 
 
 
 @dataclass(frozen=True)
-class Budget:
+class Budget(PlanBudget):
     """Copies per plan, steps each copy looks ahead, steps between plans."""
 
     candidates: int = 32
     horizon: int = 150  # 5 s: with no brake, slowing from 15 to 7 m/s for track B's hairpin takes about that long
     replan: int = 15
-
-    def __post_init__(self):
-        if self.candidates < 2 or self.horizon < 1 or not 1 <= self.replan <= self.horizon:
-            raise ValueError(f"need candidates >= 2, horizon >= 1 and 1 <= replan <= horizon, got {self}")
 
 
 def rule_actions(obs: np.ndarray, g: np.ndarray) -> np.ndarray:

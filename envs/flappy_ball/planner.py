@@ -34,6 +34,7 @@ from gymnasium.utils import seeding
 
 from envs.flappy_ball import sim as fb
 from envs.flappy_ball.fused import FusedFlappyBallSim
+from envs.planning import PlanBudget
 
 STATE = ("y", "vy", "vx", "last_dy", "track", "gaps", "hit", "n_spawned", "n_passed", "n_removed", "hits",
          "pipe_hits", "offscreen_steps", "pipes", "t")
@@ -43,16 +44,12 @@ _DISCOUNT = 0.97
 
 
 @dataclass(frozen=True)
-class Budget:
+class Budget(PlanBudget):
     """The planner's search budget: candidate sequences per plan, their length, steps between plans."""
 
     candidates: int = 32
     horizon: int = 50
     replan: int = 5
-
-    def __post_init__(self):
-        if self.candidates < 2 or self.horizon < 1 or not 1 <= self.replan <= self.horizon:
-            raise ValueError(f"need candidates >= 2, horizon >= 1 and 1 <= replan <= horizon, got {self}")
 
     @property
     def ball_steps_per_step(self) -> float:

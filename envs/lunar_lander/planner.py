@@ -24,6 +24,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from envs.lunar_lander.vector import LunarLanderVectorEnv
+from envs.planning import PlanBudget
 
 # Gymnasium's heuristic as gains: angle target from x and vx, hover target from |x|, angle P and D, hover P and D
 GAINS = np.array([0.5, 1.0, 0.55, 0.5, 1.0, 0.5, 0.5], dtype=np.float32)
@@ -31,7 +32,7 @@ _SPREAD = 0.3
 
 
 @dataclass(frozen=True)
-class Budget:
+class Budget(PlanBudget):
     """Copies per plan, steps each copy looks ahead, steps between plans."""
 
     candidates: int = 32
