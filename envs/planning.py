@@ -9,11 +9,11 @@ from dataclasses import dataclass
 class PlanBudget:
     """A planner's search budget: candidate copies per plan, steps each looks ahead, steps between plans.
 
-    A domain's planner subclasses it with its own defaults (``Budget``)."""
+    A domain's planner subclasses it as ``Budget`` with its own defaults."""
 
-    candidates: int = 32
-    horizon: int = 50
-    replan: int = 5
+    candidates: int
+    horizon: int
+    replan: int
 
     def __post_init__(self):
         if self.candidates < 2 or self.horizon < 1 or not 1 <= self.replan <= self.horizon:
