@@ -9,8 +9,12 @@
 # stays in running_N.txt and this worker stops, so the next worker N resumes it; any other exit is logged,
 # the line goes to failed.txt, and the worker goes on with the queue.
 # Start two (one per core):  (setsid nohup ./worker.sh 1 >/dev/null 2>&1 </dev/null &); the same with 2
+# or one with both cores per run:  (WORKERS=2 setsid nohup ./worker.sh 1 ...): each evolved run then evaluates in 2
+# processes (`workers` is a free setting: the same population as workers=1) and ends in about half the time, so
+# a run is more likely to finish within one session and less work is lost if the machine is replaced.
 CAMPAIGN=${CAMPAIGN:-/work/campaign}
 PY=${PY:-/work/main/.venv/bin/python}
+WORKERS=${WORKERS:-1}  # evaluation processes per evolved run
 W=$1
 running="$CAMPAIGN/running_$W.txt"
 log() { echo "$(date -u +%FT%TZ) worker $W $*" >> "$CAMPAIGN/logs/queue.log"; }
@@ -29,7 +33,7 @@ while true; do
     $PY baseline.py -m +domain=$2 algo=$3 seed=$4 hydra.sweep.dir="$CAMPAIGN/baseline_$2" >> "$CAMPAIGN/logs/baseline_$2_w$W.log" 2>&1 < /dev/null
   else
     if grep -qx "$line" "$CAMPAIGN/code_v1_runs.txt"; then cd "$CAMPAIGN/code"; else cd "$CAMPAIGN/code_v2"; fi
-    $PY train.py -m +domain=$1 arch=$2 seed=$3 workers=1 hydra.sweep.dir="$CAMPAIGN/$1" >> "$CAMPAIGN/logs/${1}_w$W.log" 2>&1 < /dev/null
+    $PY train.py -m +domain=$1 arch=$2 seed=$3 workers=$WORKERS hydra.sweep.dir="$CAMPAIGN/$1" >> "$CAMPAIGN/logs/${1}_w$W.log" 2>&1 < /dev/null
   fi
   rc=$?
   log "end $line rc=$rc ($(pwd))"
