@@ -35,6 +35,14 @@ def test_the_final_network_row_reproduces_the_run_s_validation_and_every_row_kee
         best = recorded.min() if o["sense"] == "min" else recorded.max()
         assert o["best_recorded"]["recorded"] == pytest.approx(best)
         assert o["recorded_median"] == pytest.approx(np.median(recorded))
+    # --merge: another run's row already in the table stays as it was, this run's row is replaced, not doubled,
+    # and the rows come in the order of their run paths (as a full rescore of sorted runs writes them)
+    other = dict(r, run=str(tmp_path / "a_run_before"), seed=99)
+    out.write_text(json.dumps([r, other]))
+    md = tmp_path / "rescored.md"
+    rescore_population.main([str(run), "--merge", "--json", str(out), "--md", str(md)])
+    assert json.loads(out.read_text()) == [other, r]
+    assert md.read_text().count("| cs seed 3 | hits") == 1 and "| cs seed 99 | hits" in md.read_text()
 
 
 def test_a_directory_without_a_final_population_is_refused_with_its_name(tmp_path):

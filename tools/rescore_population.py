@@ -9,6 +9,8 @@ the fresh ones.
 
     python tools/rescore_population.py /work/campaign/ll/ll_cs_seed0 [RUN ...] [--json OUT] [--workers N]
     python tools/rescore_population.py results/fb/*_seed* --json results/fb/rescored.json   (committed runs)
+    python tools/rescore_population.py results/ll/ll_cs_seed3 --merge --json results/ll/rescored.json \
+        --md results/ll/rescored.md      (one new run added to a committed table; the others are not replayed)
 """
 
 from __future__ import annotations
@@ -118,17 +120,38 @@ def table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def merged(old: list[dict], new: list[dict]) -> list[dict]:
+    """The rows of ``old`` whose run is not in ``new``, and ``new``'s, in the order of their run paths (as a
+    full rescore of the sorted runs writes them), so adding one run gives the table a full rescore would give."""
+    given = {r["run"] for r in new}
+    return sorted([r for r in old if r["run"] not in given] + new, key=lambda r: Path(r["run"]))
+
+
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", type=Path, help="finished evolved run directories (final/population.npz)")
     ap.add_argument("--json", type=Path, help="also write the numbers here")
     ap.add_argument("--md", type=Path, help="also write the table here, with what its columns mean")
     ap.add_argument("--workers", type=int, default=1, help="processes (0: one per core)")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the rows already in --json for the runs not given (replay only the given ones); "
+                         "--md then gets every row")
     args = ap.parse_args(argv)
+    if args.merge and not args.json:
+        ap.error("--merge needs --json: the table to merge the given runs into")
+    old = []
+    if args.merge and args.json.exists():
+        try:
+            old = json.loads(args.json.read_text())
+        except json.JSONDecodeError as err:
+            raise SystemExit(f"error: {args.json} is not a rescore table ({err}); fix it or rescore every run "
+                             "without --merge") from None
     try:
         results = [rescore(run, args.workers) for run in args.runs]
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"error: {err}") from None
+    if args.merge:
+        results = merged(old, results)
     print(table(results))
     if args.md:
         args.md.write_text(MD_HEAD + table(results) + "\n")
