@@ -131,3 +131,8 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     assert (tmp_path / "queue.txt").read_text() == "ll cs 0\n"
     log = (tmp_path / "logs" / "queue.log").read_text()
     assert "worker 1 end ll s 0 rc=0" in log and "failed: ll c 1" in log and "stopped: baseline ll ppo_stack 130" in log
+    assert "workers=1 " in calls[0]  # one evaluation process per run unless WORKERS says otherwise
+    (tmp_path / "running_1.txt").unlink()
+    subprocess.run(["bash", str(worker), "1"], env=dict(env, WORKERS="2"), check=True, timeout=60)
+    last = (tmp_path / "calls.txt").read_text().splitlines()[-1]
+    assert "arch=cs seed=0 workers=2 " in last and (tmp_path / "queue.txt").read_text() == ""
