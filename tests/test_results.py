@@ -23,8 +23,38 @@ def test_committed_small_study_is_reproduced(domain, tmp_path):
     assert committed
     for path in committed:
         mine = out / path.relative_to(ROOT / "results" / domain / "study_small")
-        assert make_results.stable(json.loads(mine.read_text())) == make_results.stable(json.loads(path.read_text())), \
+        ours = make_results.stable(json.loads(mine.read_text()))
+        theirs = make_results.stable(json.loads(path.read_text()))
+        # Floats are compared to their last bits' rounding across CPUs, not bit for bit: seen between two machines,
+        # driving's S episode costs differed by 1e-14 relative (float64 sums in another order) and Table 3's
+        # projections, float32 PCA, by up to 2.5e-3 on driving's ill-conditioned context PCs (1e-7 on FB).
+        # Table 3 is descriptive and compared to 1 %; every other float to 1e-9, integers and text exactly.
+        assert same(ours.pop("behaviour", None), theirs.pop("behaviour", None), rel=1e-2), \
+            f"{path}: Table 3 (behaviour) is not what make results computes from the committed networks"
+        assert same(ours, theirs, rel=1e-9), \
             f"{path} is not what make results computes from the committed networks; run make results"
+
+
+def same(a, b, rel: float) -> bool:
+    """Equal structure and values, floats to ``rel`` (rounding across CPUs), everything else exactly."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k], rel) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same(x, y, rel) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == pytest.approx(b, rel=rel, abs=1e-12, nan_ok=True)
+    return type(a) is type(b) and a == b
+
+
+def test_the_comparison_forgives_rounding_across_cpus_and_nothing_else():
+    row = {"rows": [["x", "y", 0.1986558884382248, 2.0e-9]], "n": 3}
+    assert same(row, {"rows": [["x", "y", 0.19865593314170837, 2.005e-9]], "n": 3}, rel=1e-2)  # seen: Table 3
+    assert not same(row, {"rows": [["x", "y", 0.21, 2.0e-9]], "n": 3}, rel=1e-2)  # 6 % relative: a real change
+    assert same({"mean": 629.9514953292423}, {"mean": 629.951495329243}, rel=1e-9)  # seen: a driving cost
+    assert not same({"mean": 629.9514953292423}, {"mean": 629.9515}, rel=1e-9)
+    assert not same(row, {"rows": [["x", "z", 0.1986558884382248, 2.0e-9]], "n": 3}, rel=1e-2)
+    assert not same(row, {"rows": [["x", "y", 0.1986558884382248, 2.0e-9]], "n": 4}, rel=1e-2)
+    assert not same(row, {"rows": [["x", "y", 0.1986558884382248]], "n": 3}, rel=1e-2)
 
 
 def test_there_are_committed_studies_to_check():
