@@ -9,7 +9,7 @@ the fresh ones.
 
     python tools/rescore_population.py /work/campaign/ll/ll_cs_seed0 [RUN ...] [--json OUT] [--workers N]
     python tools/rescore_population.py results/fb/*_seed* --json results/fb/rescored.json   (committed runs)
-    python tools/rescore_population.py results/ll/ll_cs_seed3 --merge --json results/ll/rescored.json \
+    python tools/rescore_population.py results/ll/cs_seed3 --merge --json results/ll/rescored.json \
         --md results/ll/rescored.md      (one new run added to a committed table; the others are not replayed)
 """
 
