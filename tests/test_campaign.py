@@ -103,6 +103,14 @@ def test_results_rows_and_costs_read_the_committed_summaries():
                 "timesteps": 3000000}
     del baseline["generations"]
     assert "met at env step 120,000" in collect_results.row(baseline)
+    # core time = wall time x evaluation processes: LL CS seed 3 ran 7,689 s with workers=2 (its config.yaml)
+    ll = {f"{s['arch']}_seed{s['seed']}": s for s in collect_results.load(ROOT / "results" / "ll")}
+    assert ll["cs_seed3"]["workers"] == 2 and ll["cs_seed0"]["workers"] == 1
+    assert collect_results.costs([ll["cs_seed3"]])[2].endswith("| 128 min; 128-128 min | 256 min; 256-256 min |")
+    assert collect_results.costs([ll["cs_seed0"], ll["cs_seed3"]])[2].endswith(
+        f"| {(ll['cs_seed0']['wall_time_s'] + 7689.2) / 120:.0f} min; 128-219 min | "
+        f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |")
+    assert collect_results.costs([{**ll["cs_seed0"], "workers": 0}])[2].endswith("n/a (a run with workers=0: one per core) |")
 
 
 def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_path):

@@ -38,21 +38,42 @@ def row(s: dict) -> str:
 
 
 def costs(summaries: list[dict]) -> list[str]:
-    """Per architecture or algorithm: runs, how many met the rule, parameters, env steps and wall time
-    per run (mean and range): what each approach cost, side by side."""
+    """Per architecture or algorithm: runs, how many met the rule, parameters, env steps, wall time and
+    core time per run (mean and range): what each approach cost, side by side. Core time is the wall time
+    times the run's evaluation processes (a summary's ``workers``, 1 if absent: a baseline trains in one
+    process), so a run on both cores is not counted as half the cost of one on one core."""
     by: dict[str, list[dict]] = {}
     for s in summaries:
         by.setdefault(s["arch"], []).append(s)
     out = ["| approach | runs | met the rule | parameters | env steps per run (mean; min-max) | "
-           "wall time per run, one core (mean; min-max) |", "|---|---|---|---|---|---|"]
+           "wall time per run (mean; min-max) | core time per run: wall time x processes (mean; min-max) |",
+           "|---|---|---|---|---|---|---|"]
     order = ["cs", "c", "s", "s_large"]
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
         steps = [r["env_steps"] for r in runs]
         mins = [r["wall_time_s"] / 60 for r in runs]
+        cores = [r["wall_time_s"] / 60 * r.get("workers", 1) for r in runs]  # workers 0: one per core, not recorded
+        core_cell = (f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
+                     if all(r.get("workers", 1) for r in runs) else "n/a (a run with workers=0: one per core)")
         out.append(f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "
                    f"{sum(steps) / len(steps) / 1e6:,.1f} M; {min(steps) / 1e6:,.1f}-{max(steps) / 1e6:,.1f} M | "
-                   f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min |")
+                   f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min | "
+                   f"{core_cell} |")
     return out
+
+
+def load(folder: Path) -> list[dict]:
+    """The committed runs of results/FOLDER, in run-name order: each summary.json with ``workers`` (the
+    evaluation processes its config.yaml names; 1 when it names none) added."""
+    import yaml
+
+    found = []
+    for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name):
+        s = json.loads(p.read_text())
+        cfg = p.parent / "config.yaml"
+        workers = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
+        found.append({**s, "workers": int(workers if workers is not None else 1)})
+    return found
 
 
 def collect(campaign: Path, out: Path) -> None:
@@ -79,8 +100,7 @@ def collect(campaign: Path, out: Path) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] in (["--rows"], ["--costs"]) and len(sys.argv) == 3:
-        found = [json.loads(p.read_text()) for p in sorted(Path(sys.argv[2]).glob("*_seed*/summary.json"),
-                                                             key=lambda p: p.parent.name)]
+        found = load(Path(sys.argv[2]))
         print("\n".join(costs(found) if sys.argv[1] == "--costs" else map(row, found)))
     elif len(sys.argv) == 3:
         collect(Path(sys.argv[1]), Path(sys.argv[2]))
