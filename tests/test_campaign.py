@@ -110,7 +110,8 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     assert collect_results.costs([ll["cs_seed0"], ll["cs_seed3"]])[2].endswith(
         f"| {(ll['cs_seed0']['wall_time_s'] + 7689.2) / 120:.0f} min; 128-219 min | "
         f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |")
-    assert collect_results.costs([{**ll["cs_seed0"], "workers": 0}])[2].endswith("n/a (a run with workers=0: one per core) |")
+    unknown = collect_results.costs([{**ll["cs_seed0"], "workers": 0}])[2]
+    assert unknown.endswith("n/a (a run with workers=0: one per core) |")
 
 
 def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_path):
