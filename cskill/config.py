@@ -98,6 +98,9 @@ class EvaluatorConfig:
     address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
     num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
     cpus_per_actor: float = 1.0
+    # process workers are restarted after this many evaluations (0: never): Box2D's bindings leak ~1.6 KB
+    # per LunarLander reset (pybox2d #121), so a long LL run's workers would grow by GBs; no result changes
+    recycle_after: int = 500
 
 
 @dataclass
@@ -423,6 +426,8 @@ def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
     _need(e, ev.num_actors is None or ev.num_actors >= 1, "evaluator.num_actors", ev.num_actors, "must be >= 1")
     _need(e, _finite(ev.cpus_per_actor) and ev.cpus_per_actor > 0, "evaluator.cpus_per_actor", ev.cpus_per_actor,
           "must be > 0")
+    _need(e, ev.recycle_after >= 0, "evaluator.recycle_after", ev.recycle_after,
+          "must be >= 0 (evaluations between restarts of the worker processes; 0 = never)")
     return e
 
 

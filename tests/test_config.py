@@ -7,6 +7,7 @@ import pytest
 from cskill.config import (
     Arch,
     ConfigError,
+    EvaluatorConfig,
     EvolutionConfig,
     LogConfig,
     TrainConfig,
@@ -41,6 +42,8 @@ def test_the_defaults_pass():
     ({"evo_mutation_eta": -5.0}, "evolution.mutation_eta=-5.0"),
     ({"evo_crossover_eta": float("nan")}, "evolution.crossover_eta=nan"),
     ({"workers": -1}, "workers=-1"),
+    ({"evaluator": EvaluatorConfig(recycle_after=-1)}, "evaluator.recycle_after=-1"),
+    ({"evaluator": EvaluatorConfig(num_actors=0)}, "evaluator.num_actors=0"),
     ({"validation_episodes": 0}, "validation_episodes=0"),
     ({"log_checkpoint_every": 0}, "log.checkpoint_every=0"),
     ({"log_pareto_image_every": 0}, "log.pareto_image_every=0"),

@@ -75,6 +75,29 @@ def test_process_evaluator_equals_local(fb_domain):
         np.testing.assert_array_equal(local[k], remote[k])
 
 
+def test_restarted_workers_give_the_same_tables(ll_domain):
+    """recycle_after=1: new worker processes for every evaluation (LunarLander's Box2D leaks per reset),
+    and the tables are the in-process evaluator's, evaluation after evaluation."""
+    g = np.random.default_rng(3).normal(size=(4, count_params("cs", 8, 4))).astype(np.float32)
+    tasks = [small_tasks(ll_domain, episodes=1, seed=s) for s in (0, 1)]
+    local = [LocalEvaluator(ll_domain).evaluate("cs", g, t) for t in tasks]
+    pool = ProcessEvaluator(ll_domain, 2, recycle_after=1)
+    pids = []
+    try:
+        for t, want in zip(tasks, local):
+            got = pool.evaluate("cs", g, t)
+            pids.append(pool.worker_pids())
+            assert set(got) == set(want)
+            for k in want:
+                np.testing.assert_array_equal(got[k], want[k])
+    finally:
+        pool.close()
+    assert pool.restarts == 1 and all(len(p) == 2 for p in pids)
+    assert not set(pids[0]) & set(pids[1])  # fresh processes for the second evaluation
+    with pytest.raises(ValueError, match="recycle_after=-1"):
+        ProcessEvaluator(ll_domain, 2, recycle_after=-1)
+
+
 def test_the_in_process_evaluator_uses_one_thread_as_the_workers_do(fb_domain):
     torch.set_num_threads(2)
     try:
