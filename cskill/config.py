@@ -98,8 +98,8 @@ class EvaluatorConfig:
     address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
     num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
     cpus_per_actor: float = 1.0
-    # process workers are restarted after this many evaluations (0: never): Box2D's bindings leak ~1.6 KB
-    # per LunarLander reset (pybox2d #121), so a long LL run's workers would grow by GBs; no result changes
+    # process workers are restarted after this many evaluations (0: never): a simulator's bindings may leak
+    # memory at every reset (one does: README, evaluator.recycle_after), which a long run would pile up
     recycle_after: int = 500
 
 

@@ -88,12 +88,11 @@ def _init_worker() -> None:
 class ProcessEvaluator:
     """Jobs on worker processes (spawned, one torch thread each), restarted every ``recycle_after`` evaluations.
 
-    Why restart: Box2D's Python bindings (the Box2D 2.3.10 wheel, pybox2d issue #121) never free a
-    ``fixtureDef``'s shape, so every LunarLander reset leaks about 1.6 KB (measured here: 20,000 resets of
-    Gymnasium's own ``LunarLander`` grow a process by 31 MB; a 2500-generation LL run would grow its
-    workers by about 6 GB in all). The workers keep no state between jobs (each job builds its envs and
-    networks afresh), so a restart between evaluations changes no result (tested); it costs one spawn
-    (a few seconds) per ``recycle_after`` evaluations. ``recycle_after=0``: never.
+    Why restart: an env's simulator may leak memory at every reset, which no code of ours can free (one
+    domain's physics bindings do, about 1.6 KB per reset: README, ``evaluator.recycle_after``), and a
+    2500-generation run resets hundreds of thousands of episodes. The workers keep no state between jobs
+    (each job builds its envs and networks afresh), so a restart between evaluations changes no result
+    (tested); it costs one spawn (a few seconds) per ``recycle_after`` evaluations. ``recycle_after=0``: never.
     """
 
     def __init__(self, domain: Domain, workers: int, recycle_after: int = 500):
