@@ -98,7 +98,7 @@ class EvaluatorConfig:
     address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
     num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
     cpus_per_actor: float = 1.0
-    # process workers are restarted after this many evaluations (0: never): a simulator's bindings may leak
+    # worker processes / Ray actors are replaced after this many evaluations (0: never): a simulator's bindings may leak
     # memory at every reset (one does: README, evaluator.recycle_after), which a long run would pile up
     recycle_after: int = 500
 

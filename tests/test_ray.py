@@ -57,6 +57,22 @@ def test_ray_table_is_byte_identical_to_the_in_process_one(cluster, fb_domain):
         ev.close()
 
 
+def test_actors_replaced_every_recycle_after_evaluations_give_the_same_tables(cluster, fb_domain):
+    from cskill.evaluation.ray_evaluator import RayEvaluator
+
+    g, tasks = _work(fb_domain, P=8, episodes=1)
+    want = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
+    ev = RayEvaluator(fb_domain, num_actors=2, recycle_after=1)
+    try:
+        pids = []
+        for _ in range(2):
+            _assert_same(ev.evaluate("cs", g, tasks), want)
+            pids.append(set(ray.get([a.pid.remote() for a in ev.actors])))
+        assert ev.restarts == 1 and len(pids[1]) == 2 and not pids[0] & pids[1]  # new actors, new processes
+    finally:
+        ev.close()
+
+
 def _cpu_seconds(pid: int) -> float:
     fields = open(f"/proc/{pid}/stat").read().rpartition(")")[2].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime

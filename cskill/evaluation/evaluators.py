@@ -142,7 +142,7 @@ def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
     if kind is EvaluatorKind.ray:
         from cskill.evaluation.ray_evaluator import RayEvaluator
 
-        return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor)
+        return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor, cfg.recycle_after)
     n = workers or os.cpu_count() or 1
     if kind is EvaluatorKind.local or (kind is EvaluatorKind.auto and n == 1):
         return LocalEvaluator(domain)

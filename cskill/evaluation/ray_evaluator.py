@@ -8,7 +8,9 @@ fewer, larger slices are faster than per-individual tasks). An actor is the same
 table is byte-identical to the in-process one. If an actor dies, its job is re-run
 on a new actor and the result is unchanged; if the cluster is gone, evaluation
 raises :class:`EvaluatorError` and training stops after saving its last finished
-generation.
+generation. Like worker processes, the actors are replaced by new ones every
+``recycle_after`` evaluations (a simulator's per-reset leak would pile up in them;
+see :class:`~cskill.evaluation.evaluators.ProcessEvaluator`).
 """
 
 from __future__ import annotations
@@ -57,10 +59,14 @@ class _Actor:
 
 class RayEvaluator:
     """Jobs on Ray actors. ``address``: None starts a local cluster, ``"auto"`` or ``"ray://host:port"``
-    joins one; ``num_actors``: default the CPUs the cluster reports; ``cpus_per_actor``: resources of each."""
+    joins one; ``num_actors``: default the CPUs the cluster reports; ``cpus_per_actor``: resources of each;
+    ``recycle_after``: evaluations before the actors are replaced by new ones (0: never)."""
 
     def __init__(self, domain: Domain, address: str | None = None, num_actors: int | None = None,
-                 cpus_per_actor: float = 1.0):
+                 cpus_per_actor: float = 1.0, recycle_after: int = 500):
+        if recycle_after < 0:
+            raise ValueError(f"recycle_after={recycle_after}: must be >= 0 (0 = never replace the actors)")
+        self.recycle_after, self.evaluations, self.restarts = recycle_after, 0, 0
         import os
         import sys
 
@@ -84,6 +90,11 @@ class RayEvaluator:
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         ray = self.ray
+        if self.recycle_after and self.evaluations >= self.recycle_after:
+            self._kill_actors()
+            self.actors = [self._cls.remote(self.domain) for _ in range(len(self.actors))]
+            self.evaluations, self.restarts = 0, self.restarts + 1
+        self.evaluations += 1
         jobs = plan(len(genomes), tasks.n_tasks, len(self.actors))
         try:
             g_ref, t_ref = ray.put(genomes), ray.put(tasks)
@@ -128,16 +139,19 @@ class RayEvaluator:
             self._gone = True
             raise EvaluatorError(f"the Ray cluster at {host}:{port} is gone ({err.strerror or err})") from None
 
-    def close(self, force: bool = False) -> None:
-        """Kill the actors; shut down the cluster this evaluator started (never one it joined)."""
-        if getattr(self, "_gone", False):  # nothing left to talk to
-            self.actors = []
-            return
+    def _kill_actors(self) -> None:
         for actor in self.actors:
             try:
                 self.ray.kill(actor)
             except Exception:  # already dead, or the cluster is gone
                 pass
+
+    def close(self, force: bool = False) -> None:
+        """Kill the actors; shut down the cluster this evaluator started (never one it joined)."""
+        if getattr(self, "_gone", False):  # nothing left to talk to
+            self.actors = []
+            return
+        self._kill_actors()
         self.actors = []
         if self._owns and self.ray.is_initialized():
             self.ray.shutdown()
