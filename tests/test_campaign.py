@@ -110,6 +110,11 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     assert collect_results.costs([ll["cs_seed0"], ll["cs_seed3"]])[2].endswith(
         f"| {(ll['cs_seed0']['wall_time_s'] + 7689.2) / 120:.0f} min; 128-219 min | "
         f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |")
+    # the facts of LL CS seed 3 as results/README.md's paragraph gives them (typed before --facts existed)
+    text = collect_results.facts(ROOT / "results" / "ll" / "cs_seed3")
+    assert "65.5 (691), 129.1 (781), 138.9 (1445), 177.3 (1453)" in text
+    assert "best offspring -61.6, median offspring -154.1" in text and "mean -178.97, median -160.37" in text
+    assert text.endswith("308 M env steps, 128 min")
     unknown = collect_results.costs([{**ll["cs_seed0"], "workers": 0}])[2]
     assert unknown.endswith("n/a (a run with workers=0: one per core) |")
 

@@ -10,6 +10,7 @@ going are listed. Baseline campaigns: python tools/collect_results.py /work/camp
 
     python tools/collect_results.py --rows results/ll      # a results/README.md table row per committed run
     python tools/collect_results.py --costs results/fb     # env steps and wall time per approach, side by side
+    python tools/collect_results.py --facts results/ll/cs_seed3   # what results/README.md says of one run
 """
 
 from __future__ import annotations
@@ -76,6 +77,33 @@ def load(folder: Path) -> list[dict]:
     return found
 
 
+def facts(run: Path) -> str:
+    """What results/README.md's paragraph on one evolved run reads off its files: the steps of the best recorded
+    first objective (its value and the generation it first appeared), the last generation's best and median
+    offspring, the validation mean and median, env steps and wall time."""
+    import csv
+
+    s = json.loads((run / "summary.json").read_text())
+    f0 = list(s["final"])[0]
+    rows = list(csv.DictReader((run / "curve.csv").open()))
+    steps, last = [], None
+    for r in rows:
+        v = float(r[f"train_{f0}_best"])
+        if v != last:
+            steps.append(f"{v:.1f} ({r['generation']})")
+            last = v
+    end = rows[-1]
+    val = s.get("validation", {}).get("scores", {}).get(f0, {})
+    rule = f"met at generation {s['rule_met_at']}" if s["rule_met"] else f"not met in {s['generations']} generations"
+    return "\n".join([
+        f"{s['arch'].upper()} seed {s['seed']}: rule {rule}",
+        f"best recorded {f0} (generation first seen): " + ", ".join(steps),
+        f"generation {end['generation']}: best offspring {float(end[f'eval_{f0}_best']):.1f}, "
+        f"median offspring {float(end[f'eval_{f0}_median']):.1f}",
+        f"validation {f0}: mean {val.get('mean', float('nan')):.2f}, median {val.get('median', float('nan')):.2f}",
+        f"{s['env_steps'] / 1e6:.0f} M env steps, {s['wall_time_s'] / 60:.0f} min"])
+
+
 def collect(campaign: Path, out: Path) -> None:
     done, going = [], []
     for run in sorted(p for p in campaign.iterdir() if p.is_dir()):
@@ -102,6 +130,8 @@ if __name__ == "__main__":
     if sys.argv[1:2] in (["--rows"], ["--costs"]) and len(sys.argv) == 3:
         found = load(Path(sys.argv[2]))
         print("\n".join(costs(found) if sys.argv[1] == "--costs" else map(row, found)))
+    elif sys.argv[1:2] == ["--facts"] and len(sys.argv) == 3:
+        print(facts(Path(sys.argv[2])))
     elif len(sys.argv) == 3:
         collect(Path(sys.argv[1]), Path(sys.argv[2]))
     else:
