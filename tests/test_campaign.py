@@ -28,10 +28,17 @@ def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path,
     remaining = capsys.readouterr().out.split("\n")[:-1]
     assert not any(ln.startswith("fb ") for ln in remaining)  # the FB sweep is committed
     assert remaining == [ln for ln in lines if not (status.where(ln, tmp_path)[1] / "summary.json").exists()]
-    assert "ll s 4" in remaining and remaining[-1] == "baseline ll ppo_stack 2"  # in the plan's order
+    # in the plan's order, whatever has been committed since (the list above is the plan, filtered)
+    assert len(remaining) == len(lines) - sum(status.state(ln, tmp_path, set())[0] == "done" for ln in lines)
 
 
-def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys):
+def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys,
+                                                                                          monkeypatch):
+    results = tmp_path / "results"  # the committed FB sweep and no LL run or baseline: the test does not age
+    results.mkdir()
+    (results / "fb").symlink_to(ROOT / "results" / "fb")
+    monkeypatch.setattr(status, "RESULTS", results)
+    tmp_path = tmp_path / "campaign"
     run = tmp_path / "ll" / "ll_cs_seed4"
     (run / "tables").mkdir(parents=True)
     for g in range(7):
@@ -60,7 +67,7 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
 def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_does_not(tmp_path):
     import os
     import time
-    run = tmp_path / "ll" / "ll_c_seed3"
+    run = tmp_path / "ll" / "ll_c_seed9"  # a seed the plan never commits: the test does not age with the campaign
     (run / "tables").mkdir(parents=True)
     (run / "config.yaml").write_text("arch: c\nevolution:\n  population: 96\n  generations: 100\n")
     now = time.time()
@@ -71,17 +78,17 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
         f.write_bytes(b"")
         os.utime(f, (t, t))
     # (100 - 10) generations x 4 s = 360 s
-    assert status.state("ll c 3", tmp_path, {"ll c 3"}) == (  # a running run is not "queued to resume"
+    assert status.state("ll c 9", tmp_path, {"ll c 9"}) == (  # a running run is not "queued to resume"
         "running", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
-    assert status.time_left("ll c 3", tmp_path) == pytest.approx(360.0)
+    assert status.time_left("ll c 9", tmp_path) == pytest.approx(360.0)
     # a run not started: the median wall time of the committed runs of its kind; a baseline without any: unknown
     walls = sorted(json.loads(f.read_text())["wall_time_s"]
                    for f in (ROOT / "results" / "ll").glob("cs_seed*/summary.json"))
-    assert walls and status.time_left("ll cs 4", tmp_path) == walls[len(walls) // 2]
+    assert walls and status.time_left("ll cs 9", tmp_path) == walls[len(walls) // 2]
     assert status.time_left("baseline ll ppo_stack 2", tmp_path) is None
     for g, t in enumerate(stamps):  # the same run, its last table written an hour ago: not running, no estimate
         os.utime(run / "tables" / f"gen_{g:05d}.npz", (t - 3600, t - 3600))
-    assert status.state("ll c 3", tmp_path, {"ll c 3"}) == ("started", f"generation 10 ({run}), queued to resume")
+    assert status.state("ll c 9", tmp_path, {"ll c 9"}) == ("started", f"generation 10 ({run}), queued to resume")
 
 
 def test_results_rows_and_costs_read_the_committed_summaries():

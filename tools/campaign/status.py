@@ -25,6 +25,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 PLAN = Path(__file__).resolve().parent / "plan.txt"
+RESULTS = ROOT / "results"  # the committed runs (tests point it elsewhere)
 
 
 def plan() -> list[str]:
@@ -40,7 +41,7 @@ def where(line: str, campaign: Path) -> tuple[Path, Path]:
     else:
         domain, name, seed = words
         run = campaign / domain / f"{domain}_{name}_seed{seed}"
-    return run, ROOT / "results" / domain / f"{name}_seed{seed}"
+    return run, RESULTS / domain / f"{name}_seed{seed}"
 
 
 def pace_s(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> tuple[float, int] | None:
