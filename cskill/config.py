@@ -100,7 +100,7 @@ class EvaluatorConfig:
     cpus_per_actor: float = 1.0
     # worker processes / Ray actors are replaced after this many evaluations (0: never): a simulator's bindings may leak
     # memory at every reset (one does: README, evaluator.recycle_after), which a long run would pile up
-    recycle_after: int = 500
+    recycle_after: int = 500  # = cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
 
 
 @dataclass

@@ -11,7 +11,7 @@ sys.path.insert(0, str(ROOT / "tools" / "campaign"))
 import status  # noqa: E402
 
 
-def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys):
+def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys, monkeypatch):
     lines = status.plan()
     assert len(lines) == len(set(lines)) == 24 + 15 + 12  # FB 4 archs x 6 seeds, LL 3 x 5, baselines 2 x 2 x 3
     assert {ln for ln in lines if ln.startswith("fb ")} == {f"fb {a} {s}" for a in ("cs", "c", "s", "s_large")
@@ -28,8 +28,15 @@ def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path,
     remaining = capsys.readouterr().out.split("\n")[:-1]
     assert not any(ln.startswith("fb ") for ln in remaining)  # the FB sweep is committed
     assert remaining == [ln for ln in lines if not (status.where(ln, tmp_path)[1] / "summary.json").exists()]
-    # in the plan's order, whatever has been committed since (the list above is the plan, filtered)
-    assert len(remaining) == len(lines) - sum(status.state(ln, tmp_path, set())[0] == "done" for ln in lines)
+    # with only the FB sweep committed (results/ patched), the rest of the plan is listed, in the plan's order
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "fb").symlink_to(ROOT / "results" / "fb")
+    monkeypatch.setattr(status, "RESULTS", results)
+    status.main(["--campaign", str(tmp_path), "--remaining"])
+    remaining = capsys.readouterr().out.split("\n")[:-1]
+    assert remaining == [ln for ln in lines if not ln.startswith("fb ")]
+    assert "ll s 4" in remaining and remaining[-1] == "baseline ll ppo_stack 2"
 
 
 def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys,

@@ -92,10 +92,22 @@ def test_restarted_workers_give_the_same_tables(ll_domain):
                 np.testing.assert_array_equal(got[k], want[k])
     finally:
         pool.close()
-    assert pool.restarts == 1 and all(len(p) == 2 for p in pids)
+    assert pool.recycling.restarts == 1 and all(len(p) == 2 for p in pids)
     assert not set(pids[0]) & set(pids[1])  # fresh processes for the second evaluation
     with pytest.raises(ValueError, match="recycle_after=-1"):
         ProcessEvaluator(ll_domain, 2, recycle_after=-1)
+
+
+def test_recycling_replaces_the_workers_before_every_nth_evaluation_and_never_at_zero():
+    from cskill.config import EvaluatorConfig
+    from cskill.evaluation.evaluators import RECYCLE_AFTER, Recycling
+
+    assert EvaluatorConfig().recycle_after == RECYCLE_AFTER  # the config's default is the evaluators'
+    every3 = Recycling(3)
+    assert [every3.due() for _ in range(10)] == [False, False, False, True, False, False, True, False, False, True]
+    assert every3.restarts == 3
+    never = Recycling(0)
+    assert not any(never.due() for _ in range(1000)) and never.restarts == 0
 
 
 def test_the_in_process_evaluator_uses_one_thread_as_the_workers_do(fb_domain):

@@ -68,7 +68,7 @@ def test_actors_replaced_every_recycle_after_evaluations_give_the_same_tables(cl
         for _ in range(2):
             _assert_same(ev.evaluate("cs", g, tasks), want)
             pids.append(set(ray.get([a.pid.remote() for a in ev.actors])))
-        assert ev.restarts == 1 and len(pids[1]) == 2 and not pids[0] & pids[1]  # new actors, new processes
+        assert ev.recycling.restarts == 1 and len(pids[1]) == 2 and not pids[0] & pids[1]  # new actors, new processes
     finally:
         ev.close()
 

@@ -27,6 +27,7 @@ class EvaluatorError(RuntimeError):
 
 
 MAX_SLOTS = 4096  # sub-envs of one vector env (memory bound)
+RECYCLE_AFTER = 500  # evaluations between replacements of the workers (EvaluatorConfig.recycle_after's default)
 Progress = Callable[[int], None] | None
 
 
@@ -81,6 +82,22 @@ class LocalEvaluator:
         pass
 
 
+class Recycling:
+    """Counts an evaluator's evaluations and says when its workers are due to be replaced by new ones."""
+
+    def __init__(self, recycle_after: int):
+        if recycle_after < 0:
+            raise ValueError(f"recycle_after={recycle_after}: must be >= 0 (0 = never replace the workers)")
+        self.recycle_after, self.evaluations, self.restarts = recycle_after, 0, 0
+
+    def due(self) -> bool:
+        """Count one evaluation; True when the workers must be replaced before it."""
+        due = bool(self.recycle_after) and self.evaluations >= self.recycle_after
+        self.evaluations = 1 if due else self.evaluations + 1
+        self.restarts += due
+        return due
+
+
 def _init_worker() -> None:
     torch.set_num_threads(1)
 
@@ -95,23 +112,17 @@ class ProcessEvaluator:
     (tested); it costs one spawn (a few seconds) per ``recycle_after`` evaluations. ``recycle_after=0``: never.
     """
 
-    def __init__(self, domain: Domain, workers: int, recycle_after: int = 500):
-        if recycle_after < 0:
-            raise ValueError(f"recycle_after={recycle_after}: must be >= 0 (0 = never restart the workers)")
-        self.domain, self.workers, self.recycle_after = domain, workers, recycle_after
-        self.evaluations = 0  # since the workers were (re)started
-        self.restarts = 0
+    def __init__(self, domain: Domain, workers: int, recycle_after: int = RECYCLE_AFTER):
+        self.domain, self.workers, self.recycling = domain, workers, Recycling(recycle_after)
         self.pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
-        if self.recycle_after and self.evaluations >= self.recycle_after:
+        if self.recycling.due():
             self.pool.shutdown(wait=True)
-            self.pool, self.evaluations = self._start(), 0
-            self.restarts += 1
-        self.evaluations += 1
+            self.pool = self._start()
         jobs = plan(len(genomes), tasks.n_tasks, self.workers)
         futures = [self.pool.submit(play, self.domain, arch, genomes, tasks, job) for job in jobs]
         parts = []
@@ -146,4 +157,4 @@ def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
     n = workers or os.cpu_count() or 1
     if kind is EvaluatorKind.local or (kind is EvaluatorKind.auto and n == 1):
         return LocalEvaluator(domain)
-    return ProcessEvaluator(domain, n, cfg.recycle_after if cfg is not None else 500)
+    return ProcessEvaluator(domain, n, cfg.recycle_after if cfg is not None else RECYCLE_AFTER)

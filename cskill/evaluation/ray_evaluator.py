@@ -19,7 +19,7 @@ import numpy as np
 
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation.engine import Table
-from cskill.evaluation.evaluators import EvaluatorError, Progress, gather, plan, play
+from cskill.evaluation.evaluators import RECYCLE_AFTER, EvaluatorError, Progress, Recycling, gather, plan, play
 
 _RETRIES = 3  # replacements of dead actors per job before giving up
 _POLL_S = 1.0  # how often a waiting evaluation checks that the cluster is still there
@@ -63,10 +63,8 @@ class RayEvaluator:
     ``recycle_after``: evaluations before the actors are replaced by new ones (0: never)."""
 
     def __init__(self, domain: Domain, address: str | None = None, num_actors: int | None = None,
-                 cpus_per_actor: float = 1.0, recycle_after: int = 500):
-        if recycle_after < 0:
-            raise ValueError(f"recycle_after={recycle_after}: must be >= 0 (0 = never replace the actors)")
-        self.recycle_after, self.evaluations, self.restarts = recycle_after, 0, 0
+                 cpus_per_actor: float = 1.0, recycle_after: int = RECYCLE_AFTER):
+        self.recycling = Recycling(recycle_after)
         import os
         import sys
 
@@ -90,11 +88,9 @@ class RayEvaluator:
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         ray = self.ray
-        if self.recycle_after and self.evaluations >= self.recycle_after:
+        if self.recycling.due():
             self._kill_actors()
             self.actors = [self._cls.remote(self.domain) for _ in range(len(self.actors))]
-            self.evaluations, self.restarts = 0, self.restarts + 1
-        self.evaluations += 1
         jobs = plan(len(genomes), tasks.n_tasks, len(self.actors))
         try:
             g_ref, t_ref = ray.put(genomes), ray.put(tasks)
