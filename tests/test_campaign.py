@@ -164,3 +164,19 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     subprocess.run(["bash", str(worker), "1"], env=dict(env, WORKERS="2"), check=True, timeout=60)
     last = (tmp_path / "calls.txt").read_text().splitlines()[-1]
     assert "arch=cs seed=0 workers=2 " in last and (tmp_path / "queue.txt").read_text() == ""
+
+
+def test_beside_runs_a_command_in_its_own_session_at_low_autogroup_priority():
+    import subprocess
+
+    beside = str(ROOT / "tools" / "campaign" / "beside.sh")
+    usage = subprocess.run([beside], capture_output=True, text=True)
+    assert usage.returncode == 2 and "usage:" in usage.stderr
+    if not Path("/proc/self/autogroup").exists():
+        pytest.skip("this kernel has no autogroups")
+    mine = Path("/proc/self/autogroup").read_text().split()[0]
+    out = subprocess.run([beside, "cat", "/proc/self/autogroup"], capture_output=True, text=True, check=True).stdout
+    group, _, nice = out.split()
+    assert nice == "15" and group != mine  # a new session's group, lowered; this test's own is untouched
+    assert Path("/proc/self/autogroup").read_text().split()[0] == mine
+    assert subprocess.run([beside, "false"]).returncode == 1  # the command's exit status comes back

@@ -97,6 +97,31 @@ def test_with_a_floor_alone_the_study_reports_where_each_group_beats_it(fb_domai
     assert "feasible" not in st and arrays == {}  # no planner: nothing normalized
 
 
+def test_the_feasible_part_is_tested_in_both_groupings_on_the_planners_points_only(fb_domain):
+    """Four networks on 4 grid points; the planner solves tasks 0 and 2 only: per-seed means by hand."""
+    from types import SimpleNamespace
+
+    from cskill.study.references import analyse
+
+    nets = [SimpleNamespace(arch=a, seed=s, summary={"rule_met": met}, label=f"{a}/seed{s}", module=None)  # evolved
+            for a, s, met in (("cs", 0, True), ("cs", 1, False), ("s", 0, True), ("s", 1, False))]
+    hits = np.array([[1.0, 50, 3, 50], [5, 50, 7, 50], [2, 0, 2, 0], [4, 0, 8, 0]])  # networks x tasks
+    table = {"network": np.repeat(np.arange(4), 4), "task": np.tile(np.arange(4), 4), "episode": np.zeros(16, int),
+             "f0": hits.ravel(), "f1": np.full(16, 20.0), "pipe_hits": hits.ravel(), "offscreen_steps": np.zeros(16)}
+    refs = {"heuristic": {"f0": np.full((4, 1), 30.0), "f1": np.full((4, 1), 10.0)},
+            "planner": {"f0": np.array([[0.0], [4.0], [0.0], [4.0]]), "f1": np.full((4, 1), 22.0)}}
+    st, _ = analyse(table, nets, fb_domain, refs, seed=0, n_boot=100)
+    assert st["feasible"]["points"] == 2  # hits <= 0.01 on tasks 0 and 2
+    # the paper's grouping: the unfinished runs apart; one seed a side, so no test
+    assert set(st["feasible_seed_summary"]) == {"cs", "cs-unfinished", "s", "s-unfinished"}
+    assert st["feasible_seed_summary"]["cs"]["hits"]["per_seed"] == {0: 2.0}
+    assert np.isnan(st["feasible_seed_tests"]["cs-s"]["hits"]["perm_p"])
+    # all runs: two seeds each, means over tasks 0 and 2 alone (the 50s and 0s of tasks 1 and 3 do not count)
+    every = st["feasible_all_runs_seed_summary"]
+    assert every["cs"]["hits"]["per_seed"] == {0: 2.0, 1: 6.0} and every["s"]["hits"]["per_seed"] == {0: 2.0, 1: 6.0}
+    assert st["feasible_all_runs_seed_tests"]["cs-s"]["hits"]["mean_diff"] == 0.0
+
+
 # ------------------------------------------------------------------ LunarLander
 def test_ll_rules_with_gymnasiums_gains_are_its_heuristic():
     from envs.lunar_lander.planner import GAINS, rule_actions

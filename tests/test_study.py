@@ -20,6 +20,7 @@ from cskill.networks import count_params
 from cskill.study.behaviour import msd, pca_project
 from cskill.study.grid import grid_points, study_tasks
 from cskill.study.stats import (
+    claim,
     compare_episodes,
     evaluate_networks,
     paired,
@@ -162,10 +163,54 @@ def test_seed_level_statistics_on_a_fixed_table_against_hand_worked_values(fb_do
     assert hits["perm_exact"] and hits["perm_p"] == pytest.approx(2 / 20)
     assert hits["mw_U"] == 0.0 and hits["mw_p"] == pytest.approx(stats.mannwhitneyu([1, 2, 3], [4, 6, 8]).pvalue)
     assert hits["ci95"][1] < 0 and not hits["first_better"]  # better, but p = 0.1 is not < 0.05
+    # effect sizes: pooled sd sqrt((2 * 1 + 2 * 4) / 4) = sqrt(2.5), Hedges' J = 1 - 3 / (4 * 6 - 9) = 0.8;
+    # every cs seed has fewer hits than every s seed
+    assert hits["hedges_g"] == pytest.approx(-4 / np.sqrt(2.5) * 0.8)
+    assert hits["prob_first_better"] == 1.0
     pipes = tests["cs-s"]["pipes"]
     assert pipes["mean_diff"] == pytest.approx(9.0) and pipes["perm_p"] == pytest.approx(2 / 20)
+    assert np.isnan(pipes["hedges_g"]) and pipes["prob_first_better"] == 1.0  # no spread: g undefined; max sense
     one = seed_tests(seed_summary(table, nets[:1] + nets[3:4], fb_domain, 0, 2000), fb_domain, 0, 2000)
     assert np.isnan(one["cs-s"]["hits"]["perm_p"]) and "fewer than 2 seeds" in one["cs-s"]["hits"]["note"]
+
+
+def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb_domain):
+    from cskill.study.report import _claim
+
+    # 4 CS seeds with hits 1..4 and 10 pipes; 4 C seeds with hits 5..8 and 20 pipes; S: one seed met the rule
+    # (hits 2.5), one missed it (hits 3.5), both 10 pipes
+    rows = [("cs", i, True, 1.0 + i, 10) for i in range(4)] + [("c", i, True, 5.0 + i, 20) for i in range(4)] \
+        + [("s", 0, True, 2.5, 10), ("s", 1, False, 3.5, 10)]
+    table = _table([([h - 1, h + 1], [p, p]) for _, _, _, h, p in rows])
+    nets = [net(f"{a}{i}", a, i, fb_domain, met=met) for a, i, met, _, _ in rows]
+    summary, every = (seed_summary(table, nets, fb_domain, 0, 1000, by_arch=b) for b in (False, True))
+    st = {"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
+          "all_runs": {"groups": every, "seed_tests": seed_tests(every, fb_domain, 0, 1000)}}
+    c = claim(st, fb_domain)
+    assert set(c) == {"primary", "all_runs"}  # no references in this study: no feasible-part analyses
+    got = {(r["pair"], r["objective"]): r for r in c["primary"]["rows"]}
+    # CS vs C: the exact permutation p of a complete separation of 4 + 4 seeds is 2 / C(8, 4) = 2 / 70
+    assert got["cs-c", "hits"]["verdict"] == "holds" and got["cs-c", "hits"]["perm_p"] == pytest.approx(2 / 70)
+    # Hedges' g: both groups' sample variance 5/3, J = 1 - 3 / (4 * 8 - 9)
+    assert got["cs-c", "hits"]["hedges_g"] == pytest.approx(-4 / np.sqrt(5 / 3) * (1 - 3 / 23))
+    assert got["cs-c", "pipes"]["verdict"] == "reversed"  # fewer pipes (a 'max' objective), p = 2 / 70
+    assert got["cs-c", "pipes"]["prob_first_better"] == 0.0
+    # CS vs S: one S seed met the rule, so the paper's grouping has no test
+    assert got["cs-s", "hits"]["verdict"] == "not testable" and got["cs-s", "hits"]["seeds"] == [4, 1]
+    assert c["primary"]["tests"] == 2
+    every_rows = {(r["pair"], r["objective"]): r for r in c["all_runs"]["rows"]}
+    assert every_rows["cs-s", "hits"]["verdict"] == "not reproduced" and every_rows["cs-s", "hits"]["seeds"] == [4, 2]
+    assert every_rows["cs-s", "hits"]["perm_p"] >= 0.05 and every_rows["cs-s", "pipes"]["verdict"] == "not reproduced"
+    assert c["all_runs"]["tests"] == 4
+    # no C run met its rule: the pair is not testable, with 0 seeds on that side
+    nets_c = [net(n.run, n.arch, n.seed, fb_domain, met=n.arch != "c") for n in nets]
+    summary = seed_summary(table, nets_c, fb_domain, 0, 1000)
+    none = claim({"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000)}, fb_domain)
+    assert [(r["verdict"], r["seeds"]) for r in none["primary"]["rows"] if r["pair"] == "cs-c"] == \
+        [("not testable", [4, 0])] * 2
+    md = "\n".join(_claim({"claim": c}))
+    assert "`primary`: runs that met their rule (the paper's grouping); 2 tests." in md
+    assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md
 
 
 def test_episode_pairing_and_descriptive_comparison(fb_domain):

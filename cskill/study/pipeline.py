@@ -21,6 +21,7 @@ from cskill.network_file import Network
 from cskill.study import behaviour, report
 from cskill.study.runs import group, is_agent
 from cskill.study.stats import (
+    claim,
     compare_episodes,
     evaluate_networks,
     groups_of,
@@ -72,6 +73,7 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
         if arrays and len(domain.names) >= 2:
             figures.append("references.png")
             report.save(report.reference_maps(rtasks.params[:, 0, :], arrays, domain), out / figures[-1])
+    st["claim"] = claim(st, domain)
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
     st["total_seconds"] = time.perf_counter() - start
@@ -195,4 +197,7 @@ def headline(st: dict) -> str:
         for name, e in entry.items():
             lines.append(f"  {pair:>10} {name}: mean diff {e['mean_diff']:+.3f}, permutation p {e['perm_p']:.3g}, "
                          f"first better: {'yes' if e['first_better'] else 'no'}")
+    for name, c in st.get("claim", {}).items():
+        lines.append(f"  claim, {name} ({c['tests']} tests): " + "; ".join(
+            f"{r['pair']} {r['objective']} {r['verdict']}" for r in c["rows"]))
     return "\n".join(lines)

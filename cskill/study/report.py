@@ -183,14 +183,19 @@ def _references(st: dict, domain: Domain) -> list[str]:
         share = e.get("share_of_f0_in_infeasible_worlds")
         out.append(f"| {g} | {_f(e['normalized_median'])} | {_f(e['normalized_mean'])} | {e['normalized_points']} "
                    f"| {'n/a' if share is None else f'{share:.0%}'} |")
-    if ref.get("feasible_seed_tests"):
-        out += ["", "Seed-level comparisons on the feasible part only:", "",
-                "| pair | column | mean diff | 95 % interval | permutation p | first better |",
-                "|---|---|---|---|---|---|"]
-        for pair, entry in ref["feasible_seed_tests"].items():
+    for key, title in (("feasible_seed_tests", "Seed-level comparisons on the feasible part only"),
+                       ("feasible_all_runs_seed_tests", "The same, all runs of each architecture (the secondary "
+                                                        "analysis's grouping)")):
+        if not ref.get(key):
+            continue
+        out += ["", f"{title}:", "",
+                "| pair | column | mean diff | 95 % interval | permutation p | Hedges' g | P(first seed better) | "
+                "first better |", "|---|---|---|---|---|---|---|---|"]
+        for pair, entry in ref[key].items():
             for name, e in entry.items():
                 out.append(f"| {pair} | {name} | {e['mean_diff']:.3f} | [{_f(e['ci95'][0])}, {_f(e['ci95'][1])}] | "
-                           f"{_p(e['perm_p'])} | {'yes' if e['first_better'] else 'no'} |")
+                           f"{_p(e['perm_p'])} | {_f(e.get('hedges_g'))} | {_f(e.get('prob_first_better'))} | "
+                           f"{'yes' if e['first_better'] else 'no'} |")
     return out
 
 
@@ -213,7 +218,7 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
              f"{len(nets)} networks x {st['episodes_per_network']} paired test episodes (all parameters varied at "
              f"once over the generalization ranges); {st['total_seconds']:.0f} s. Training protocol of the runs: "
              f"{', '.join(st['protocols']) or 'unknown'}.", ""]
-    lines += _networks(nets, domain) + _groups(st, domain) + _seed_tests(st) + _all_runs(st, domain) \
+    lines += _networks(nets, domain) + _claim(st) + _groups(st, domain) + _seed_tests(st) + _all_runs(st, domain) \
         + _paper_view(st)
     lines += _episodes(st) + _references(st, domain)
     if behaviour:
@@ -247,6 +252,31 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
             "Env steps: every step of every rollout of training (evolution: all individuals of all "
             "generations; a baseline: its SB3 steps, its rule checks not counted). Wall time: training alone, "
             "on the machine and cores the run had."]
+    return out
+
+
+def _claim(st: dict) -> list[str]:
+    """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`)."""
+    if not st.get("claim"):
+        return []
+    out = ["", "## The paper's claim: CS better than C and than S, per objective", "",
+           "Read off the seed-level tests of this report (the unit is the training seed): **holds** when CS is "
+           "better with exact permutation p < 0.05, **reversed** when it is worse with p < 0.05, **not "
+           "reproduced** otherwise, **not testable** with fewer than two seeds on a side. No correction for "
+           "multiple comparisons; each analysis says how many tests it has. Effect sizes: Hedges' g of the "
+           "per-seed means (CS minus the other, in pooled standard deviations: negative when CS scores less) "
+           "and the probability that a CS seed beats a seed of the other architecture in the objective's sense "
+           "(0.5 = no difference)."]
+    for name, c in st["claim"].items():
+        out += ["", f"`{name}`: {c['what']}; {c['tests']} test{'' if c['tests'] == 1 else 's'}.", "",
+                "| pair | objective | verdict | seeds | mean diff [95 % interval] | permutation p | Hedges' g | "
+                "P(CS seed better) |", "|---|---|---|---|---|---|---|---|"]
+        for r in c["rows"]:
+            ci = r.get("ci95", [float("nan")] * 2)
+            diff = f"{r['mean_diff']:.3f} [{_f(ci[0])}, {_f(ci[1])}]" if "mean_diff" in r else "n/a"
+            out.append(f"| {r['pair']} | {r['objective']} ({r['sense']}) | **{r['verdict']}** | "
+                       f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))} | "
+                       f"{_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |")
     return out
 
 
@@ -286,14 +316,17 @@ def _seed_tests(st: dict) -> list[str]:
     if not st["seed_tests"]:
         return out + [_why_no_pair(st, "a comparison")]
     out += ["Per-seed means of the first group against the second: difference of means with a 95 % bootstrap "
-            "interval, exact permutation test on the difference of means, Mann-Whitney U.", "",
-            "| pair | column | mean diff | 95 % interval | permutation p | Mann-Whitney U (p) | first better |",
-            "|---|---|---|---|---|---|---|"]
+            "interval, exact permutation test on the difference of means, Mann-Whitney U; effect sizes: Hedges' "
+            "g and the probability that a seed of the first beats one of the second.", "",
+            "| pair | column | mean diff | 95 % interval | permutation p | Mann-Whitney U (p) | Hedges' g | "
+            "P(first seed better) | first better |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for pair, entry in st["seed_tests"].items():
         for name, e in entry.items():
             ci = f"[{_f(e['ci95'][0])}, {_f(e['ci95'][1])}]"
             out.append(f"| {pair} | {name} | {e['mean_diff']:.3f} | {ci} | {_p(e['perm_p'])} | "
-                       f"{_f(e['mw_U'])} ({_p(e['mw_p'])}) | {'yes' if e['first_better'] else 'no'} |")
+                       f"{_f(e['mw_U'])} ({_p(e['mw_p'])}) | {_f(e.get('hedges_g'))} | "
+                       f"{_f(e.get('prob_first_better'))} | {'yes' if e['first_better'] else 'no'} |")
     return out
 
 

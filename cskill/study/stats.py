@@ -5,7 +5,11 @@
   the standard deviation and a bootstrap interval of the mean.
 - Per pair of architectures: an exact permutation test on the difference of the
   per-seed means, Mann-Whitney U, and a bootstrap interval of the difference
-  (all scipy's own).
+  (all scipy's own), with two effect sizes: Hedges' g and the probability that a
+  seed of the first beats a seed of the second.
+- The paper's claim (CS better than C and than S), read off those tests per
+  objective as the analysis plan fixed it: holds, not reproduced, reversed, or
+  not testable (fewer than two seeds a side), in each analysis the study has.
 - Per-episode Wilcoxon signed-rank tests between networks of the same training
   seed (descriptive: the episodes of one network are not independent samples of
   its architecture).
@@ -208,8 +212,33 @@ def seed_tests(summary: dict, domain: Domain, seed: int, n_boot: int) -> dict:
     return result
 
 
+def hedges_g(x: np.ndarray, y: np.ndarray) -> float:
+    """Standardized difference of means (first minus second) over the pooled sample standard deviation, with
+    Hedges' small-sample correction J = 1 - 3 / (4 (n1 + n2) - 9); NaN below two seeds a side or when neither
+    group varies."""
+    n1, n2 = len(x), len(y)
+    if n1 < 2 or n2 < 2:
+        return float("nan")
+    pooled = np.sqrt(((n1 - 1) * np.var(x, ddof=1) + (n2 - 1) * np.var(y, ddof=1)) / (n1 + n2 - 2))
+    if pooled == 0:
+        return float("nan")
+    return float((np.mean(x) - np.mean(y)) / pooled * (1 - 3 / (4 * (n1 + n2) - 9)))
+
+
+def prob_first_better(x: np.ndarray, y: np.ndarray, sense: str) -> float:
+    """The probability that a random seed of the first group beats a random seed of the second in the
+    column's sense (lower for 'min'), ties counting half: Mann-Whitney's U over n1 n2, the common-language
+    effect size (0.5 = no difference)."""
+    if len(x) == 0 or len(y) == 0:
+        return float("nan")
+    d = np.subtract.outer(np.asarray(x, float), np.asarray(y, float))
+    wins = (d < 0) if sense == "min" else (d > 0)
+    return float((wins.sum() + 0.5 * (d == 0).sum()) / d.size)
+
+
 def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: int) -> dict:
-    out = {"n_first": int(len(x)), "n_second": int(len(y)), "mean_diff": float(x.mean() - y.mean())}
+    out = {"n_first": int(len(x)), "n_second": int(len(y)), "mean_diff": float(x.mean() - y.mean()),
+           "hedges_g": hedges_g(x, y), "prob_first_better": prob_first_better(x, y, sense)}
     if len(x) < 2 or len(y) < 2:
         return {**out, "perm_p": float("nan"), "mw_U": float("nan"), "mw_p": float("nan"),
                 "ci95": [float("nan"), float("nan")], "first_better": False,
@@ -224,6 +253,63 @@ def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: in
     better = bool(perm.pvalue < 0.05 and sign * out["mean_diff"] > 0)
     return {**out, "perm_p": float(perm.pvalue), "perm_exact": bool(exact), "mw_U": float(mw.statistic),
             "mw_p": float(mw.pvalue), "ci95": [lo, hi], "first_better": better}
+
+
+CLAIM_PAIRS = (("cs", "c"), ("cs", "s"))  # the paper's claim: Context+Skill beats each of its ablations
+ANALYSES = {  # name: (what it is, where its groups and seed tests are in a study's stats)
+    "primary": ("runs that met their rule (the paper's grouping)", ("groups",), ("seed_tests",)),
+    "all_runs": ("all runs of each architecture", ("all_runs", "groups"), ("all_runs", "seed_tests")),
+    "feasible": ("runs that met their rule, on the feasible part of the grid",
+                 ("references", "feasible_seed_summary"), ("references", "feasible_seed_tests")),
+    "feasible_all_runs": ("all runs, on the feasible part of the grid",
+                          ("references", "feasible_all_runs_seed_summary"),
+                          ("references", "feasible_all_runs_seed_tests")),
+}
+
+
+def _at(st: dict, path: tuple[str, ...]):
+    for k in path:
+        if not isinstance(st, dict) or k not in st:
+            return None
+        st = st[k]
+    return st
+
+
+def verdict(e: dict | None, sense: str) -> str:
+    """One seed-level test's reading of the claim 'the first is better': ``holds`` (better, permutation
+    p < 0.05), ``reversed`` (worse, p < 0.05), ``not reproduced`` (p >= 0.05) or ``not testable`` (no test:
+    fewer than two seeds on a side)."""
+    if e is None or not np.isfinite(e.get("perm_p", float("nan"))):
+        return "not testable"
+    if e["perm_p"] >= 0.05:
+        return "not reproduced"
+    sign = -1 if sense == "min" else 1
+    return "holds" if sign * e["mean_diff"] > 0 else "reversed"
+
+
+def claim(st: dict, domain: Domain) -> dict:
+    """The paper's claim per analysis, pair (CS vs C, CS vs S) and objective, read off the study's seed-level
+    tests as the analysis plan fixed it; no correction for multiple comparisons (``tests``: how many there
+    are in each analysis)."""
+    senses = {ob.name: ob.sense.value for ob in domain.objectives}
+    out = {}
+    for name, (what, groups_at, tests_at) in ANALYSES.items():
+        groups, tests = _at(st, groups_at), _at(st, tests_at)
+        if groups is None:
+            continue
+        rows = []
+        for a, b in CLAIM_PAIRS:
+            for obj in domain.obj_names:
+                e = (tests or {}).get(f"{a}-{b}", {}).get(obj)
+                seeds = [len(groups[g][obj]["per_seed"]) if g in groups else 0 for g in (a, b)]
+                row = {"pair": f"{a}-{b}", "objective": obj, "sense": senses[obj], "verdict": verdict(e, senses[obj]),
+                       "seeds": seeds}
+                if e is not None:
+                    row.update({k: e[k] for k in ("mean_diff", "ci95", "perm_p", "hedges_g", "prob_first_better")
+                                if k in e})
+                rows.append(row)
+        out[name] = {"what": what, "rows": rows, "tests": sum(r["verdict"] != "not testable" for r in rows)}
+    return out
 
 
 # ------------------------------------------------------------ paper's view
