@@ -172,11 +172,15 @@ def test_beside_runs_a_command_in_its_own_session_at_low_autogroup_priority():
     beside = str(ROOT / "tools" / "campaign" / "beside.sh")
     usage = subprocess.run([beside], capture_output=True, text=True)
     assert usage.returncode == 2 and "usage:" in usage.stderr
-    if not Path("/proc/self/autogroup").exists():
-        pytest.skip("this kernel has no autogroups")
-    mine = Path("/proc/self/autogroup").read_text().split()[0]
+    assert subprocess.run([beside, "false"]).returncode == 1  # the command's exit status comes back
+    assert subprocess.run([beside, "true"]).returncode == 0
+    autogroup = Path("/proc/self/autogroup")
+    fields = autogroup.read_text().split() if autogroup.exists() else []
+    if len(fields) != 3 or not fields[0].startswith("/autogroup-"):
+        # CI's sandbox has the file but leaves it empty: no autogroups to check there
+        pytest.skip(f"this kernel reports no autogroup ({autogroup}: {fields!r})")
+    mine = fields[0]
     out = subprocess.run([beside, "cat", "/proc/self/autogroup"], capture_output=True, text=True, check=True).stdout
     group, _, nice = out.split()
     assert nice == "15" and group != mine  # a new session's group, lowered; this test's own is untouched
     assert Path("/proc/self/autogroup").read_text().split()[0] == mine
-    assert subprocess.run([beside, "false"]).returncode == 1  # the command's exit status comes back
