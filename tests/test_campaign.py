@@ -11,7 +11,17 @@ sys.path.insert(0, str(ROOT / "tools" / "campaign"))
 import status  # noqa: E402
 
 
-def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys, monkeypatch):
+@pytest.fixture
+def fb_only(tmp_path, monkeypatch):
+    """status.py's results/ patched to hold the committed FB sweep alone: tests that count runs do not age."""
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "fb").symlink_to(ROOT / "results" / "fb")
+    monkeypatch.setattr(status, "RESULTS", results)
+    return results
+
+
+def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys, request):
     lines = status.plan()
     assert len(lines) == len(set(lines)) == 24 + 15 + 12  # FB 4 archs x 6 seeds, LL 3 x 5, baselines 2 x 2 x 3
     assert {ln for ln in lines if ln.startswith("fb ")} == {f"fb {a} {s}" for a in ("cs", "c", "s", "s_large")
@@ -29,10 +39,7 @@ def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path,
     assert not any(ln.startswith("fb ") for ln in remaining)  # the FB sweep is committed
     assert remaining == [ln for ln in lines if not (status.where(ln, tmp_path)[1] / "summary.json").exists()]
     # with only the FB sweep committed (results/ patched), the rest of the plan is listed, in the plan's order
-    results = tmp_path / "results"
-    results.mkdir()
-    (results / "fb").symlink_to(ROOT / "results" / "fb")
-    monkeypatch.setattr(status, "RESULTS", results)
+    request.getfixturevalue("fb_only")
     status.main(["--campaign", str(tmp_path), "--remaining"])
     remaining = capsys.readouterr().out.split("\n")[:-1]
     assert remaining == [ln for ln in lines if not ln.startswith("fb ")]
@@ -40,11 +47,7 @@ def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path,
 
 
 def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys,
-                                                                                          monkeypatch):
-    results = tmp_path / "results"  # the committed FB sweep and no LL run or baseline: the test does not age
-    results.mkdir()
-    (results / "fb").symlink_to(ROOT / "results" / "fb")
-    monkeypatch.setattr(status, "RESULTS", results)
+                                                                                          fb_only):
     tmp_path = tmp_path / "campaign"
     run = tmp_path / "ll" / "ll_cs_seed4"
     (run / "tables").mkdir(parents=True)
