@@ -91,10 +91,15 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
     assert status.state("ll c 9", tmp_path, {"ll c 9"}) == (  # a running run is not "queued to resume"
         "running", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
     assert status.time_left("ll c 9", tmp_path) == pytest.approx(360.0)
-    # a run not started: the median wall time of the committed runs of its kind; a baseline without any: unknown
-    walls = sorted(json.loads(f.read_text())["wall_time_s"]
-                   for f in (ROOT / "results" / "ll").glob("cs_seed*/summary.json"))
-    assert walls and status.time_left("ll cs 9", tmp_path) == walls[len(walls) // 2]
+    (run / "config.yaml").write_text("arch: c\nworkers: 2\nevolution:\n  population: 96\n  generations: 100\n")
+    assert status.time_left("ll c 9", tmp_path) == pytest.approx(720.0)  # core time: 360 s on two processes
+    # a run not started: the median core time of the committed runs of its kind (CS seeds 0-2 ran on one
+    # process, 3 and 4 with workers=2: LL CS seed 3's 7,689 s count twice); a baseline without any: unknown
+    cores = sorted(json.loads((d / "summary.json").read_text())["wall_time_s"] * status.processes(d)
+                   for d in (ROOT / "results" / "ll").glob("cs_seed*") if (d / "summary.json").exists())
+    assert status.processes(ROOT / "results" / "ll" / "cs_seed3") == 2
+    assert status.processes(ROOT / "results" / "ll" / "cs_seed0") == 1
+    assert cores and status.time_left("ll cs 9", tmp_path) == cores[len(cores) // 2]
     assert status.time_left("baseline ll ppo_stack 2", tmp_path) is None
     for g, t in enumerate(stamps):  # the same run, its last table written an hour ago: not running, no estimate
         os.utime(run / "tables" / f"gen_{g:05d}.npz", (t - 3600, t - 3600))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -66,6 +67,14 @@ def _target(run: Path) -> int | None:
     return int(target) if target else None
 
 
+def processes(run: Path) -> int:
+    """The evaluation processes a run (a run directory or its results/ folder) uses: its config.yaml's
+    ``workers`` (1 when absent: a baseline and a ``workers=1`` run are one process; 0, one per core)."""
+    cfg = run / "config.yaml"
+    workers = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
+    return int(workers) if workers else (os.cpu_count() or 1)
+
+
 def _hm(seconds: float) -> str:
     hours, minutes = divmod(round(seconds / 60), 60)
     return f"{f'{hours} h ' if hours else ''}{minutes} min"
@@ -81,18 +90,19 @@ def pace(run: Path, tables: list[Path]) -> str:
 
 
 def time_left(line: str, campaign: Path) -> float | None:
-    """Core-seconds a run not yet done still needs: from its pace while it runs, else the median wall time of
-    the committed runs of its domain and architecture (of its domain if none); None without either."""
+    """Core-seconds a run not yet done still needs (wall time x its evaluation processes, so a ``workers=2``
+    run's hour counts as two): from its pace while it runs, else the median core time of the committed runs
+    of its domain and architecture (of its domain if none); None without either."""
     run, result = where(line, campaign)
     tables = list((run / "tables").glob("gen_*.npz")) if run.exists() else []
     got = pace_s(run, tables)
     if got is not None:
-        return max(got[1] - len(tables), 0) * got[0]
+        return max(got[1] - len(tables), 0) * got[0] * processes(run)
     baseline = line.split()[0] == "baseline"
     walls = []
     for pattern in (f"{result.name.rsplit('_seed', 1)[0]}_seed*", *([] if baseline else ["*_seed*"])):
-        summaries = [json.loads(f.read_text()) for f in result.parent.glob(f"{pattern}/summary.json")]
-        walls = sorted(s["wall_time_s"] for s in summaries  # an evolved run's kind: evolved runs only
+        summaries = [(json.loads(f.read_text()), f.parent) for f in result.parent.glob(f"{pattern}/summary.json")]
+        walls = sorted(s["wall_time_s"] * processes(d) for s, d in summaries  # an evolved run's kind: evolved only
                        if s.get("wall_time_s") and (baseline or "generations" in s))
         if walls:
             break
@@ -126,7 +136,8 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--campaign", type=Path, default=Path("/work/campaign"), help="the campaign directory")
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
-    ap.add_argument("--workers", type=int, default=2, help="workers sharing the runs left, for the time estimate")
+    ap.add_argument("--cores", type=int, default=os.cpu_count() or 1,
+                    help="cores sharing the runs left, for the time estimate (default: this machine's)")
     args = ap.parse_args(argv)
     queued = set()
     for f in [args.campaign / "queue.txt", *sorted(args.campaign.glob("running_*.txt"))]:  # a worker's own line
@@ -150,10 +161,10 @@ def main(argv=None) -> None:
     known = [t for _, t in left if t is not None]
     if left:
         unknown = [line for line, t in left if t is None]
-        print(f"\nleft: about {_hm(sum(known))} of one core for {len(known)} runs (a running run from its pace, "
-              f"the others from the median wall time of their committed kind), {_hm(sum(known) / args.workers)} "
-              f"with {args.workers} workers" + (f"; {len(unknown)} without an estimate ({unknown[0]}, ...)"
-                                                 if unknown else ""))
+        print(f"\nleft: about {_hm(sum(known))} of core time (wall time x evaluation processes) for {len(known)} "
+              f"runs (a running run from its pace, the others from the median core time of their committed kind), "
+              f"about {_hm(sum(known) / args.cores)} of wall time on {args.cores} cores"
+              + (f"; {len(unknown)} without an estimate ({unknown[0]}, ...)" if unknown else ""))
 
 
 if __name__ == "__main__":
