@@ -63,18 +63,20 @@ def costs(summaries: list[dict]) -> list[str]:
     return out
 
 
-def load(folder: Path) -> list[dict]:
-    """The committed runs of results/FOLDER, in run-name order: each summary.json with ``workers`` (the
-    evaluation processes its config.yaml names; 1 when it names none) added."""
+def workers(run: Path) -> int:
+    """The evaluation processes a run (its run directory or results/ folder) names in its config.yaml's
+    ``workers``: 1 when it names none (a baseline trains in one process), 0 for one per core."""
     import yaml
 
-    found = []
-    for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name):
-        s = json.loads(p.read_text())
-        cfg = p.parent / "config.yaml"
-        workers = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
-        found.append({**s, "workers": int(workers if workers is not None else 1)})
-    return found
+    cfg = run / "config.yaml"
+    value = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
+    return int(value if value is not None else 1)
+
+
+def load(folder: Path) -> list[dict]:
+    """The committed runs of results/FOLDER, in run-name order: each summary.json with ``workers`` added."""
+    return [{**json.loads(p.read_text()), "workers": workers(p.parent)}
+            for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name)]
 
 
 def facts(run: Path) -> str:

@@ -19,12 +19,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tools"))
+import collect_results  # noqa: E402  (tools/: one reading of a run's config.yaml workers)
+
 PLAN = Path(__file__).resolve().parent / "plan.txt"
 RESULTS = ROOT / "results"  # the committed runs (tests point it elsewhere)
 
@@ -69,10 +73,8 @@ def _target(run: Path) -> int | None:
 
 def processes(run: Path) -> int:
     """The evaluation processes a run (a run directory or its results/ folder) uses: its config.yaml's
-    ``workers`` (1 when absent: a baseline and a ``workers=1`` run are one process; 0, one per core)."""
-    cfg = run / "config.yaml"
-    workers = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
-    return int(workers) if workers else (os.cpu_count() or 1)
+    ``workers`` as collect_results reads it, with 0 (one per core) as this machine's cores."""
+    return collect_results.workers(run) or (os.cpu_count() or 1)
 
 
 def _hm(seconds: float) -> str:
