@@ -74,6 +74,33 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
     assert f"generation 7 ({run}), queued to resume" in out
 
 
+def test_a_baseline_is_done_in_its_staging_folder_and_then_in_its_domain(tmp_path, capsys, fb_only):
+    campaign = tmp_path / "campaign"
+    finished = campaign / "baseline_fb" / "fb_ppo_stack_seed1" / "final"
+    finished.mkdir(parents=True)
+    (finished / "summary.json").write_text("{}")
+    # a finished baseline is to be collected into the staging folder, not into results/fb (whose study it would change)
+    assert status.state("baseline fb ppo_stack 1", campaign, set()) == (
+        "finished", f"not yet in results/: python tools/collect_results.py {finished.parent.parent} "
+                    f"{fb_only / 'baselines' / 'fb'}")
+    staged = fb_only / "baselines" / "fb" / "ppo_stack_seed0"
+    staged.mkdir(parents=True)
+    (staged / "summary.json").write_text(json.dumps({"rule_met": False, "wall_time_s": 1500.0}))
+    assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule not met, 25 min")
+    status.main(["--campaign", str(campaign), "--remaining"])
+    remaining = capsys.readouterr().out.split("\n")[:-1]
+    assert "baseline fb ppo_stack 0" not in remaining and "baseline fb ppo_stack 1" in remaining
+    # moved into its domain (with the rest of the domain's baselines), it is read there
+    joined = tmp_path / "fb_joined"
+    (joined / "ppo_stack_seed0").mkdir(parents=True)
+    (joined / "ppo_stack_seed0" / "summary.json").write_text(json.dumps({"rule_met": True, "rule_met_at": 98304,
+                                                                         "wall_time_s": 600.0}))
+    (fb_only / "fb").unlink()
+    (fb_only / "fb").symlink_to(joined)
+    assert status.where("baseline fb ppo_stack 0", campaign)[1] == fb_only / "fb" / "ppo_stack_seed0"
+    assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule met at 98304, 10 min")
+
+
 def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_does_not(tmp_path):
     import os
     import time

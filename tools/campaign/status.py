@@ -4,7 +4,9 @@
     python tools/campaign/status.py --remaining           # the planned runs not yet in results/ (a new queue.txt)
     python tools/campaign/status.py --campaign DIR        # another campaign directory (default /work/campaign)
 
-A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/``; *finished* when its
+A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/`` (a baseline's first in
+``results/baselines/DOMAIN/ALGO_seedN/``: there until all its domain's baselines are in and join the domain's
+study, which a partial set would change); *finished* when its
 run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
 ``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
 exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
@@ -46,7 +48,10 @@ def where(line: str, campaign: Path) -> tuple[Path, Path]:
     else:
         domain, name, seed = words
         run = campaign / domain / f"{domain}_{name}_seed{seed}"
-    return run, RESULTS / domain / f"{name}_seed{seed}"
+    result = RESULTS / domain / f"{name}_seed{seed}"
+    if words[0] == "baseline" and not result.exists():  # staged in results/baselines/ until its domain's all are in
+        result = RESULTS / "baselines" / domain / result.name
+    return run, result
 
 
 def pace_s(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> tuple[float, int] | None:
