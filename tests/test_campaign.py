@@ -87,6 +87,7 @@ def test_a_baseline_is_done_in_its_staging_folder_and_then_in_its_domain(tmp_pat
     staged.mkdir(parents=True)
     (staged / "summary.json").write_text(json.dumps({"rule_met": False, "wall_time_s": 1500.0}))
     assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule not met, 25 min")
+    assert status.time_left("baseline fb ppo_stack 1", campaign) == 1500.0  # the staged runs of its kind
     status.main(["--campaign", str(campaign), "--remaining"])
     remaining = capsys.readouterr().out.split("\n")[:-1]
     assert "baseline fb ppo_stack 0" not in remaining and "baseline fb ppo_stack 1" in remaining
@@ -127,7 +128,7 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
     assert status.processes(ROOT / "results" / "ll" / "cs_seed3") == 2
     assert status.processes(ROOT / "results" / "ll" / "cs_seed0") == 1
     assert cores and status.time_left("ll cs 9", tmp_path) == cores[len(cores) // 2]
-    assert status.time_left("baseline ll ppo_stack 2", tmp_path) is None
+    assert status.time_left("baseline ll never_run 2", tmp_path) is None
     for g, t in enumerate(stamps):  # the same run, its last table written an hour ago: not running, no estimate
         os.utime(run / "tables" / f"gen_{g:05d}.npz", (t - 3600, t - 3600))
     assert status.state("ll c 9", tmp_path, {"ll c 9"}) == ("started", f"generation 10 ({run}), queued to resume")
@@ -151,7 +152,7 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps",
                 "timesteps": 3000000}
     del baseline["generations"]
-    assert "met at env step 120,000" in collect_results.row(baseline)
+    assert collect_results.row(baseline).startswith("| `ppo_stack` seed 1 | met at env step 120,000 |")
     # core time = wall time x evaluation processes: LL CS seed 3 ran 7,689 s with workers=2 (its config.yaml)
     ll = {f"{s['arch']}_seed{s['seed']}": s for s in collect_results.load(ROOT / "results" / "ll")}
     assert ll["cs_seed3"]["workers"] == 2 and ll["cs_seed0"]["workers"] == 1
