@@ -27,9 +27,9 @@ def row(s: dict) -> str:
     """One run as a row of results/README.md's table: run, stopping rule, final network's scores on its
     training episodes and on the validation episodes (the two objectives, in the summary's order), wall time."""
     names = list(s["final"])[:2]
-    arch = (f"`{s['arch']}`" if s.get("protocol") == "baseline" or "generations" not in s  # a baseline: its name
-            else s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize())
-    budget = f"{s['generations']} generations" if "generations" in s else f"{s.get('timesteps', 0):,} env steps"
+    evolved = "generations" in s  # a baseline's budget is env steps, and it is named by its algo
+    arch = (s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()) if evolved else f"`{s['arch']}`"
+    budget = f"{s['generations']} generations" if evolved else f"{s.get('timesteps', 0):,} env steps"
     unit = s.get("rule_met_at_unit", "generation")
     at = f"env step {s['rule_met_at']:,}" if unit == "env steps" else f"generation {s['rule_met_at']}"
     rule = f"met at {at}" if s["rule_met"] else f"**not met** in {budget}"
