@@ -58,7 +58,7 @@ def test_the_comparison_forgives_rounding_across_cpus_and_nothing_else():
 
 
 def test_there_are_committed_studies_to_check():
-    assert {"drive", "fb"} <= set(COMMITTED)  # LL joins when its sweep finishes
+    assert {"drive", "fb", "ll"} <= set(COMMITTED)
 
 
 RESCORED = sorted(p.parent.name for p in (ROOT / "results").glob("*/rescored.json"))
