@@ -153,6 +153,8 @@ def test_results_rows_and_costs_read_the_committed_summaries():
                 "timesteps": 3000000}
     del baseline["generations"]
     assert collect_results.row(baseline).startswith("| `ppo_stack` seed 1 | met at env step 120,000 |")
+    missed = {**baseline, "rule_met": False, "rule_met_at": None}  # a baseline that used its whole budget
+    assert collect_results.row(missed).startswith("| `ppo_stack` seed 1 | **not met** in 3,000,000 env steps |")
     # core time = wall time x evaluation processes: LL CS seed 3 ran 7,689 s with workers=2 (its config.yaml)
     ll = {f"{s['arch']}_seed{s['seed']}": s for s in collect_results.load(ROOT / "results" / "ll")}
     assert ll["cs_seed3"]["workers"] == 2 and ll["cs_seed0"]["workers"] == 1

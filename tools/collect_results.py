@@ -30,9 +30,11 @@ def row(s: dict) -> str:
     evolved = "generations" in s  # a baseline's budget is env steps, and it is named by its algo
     arch = (s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()) if evolved else f"`{s['arch']}`"
     budget = f"{s['generations']} generations" if evolved else f"{s.get('timesteps', 0):,} env steps"
-    unit = s.get("rule_met_at_unit", "generation")
-    at = f"env step {s['rule_met_at']:,}" if unit == "env steps" else f"generation {s['rule_met_at']}"
-    rule = f"met at {at}" if s["rule_met"] else f"**not met** in {budget}"
+    if s["rule_met"]:
+        at = s["rule_met_at"]
+        rule = f"met at env step {at:,}" if s.get("rule_met_at_unit") == "env steps" else f"met at generation {at}"
+    else:  # rule_met_at is None then
+        rule = f"**not met** in {budget}"
     final = ", ".join(f"{s['final'][n]:.2f}" for n in names)
     if s.get("final_is_safe") is False:
         final += " (no safe individual)"
