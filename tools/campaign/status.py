@@ -151,7 +151,8 @@ def main(argv=None) -> None:
         queued |= set(f.read_text().splitlines()) if f.exists() else set()
     rows = [(line, *state(line, args.campaign, queued)) for line in plan()]
     if args.remaining:
-        print("\n".join(line for line, st, _ in rows if st != "done"))
+        for line in (line for line, st, _ in rows if st != "done"):  # nothing at all once every run is done
+            print(line)
         return
     width = max(len(line) for line, _, _ in rows)
     for line, st, detail in rows:
