@@ -1,6 +1,7 @@
 """tools/campaign/status.py reads the campaign's plan, results/ and a campaign directory as they are laid out."""
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -13,10 +14,13 @@ import status  # noqa: E402
 
 @pytest.fixture
 def fb_only(tmp_path, monkeypatch):
-    """status.py's results/ patched to hold the committed FB sweep alone: tests that count runs do not age."""
+    """status.py's results/ patched to hold the committed evolved FB sweep alone (not the FB baselines, which
+    joined results/fb once all six were in): tests that count runs do not age."""
     results = tmp_path / "results"
-    results.mkdir()
-    (results / "fb").symlink_to(ROOT / "results" / "fb")
+    (results / "fb").mkdir(parents=True)
+    for arch in ("cs", "c", "s", "s_large"):
+        for run in (ROOT / "results" / "fb").glob(f"{arch}_seed*"):
+            (results / "fb" / run.name).symlink_to(run)
     monkeypatch.setattr(status, "RESULTS", results)
     return results
 
@@ -96,7 +100,7 @@ def test_a_baseline_is_done_in_its_staging_folder_and_then_in_its_domain(tmp_pat
     (joined / "ppo_stack_seed0").mkdir(parents=True)
     (joined / "ppo_stack_seed0" / "summary.json").write_text(json.dumps({"rule_met": True, "rule_met_at": 98304,
                                                                          "wall_time_s": 600.0}))
-    (fb_only / "fb").unlink()
+    shutil.rmtree(fb_only / "fb")
     (fb_only / "fb").symlink_to(joined)
     assert status.where("baseline fb ppo_stack 0", campaign)[1] == fb_only / "fb" / "ppo_stack_seed0"
     assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule met at 98304, 10 min")
@@ -146,7 +150,11 @@ def test_results_rows_and_costs_read_the_committed_summaries():
         "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |")
     fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb").glob("*_seed*/summary.json"))]
     table = collect_results.costs(fb)
-    assert [ln.split(" | ")[0] for ln in table[2:]] == ["| cs", "| c", "| s", "| s_large"]
+    assert [ln.split(" | ")[0] for ln in table[2:]] == ["| cs", "| c", "| s", "| s_large", "| ppo_stack",
+                                                        "| recurrent_ppo"]
+    # a baseline's env steps are its training steps and its rule checks': FB ppo_stack seeds 0-2 trained
+    # 1,146,880, 516,096 and 458,752 steps and checked 250,000, 140,000 and 130,000 (their summary.json)
+    assert table[6].startswith("| ppo_stack | 3 | 3 | 11,845 | 0.9 M; 0.6-1.4 M | 7 min; 4-11 min |")
     assert table[2].startswith("| cs | 6 | 0 | 1,207 | 2,400.0 M; 2,400.0-2,400.0 M |")  # 2500 generations each
     assert table[4].startswith("| s | 6 | 4 | 287 |")  # S met the rule in 4 of 6 runs
     baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps",

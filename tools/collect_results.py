@@ -32,7 +32,7 @@ def row(s: dict) -> str:
     budget = f"{s['generations']} generations" if evolved else f"{s.get('timesteps', 0):,} env steps"
     if s["rule_met"]:
         at = s["rule_met_at"]
-        rule = f"met at env step {at:,}" if s.get("rule_met_at_unit") == "env steps" else f"met at generation {at}"
+        rule = f"met at generation {at}" if evolved else f"met at env step {at:,}"
     else:  # rule_met_at is None then
         rule = f"**not met** in {budget}"
     final = ", ".join(f"{s['final'][n]:.2f}" for n in names)
@@ -47,16 +47,19 @@ def costs(summaries: list[dict]) -> list[str]:
     """Per architecture or algorithm: runs, how many met the rule, parameters, env steps, wall time and
     core time per run (mean and range): what each approach cost, side by side. Core time is the wall time
     times the run's evaluation processes (a summary's ``workers``, 1 if absent: a baseline trains in one
-    process), so a run on both cores is not counted as half the cost of one on one core."""
+    process), so a run on both cores is not counted as half the cost of one on one core. Env steps are every
+    step an approach played to be trained and stopped: an evolved run's generations (its stopping rule reads
+    their own episodes), a baseline's training steps plus its rule checks' (``eval_env_steps``); validation is
+    left out of both."""
     by: dict[str, list[dict]] = {}
     for s in summaries:
         by.setdefault(s["arch"], []).append(s)
-    out = ["| approach | runs | met the rule | parameters | env steps per run (mean; min-max) | "
+    out = ["| approach | runs | met the rule | parameters | env steps per run, training and rule checks (mean; min-max) | "
            "wall time per run (mean; min-max) | core time per run: wall time x processes (mean; min-max) |",
            "|---|---|---|---|---|---|---|"]
     order = ["cs", "c", "s", "s_large"]
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
-        steps = [r["env_steps"] for r in runs]
+        steps = [r["env_steps"] + r.get("eval_env_steps", 0) for r in runs]  # a baseline's checks are extra steps
         mins = [r["wall_time_s"] / 60 for r in runs]
         cores = [r["wall_time_s"] / 60 * r.get("workers", 1) for r in runs]  # workers 0: one per core, not recorded
         core_cell = (f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
