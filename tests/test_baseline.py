@@ -217,6 +217,12 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     assert set(st["groups"]) == {"cs-unfinished", "recurrent_ppo"}  # a baseline is finished at its budget
     report = (tmp_path / "study" / "report.md").read_text()
     assert "| recurrent_ppo/seed0 | recurrent_ppo | not met |" in report
+    # its training cost counts its SB3 steps and its rule checks' episodes (curve.csv lists the checks), not its
+    # validation's
+    checks = np.genfromtxt(tmp_path / "rppo" / "final" / "curve.csv", delimiter=",", names=True, ndmin=1)
+    steps = nets[1].summary["timesteps"] + int(checks["env_steps"].sum())
+    assert checks.size >= 1 and nets[1].summary["validation"]["env_steps"] > 0
+    assert f"| {steps:,} |" in report.split("| recurrent_ppo/seed0 |")[1].splitlines()[0]
     # the agent's test scores are what the engine gives when it plays the agent alone
     alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)
     np.testing.assert_array_equal(table["f0"][b], alone["f0"])

@@ -48,20 +48,22 @@ def costs(summaries: list[dict]) -> list[str]:
     core time per run (mean and range): what each approach cost, side by side. Core time is the wall time
     times the run's evaluation processes (a summary's ``workers``, 1 if absent: a baseline trains in one
     process), so a run on both cores is not counted as half the cost of one on one core. Env steps are every
-    step an approach played to be trained and stopped: an evolved run's generations (its stopping rule reads
-    their own episodes), a baseline's training steps plus its rule checks' (``eval_env_steps``); validation is
-    left out of both."""
+    step an approach played to be trained and stopped, and wall time the time it took
+    (``cskill.study.runs.training_cost``: a baseline's rule checks included, validation left out of both)."""
+    from cskill.study.runs import training_cost
+
     by: dict[str, list[dict]] = {}
     for s in summaries:
         by.setdefault(s["arch"], []).append(s)
     out = ["| approach | runs | met the rule | parameters | env steps per run, training and rule checks (mean; min-max) | "
-           "wall time per run (mean; min-max) | core time per run: wall time x processes (mean; min-max) |",
+           "wall time per run, the same work (mean; min-max) | core time per run: wall time x processes (mean; min-max) |",
            "|---|---|---|---|---|---|---|"]
     order = ["cs", "c", "s", "s_large"]
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
-        steps = [r["env_steps"] + r.get("eval_env_steps", 0) for r in runs]  # a baseline's checks are extra steps
-        mins = [r["wall_time_s"] / 60 for r in runs]
-        cores = [r["wall_time_s"] / 60 * r.get("workers", 1) for r in runs]  # workers 0: one per core, not recorded
+        cost = [training_cost(r) for r in runs]  # a baseline's rule checks are extra steps and seconds
+        steps = [c[0] for c in cost]
+        mins = [c[1] / 60 for c in cost]
+        cores = [c[1] / 60 * r.get("workers", 1) for c, r in zip(cost, runs)]  # workers 0: one per core, not recorded
         core_cell = (f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
                      if all(r.get("workers", 1) for r in runs) else "n/a (a run with workers=0: one per core)")
         out.append(f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "

@@ -234,7 +234,7 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
     out = ["## Networks", "", "| network | group | rule met at | " + " | ".join(f"validation {n}" for n in names)
            + " | parameters | training env steps | training wall time | run |",
            "|---|---|---|" + "---|" * len(names) + "---|---|---|---|"]
-    from cskill.study.runs import group
+    from cskill.study.runs import group, training_cost
 
     for n in nets:
         s = n.summary
@@ -243,15 +243,17 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
         met = "not met" if at is None else f"{at} {unit}" if unit else str(at)
         val = s.get("validation", {}).get("scores", {})
         cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
-        steps = f"{s['env_steps']:,}" if "env_steps" in s else "n/a"
-        wall = f"{s['wall_time_s'] / 60:.0f} min" if "wall_time_s" in s else "n/a"
+        cost = training_cost(s)
+        steps = f"{cost[0]:,}" if cost else "n/a"
+        wall = f"{cost[1] / 60:.0f} min" if cost else "n/a"
         params = f"{s['n_params']:,}" if "n_params" in s else "n/a"
         out.append(f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells)
                    + f" | {params} | {steps} | {wall} | `{n.run}` |")
     out += ["", "Parameters: the evolved genome's length, or the baseline policy's weights (actor and critic). "
             "Env steps: every step of every rollout of training (evolution: all individuals of all "
-            "generations; a baseline: its SB3 steps, its rule checks not counted). Wall time: training alone, "
-            "on the machine and cores the run had."]
+            "generations, whose episodes its stopping rule reads; a baseline: its SB3 steps and its rule checks' "
+            "episodes). Wall time: the same work, on the machine and cores the run had. Validation is counted "
+            "for neither."]
     return out
 
 

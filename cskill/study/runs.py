@@ -42,6 +42,21 @@ def finished(net) -> bool:
     return bool(net.summary) if is_agent(net) else rule_met(net)
 
 
+def training_cost(summary: dict) -> tuple[int, float] | None:
+    """(env steps, wall seconds) a run spent to be trained and stopped, from its summary.json, or None when it
+    records neither. An evolved run: all individuals of all generations (its stopping rule reads those
+    episodes). A baseline: its SB3 steps plus its rule checks' (``eval_env_steps`` less the validation's,
+    ``check_seconds``), which are extra episodes it played only to decide when to stop. Validation is
+    counted for neither."""
+    if "env_steps" not in summary or "wall_time_s" not in summary:
+        return None
+    steps, seconds = int(summary["env_steps"]), float(summary["wall_time_s"])
+    if "eval_env_steps" in summary:  # a baseline
+        steps += int(summary["eval_env_steps"]) - int(summary.get("validation", {}).get("env_steps", 0))
+        seconds += float(summary.get("check_seconds", 0.0))
+    return steps, seconds
+
+
 def group(net: Network) -> str:
     """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its run is not
     :func:`finished` (an evolved run that did not meet its stopping rule)."""
