@@ -56,6 +56,33 @@ def test_grid_covers_the_generalization_box_with_all_parameters_varied(name, siz
     assert not np.array_equal(tasks.seeds, study_tasks(domain, seed=2).seeds)
 
 
+def test_distance_from_the_training_ranges_by_hand():
+    """LL: main trains in [18, 22] of [10, 30], side in [0.9, 1.1] of [0.5, 1.5], mass in [7.2, 8.8] of [4, 12]."""
+    from types import SimpleNamespace
+
+    from cskill.study.stats import SHELLS, by_distance, shell_of, train_distance
+
+    domain = Domain(load_domain("ll"))
+    points = {"main": [20.0, 22.0, 14.0, 30.0, 22.0 + 8 / 3, 20.0, 19.0],
+              "side": [1.0, 1.0, 1.0, 1.0, 1.0, 1.5, 0.8],
+              "mass": [8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 5.6]}
+    # nominal; on a training bound; halfway out below; on the edge; a third out; side on its edge;
+    # side a quarter out and mass half out (the larger counts)
+    d = train_distance(points, domain)
+    np.testing.assert_allclose(d, [0, 0, 0.5, 1, 1 / 3, 1, 0.5])
+    np.testing.assert_array_equal(shell_of(d), [0, 0, 2, 3, 1, 3, 2])
+    n = len(d)
+    table = {**{k: np.tile(v, 2) for k, v in points.items()}, "task": np.tile(np.arange(n), 2),
+             "network": np.repeat([0, 1], n), "f0": np.arange(2 * n, dtype=float), "f1": np.zeros(2 * n)}
+    nets = [SimpleNamespace(arch="cs", seed=0), SimpleNamespace(arch="cs", seed=1)]
+    bd = by_distance(table, nets, domain)
+    assert bd["points"] == dict(zip(SHELLS, [2, 1, 2, 2]))
+    reward = bd["groups"]["cs"]["reward"]
+    assert reward["inside"]["per_seed"] == {0: 0.5, 1: 7.5}  # episodes 0, 1 and 7, 8
+    assert reward["2/3-1 out"]["mean"] == pytest.approx((4 + 11) / 2)  # episodes 3, 5 and 10, 12: 4 and 11
+    assert reward["2/3-1 out"]["std"] == pytest.approx(np.std([4, 11], ddof=1))
+
+
 def test_every_network_meets_exactly_the_same_episodes(fb_domain):
     rng = np.random.default_rng(0)
     nets = [net(f"r{i}", arch, 0, fb_domain, genome=rng.normal(size=count_params(arch, 6, 2)).astype(np.float32))
@@ -336,7 +363,7 @@ def test_a_small_study_end_to_end(tmp_path):
                   "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}",
                   f"episode_cache={tmp_path / 'episodes'}")
     assert proc.returncode == 0, proc.stderr
-    for name in ("episodes.npz", "report.md", "stats.json", "seeds.png", "differences.png", "map_hits.png",
+    for name in ("episodes.npz", "report.md", "stats.json", "seeds.png", "distance.png", "differences.png", "map_hits.png",
                  "map_pipes.png", "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
         assert (out / name).exists(), name
     assert not (out / "INCOMPLETE").exists()
@@ -357,6 +384,12 @@ def test_a_small_study_end_to_end(tmp_path):
     report = (out / "report.md").read_text()
     assert "Context-PC1" in report and "Skill-PC2" in report and "the paper's +-" in report
     assert "Seed-level comparisons" in report and "pipe_hits" in report
+    # a 2-step grid is the generalization box's corners: every point on its edge, the outermost shell alone
+    assert st["by_distance"]["points"] == {"inside": 0, "0-1/3 out": 0, "1/3-2/3 out": 0, "2/3-1 out": 16}
+    assert st["by_distance"]["groups"]["cs"]["hits"]["2/3-1 out"]["mean"] == pytest.approx(
+        np.mean(list(st["all_runs"]["groups"]["cs"]["hits"]["per_seed"].values())
+                if "all_runs" in st else list(st["groups"]["cs"]["hits"]["per_seed"].values())))
+    assert "## Outside the training ranges (descriptive)" in report and "2/3-1 out (16 points)" in report
     ea = EventAccumulator(str(out / "tb"), size_guidance={"images": 0})
     ea.Reload()
     assert {"study/differences", "study/map_hits", "study/trajectories"} <= set(ea.Tags()["images"])

@@ -21,6 +21,7 @@ from cskill.network_file import Network
 from cskill.study import behaviour, report
 from cskill.study.runs import group, is_agent
 from cskill.study.stats import (
+    by_distance,
     claim,
     compare_episodes,
     evaluate_networks,
@@ -58,6 +59,7 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
                           "paper_view": paper_view(table, nets, domain, by_arch=True)}
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
+    st["by_distance"] = by_distance(table, nets, domain)
     figures = _figures(table, nets, domain, out, st)
     if cfg.references and domain.cfg.references:
         from cskill.study import references
@@ -88,6 +90,8 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
 def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: dict) -> list[str]:
     names = ["seeds.png"]
     report.save(report.seed_plot(st, domain), out / names[-1])
+    names.append("distance.png")
+    report.save(report.distance_plot(st, domain), out / names[-1])
     for name, by_arch in (("differences.png", False), ("differences_all_runs.png", True)):
         pairs = _histogram_pairs(nets, domain, by_arch) if not by_arch or "all_runs" in st else []
         if pairs:

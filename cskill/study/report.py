@@ -113,6 +113,40 @@ def seed_plot(st: dict, domain: Domain):
     return fig
 
 
+def _arch_order(archs) -> list[str]:
+    order = ["cs", "c", "s", "s_large"]
+    return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
+
+
+def distance_plot(st: dict, domain: Domain):
+    """Each architecture's score by how far out of the training ranges a test point lies (``by_distance``): per
+    objective, the mean over its seeds of each seed's mean in the shell, with the seeds' standard deviation;
+    every run counts, met rule or not."""
+    from cskill.study.stats import SHELLS
+
+    bd = st["by_distance"]
+    shells = [k for k in SHELLS if bd["points"][k]]
+    archs = _arch_order(bd["groups"])
+    fig, axes = plt.subplots(1, len(domain.objectives), figsize=(4.6 * len(domain.objectives), 3.6), squeeze=False,
+                             dpi=90, layout="constrained")
+    for j, ob in enumerate(domain.objectives):
+        ax = axes[0, j]
+        for a_i, a in enumerate(archs):
+            e = bd["groups"][a][ob.name]
+            x = np.arange(len(shells)) + (a_i - (len(archs) - 1) / 2) * 0.06
+            ax.errorbar(x, [e[k]["mean"] for k in shells], yerr=[e[k]["std"] for k in shells], marker="o",
+                        markersize=4, capsize=2, linewidth=1.2, color=f"C{a_i % 10}",
+                        label=f"{a} ({len(next(iter(e.values()))['per_seed'])} seeds)")
+        ax.set_xticks(range(len(shells)), [f"{k}\n({_points(bd['points'][k])})" for k in shells], fontsize=7)
+        better = "lower" if ob.sense.value == "min" else "higher"
+        ax.set_ylabel(f"mean {ob.name} per test episode", fontsize=8)
+        ax.set_title(f"{ob.name} ({better} is better)", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.suptitle("by distance from the training ranges (largest over parameters, 1 = the generalization range's "
+                 "edge); every run; bars: std over seeds", fontsize=8)
+    return fig
+
+
 def reference_maps(points: np.ndarray, arrays: dict, domain: Domain):
     """Per grid point: the planner's feasibility and each group's normalized f0 (0 = heuristic, 1 = planner),
     over every pair of parameter axes (medians over the other axes, NaN points left out); and their histograms."""
@@ -204,6 +238,35 @@ def _mark_training_box(ax, domain: Domain, x: str, y: str) -> None:
     ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="w", linewidth=1)
 
 
+def _points(n: int) -> str:
+    return f"{n} point" if n == 1 else f"{n} points"
+
+
+def _distance(st: dict, domain: Domain) -> list[str]:
+    from cskill.study.stats import SHELLS
+
+    bd = st.get("by_distance")
+    if not bd:
+        return []
+    shells = [k for k in SHELLS if bd["points"][k]]
+    out = ["", "## Outside the training ranges (descriptive)", "",
+           "Each test point's distance from the training ranges: per parameter, how far beyond the nearer training "
+           "bound it lies as a share of the way to the generalization range's edge (0 inside), the largest over the "
+           "parameters; the points are grouped as inside every training range and in thirds of the way out. Per "
+           "architecture, every run counted (met rule or not): the mean over seeds of each seed's mean in the shell, "
+           "+- the seeds' standard deviation. Not a test; it shows where each architecture's scores fall off "
+           "(`distance.png`).", ""]
+    for ob in domain.objectives:
+        out += [f"{ob.name} ({ob.sense.value}):", "",
+                "| architecture | " + " | ".join(f"{k} ({_points(bd['points'][k])})" for k in shells) + " |",
+                "|---|" + "---|" * len(shells)]
+        for a in _arch_order(bd["groups"]):
+            e = bd["groups"][a][ob.name]
+            out.append(f"| {a} | " + " | ".join(f"{_f(e[k]['mean'])} +- {_f(e[k]['std'])}" for k in shells) + " |")
+        out.append("")
+    return out
+
+
 def _f(x: float) -> str:
     return "n/a" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.3f}"
 
@@ -220,7 +283,7 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
              f"{', '.join(st['protocols']) or 'unknown'}.", ""]
     lines += _networks(nets, domain) + _claim(st) + _groups(st, domain) + _seed_tests(st) + _all_runs(st, domain) \
         + _paper_view(st)
-    lines += _episodes(st) + _references(st, domain)
+    lines += _episodes(st) + _distance(st, domain) + _references(st, domain)
     if behaviour:
         lines += ["", "## Behaviour analysis (the paper's Table 3 layout)", "",
                   f"Networks: {', '.join(behaviour['chosen'].values())}.", "", behaviour["table_md"], "",

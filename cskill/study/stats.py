@@ -344,3 +344,50 @@ def paper_view(table: Table, nets: list[Network], domain: Domain, by_arch: bool 
             out["pairs"][f"{a}-{b}"] = {ob.name: wilcoxon(paired(table, chosen[a], chosen[b], f"f{j}"))
                                         for j, ob in enumerate(domain.objectives)}
     return out
+
+
+# ------------------------------------------------- outside the training ranges
+SHELLS = ("inside", "0-1/3 out", "1/3-2/3 out", "2/3-1 out")  # how far out of the training box, see train_distance
+
+
+def train_distance(table: Table, domain: Domain) -> np.ndarray:
+    """Per episode, how far its parameter values lie outside the training ranges: 0 inside all of them, 1 on the
+    edge of the generalization range. Per parameter, the distance beyond the nearer training bound divided by
+    that side's gap to the generalization bound (0 inside the training range); the largest over parameters."""
+    out = np.zeros(len(table[domain.names[0]]))
+    for name in domain.names:
+        p = domain.cfg.parameters[name]
+        (tlo, thi), (glo, ghi) = p.train, p.general
+        x = np.asarray(table[name], np.float64)
+        below = np.where(x < tlo, (tlo - x) / max(tlo - glo, 1e-12), 0.0)
+        above = np.where(x > thi, (x - thi) / max(ghi - thi, 1e-12), 0.0)
+        out = np.maximum(out, np.maximum(below, above))
+    return np.where(out < 1e-9, 0.0, out)  # a grid value on a training bound is inside
+
+
+def shell_of(distance: np.ndarray) -> np.ndarray:
+    """The index in :data:`SHELLS` of each distance: 0 inside, then thirds of the way to the range's edge."""
+    return np.where(distance <= 0, 0, np.clip(np.ceil(distance * 3 - 1e-9), 1, 3)).astype(int)
+
+
+def by_distance(table: Table, nets: list[Network], domain: Domain) -> dict:
+    """Descriptive: per architecture (every run, met rule or not) and objective, each seed's mean over the
+    episodes of each shell of :func:`train_distance`, and across seeds their mean and standard deviation; how
+    many grid points each shell holds. Where an architecture's scores fall off outside the training ranges."""
+    shell = shell_of(train_distance(table, domain))
+    first = table["network"] == 0
+    points = {SHELLS[k]: int(np.unique(table["task"][first & (shell == k)]).size) for k in range(len(SHELLS))}
+    out = {"points": points, "groups": {}}
+    for g, idx in groups_of(nets, by_arch=True).items():
+        entry = {}
+        for j, ob in enumerate(domain.objectives):
+            per = {}
+            for k, name in enumerate(SHELLS):
+                if not points[name]:
+                    continue
+                means = [float(table[f"f{j}"][(table["network"] == i) & (shell == k)].mean()) for i in idx]
+                per[name] = {"mean": float(np.mean(means)), "std": float(np.std(means, ddof=1)) if len(idx) > 1
+                             else 0.0, "per_seed": {nets[i].seed: m for i, m in zip(idx, means)}}
+            entry[ob.name] = per
+        out["groups"][g] = entry
+    return out
