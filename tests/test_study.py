@@ -443,7 +443,8 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
         time.sleep(0.05)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=240)  # generous: on a loaded machine a signal waits for native code to return
+    # generous: the signal waits for the batch in native code to return, which took over 240 s on a loaded machine
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode != 0 and "interrupted" in err and "Traceback" not in err
     assert (slow / "INCOMPLETE").exists() and not (slow / "stats.json").exists()
 
