@@ -34,7 +34,9 @@ from cskill.study import episode_cache
 from cskill.study.runs import UNFINISHED, group, is_agent
 
 PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
-         ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("recurrent_ppo", "ppo_stack"))
+         # the gradient-RL baselines against CS and against S, the architecture whose runs met the rule most often
+         ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("s", "recurrent_ppo"), ("s", "ppo_stack"),
+         ("recurrent_ppo", "ppo_stack"))
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
 
