@@ -154,7 +154,8 @@ def test_results_rows_and_costs_read_the_committed_summaries():
                                                         "| recurrent_ppo"]
     # a baseline's cost is its training and its rule checks: FB ppo_stack seeds 0-2 trained 1,146,880, 516,096
     # and 458,752 steps in 689, 330 and 253 s and played 250,000, 140,000 and 130,000 steps in checks and
-    # validation (50,000 of each are the validation's, its summary's validation.env_steps), the checks taking 27, 11 and 9 s
+    # validation (50,000 of each are the validation's: its summary's validation.env_steps), the checks taking
+    # 27, 11 and 9 s
     assert table[6].startswith("| ppo_stack | 3 | 3 | 11,845 | 0.8 M; 0.5-1.3 M | 7 min; 4-12 min |")
     assert table[2].startswith("| cs | 6 | 0 | 1,207 | 2,400.0 M; 2,400.0-2,400.0 M |")  # 2500 generations each
     assert table[4].startswith("| s | 6 | 4 | 287 |")  # S met the rule in 4 of 6 runs

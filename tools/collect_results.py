@@ -55,8 +55,9 @@ def costs(summaries: list[dict]) -> list[str]:
     by: dict[str, list[dict]] = {}
     for s in summaries:
         by.setdefault(s["arch"], []).append(s)
-    out = ["| approach | runs | met the rule | parameters | env steps per run, training and rule checks (mean; min-max) | "
-           "wall time per run, the same work (mean; min-max) | core time per run: wall time x processes (mean; min-max) |",
+    out = ["| approach | runs | met the rule | parameters | env steps per run, training and rule checks "
+           "(mean; min-max) | wall time per run, the same work (mean; min-max) | core time per run: wall time x "
+           "processes (mean; min-max) |",
            "|---|---|---|---|---|---|---|"]
     order = ["cs", "c", "s", "s_large"]
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
