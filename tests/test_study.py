@@ -364,7 +364,8 @@ def test_a_small_study_end_to_end(tmp_path):
                   f"episode_cache={tmp_path / 'episodes'}")
     assert proc.returncode == 0, proc.stderr
     for name in ("episodes.npz", "report.md", "stats.json", "seeds.png", "distance.png", "differences.png",
-                 "map_hits.png", "map_pipes.png", "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png", "references.png"):
+                 "map_hits.png", "map_pipes.png", "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png",
+                 "references.png"):
         assert (out / name).exists(), name
     assert not (out / "INCOMPLETE").exists()
     st = json.loads((out / "stats.json").read_text())
