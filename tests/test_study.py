@@ -435,10 +435,12 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     assert "### The paper's view, all runs (descriptive)" in report_md and (out / "differences_all_runs.png").exists()
     # Ctrl-C mid-evaluation: a message, no traceback, and the output marked incomplete
     slow = tmp_path / "slow"
+    # SIGINT restored to its default in the child: a suite started in the background by a non-interactive shell
+    # (nohup make test &) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler
     proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",
                              "include_unfinished=true", f"episode_cache={tmp_path / 'episodes'}"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while not (slow / "INCOMPLETE").exists() and time.time() < deadline:
         time.sleep(0.05)
