@@ -81,6 +81,13 @@ def test_distance_from_the_training_ranges_by_hand():
     assert reward["inside"]["per_seed"] == {0: 0.5, 1: 7.5}  # episodes 0, 1 and 7, 8
     assert reward["2/3-1 out"]["mean"] == pytest.approx((4 + 11) / 2)  # episodes 3, 5 and 10, 12: 4 and 11
     assert reward["2/3-1 out"]["std"] == pytest.approx(np.std([4, 11], ddof=1))
+    # the safety rule (reward >= 200) per episode: every other episode lands
+    bd = by_distance({**table, "f0": np.where(np.arange(2 * n) % 2 == 0, 250.0, 0.0)}, nets, domain)
+    assert bd["safety"] == "reward >= 200"
+    share = bd["groups"]["cs"]["safe_share"]
+    assert share["inside"]["per_seed"] == {0: 0.5, 1: 0.5}  # episodes 0 (safe), 1; 7, 8 (safe)
+    assert share["2/3-1 out"]["per_seed"] == {0: 0.0, 1: 1.0}  # episodes 3, 5; 10, 12
+    assert share["all"]["per_seed"] == {0: 4 / 7, 1: 3 / 7}
 
 
 def test_every_network_meets_exactly_the_same_episodes(fb_domain):
@@ -391,6 +398,8 @@ def test_a_small_study_end_to_end(tmp_path):
         np.mean(list(st["all_runs"]["groups"]["cs"]["hits"]["per_seed"].values())
                 if "all_runs" in st else list(st["groups"]["cs"]["hits"]["per_seed"].values())))
     assert "## Outside the training ranges (descriptive)" in report and "2/3-1 out (16 points)" in report
+    share = st["by_distance"]["groups"]["cs"]["safe_share"]["all"]["per_seed"][str(seed)]
+    assert share == pytest.approx(np.mean(table["f0"][table["network"] == first_cs] <= 0.01))  # FB: hits <= 0.01
     ea = EventAccumulator(str(out / "tb"), size_guidance={"images": 0})
     ea.Reload()
     assert {"study/differences", "study/map_hits", "study/trajectories"} <= set(ea.Tags()["images"])

@@ -127,20 +127,27 @@ def distance_plot(st: dict, domain: Domain):
     bd = st["by_distance"]
     shells = [k for k in SHELLS if bd["points"][k]]
     archs = _arch_order(bd["groups"])
-    fig, axes = plt.subplots(1, len(domain.objectives), figsize=(4.6 * len(domain.objectives), 3.6), squeeze=False,
-                             dpi=90, layout="constrained")
-    for j, ob in enumerate(domain.objectives):
+    panels = [(ob.name, ob.sense.value) for ob in domain.objectives] + ([("safe_share", "max")] if "safety" in bd
+                                                                          else [])
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.6), squeeze=False, dpi=90,
+                             layout="constrained")
+    for j, (name, sense) in enumerate(panels):
         ax = axes[0, j]
+        scale = 100.0 if name == "safe_share" else 1.0
         for a_i, a in enumerate(archs):
-            e = bd["groups"][a][ob.name]
+            e = bd["groups"][a][name]
             x = np.arange(len(shells)) + (a_i - (len(archs) - 1) / 2) * 0.06
-            ax.errorbar(x, [e[k]["mean"] for k in shells], yerr=[e[k]["std"] for k in shells], marker="o",
-                        markersize=4, capsize=2, linewidth=1.2, color=f"C{a_i % 10}",
-                        label=f"{a} ({len(next(iter(e.values()))['per_seed'])} seeds)")
+            ax.errorbar(x, [scale * e[k]["mean"] for k in shells], yerr=[scale * e[k]["std"] for k in shells],
+                        marker="o", markersize=4, capsize=2, linewidth=1.2, color=f"C{a_i % 10}",
+                        label=f"{a} ({len(e[shells[0]]['per_seed'])} seeds)")
         ax.set_xticks(range(len(shells)), [f"{k}\n({_points(bd['points'][k])})" for k in shells], fontsize=7)
-        better = "lower" if ob.sense.value == "min" else "higher"
-        ax.set_ylabel(f"mean {ob.name} per test episode", fontsize=8)
-        ax.set_title(f"{ob.name} ({better} is better)", fontsize=9)
+        better = "lower" if sense == "min" else "higher"
+        if name == "safe_share":
+            ax.set_ylabel(f"% of test episodes with {bd['safety']}", fontsize=8)
+            ax.set_title(f"episodes meeting the safety rule ({better} is better)", fontsize=9)
+        else:
+            ax.set_ylabel(f"mean {name} per test episode", fontsize=8)
+            ax.set_title(f"{name} ({better} is better)", fontsize=9)
         ax.legend(fontsize=7)
     fig.suptitle("by distance from the training ranges (largest over parameters, 1 = the generalization range's "
                  "edge); every run; bars: std over seeds", fontsize=8)
@@ -263,6 +270,16 @@ def _distance(st: dict, domain: Domain) -> list[str]:
         for a in _arch_order(bd["groups"]):
             e = bd["groups"][a][ob.name]
             out.append(f"| {a} | " + " | ".join(f"{_f(e[k]['mean'])} +- {_f(e[k]['std'])}" for k in shells) + " |")
+        out.append("")
+    if "safety" in bd:
+        out += [f"Share of test episodes that meet the safety rule on their own ({bd['safety']}, one episode's "
+                "scores against the rule's thresholds):", "",
+                "| architecture | " + " | ".join(f"{k} ({_points(bd['points'][k])})" for k in shells)
+                + " | whole grid |", "|---|" + "---|" * (len(shells) + 1)]
+        for a in _arch_order(bd["groups"]):
+            e = bd["groups"][a]["safe_share"]
+            out.append(f"| {a} | " + " | ".join(f"{100 * e[k]['mean']:.1f} % +- {100 * e[k]['std']:.1f}"
+                                                 for k in [*shells, "all"]) + " |")
         out.append("")
     return out
 

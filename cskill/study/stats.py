@@ -375,21 +375,28 @@ def shell_of(distance: np.ndarray) -> np.ndarray:
 def by_distance(table: Table, nets: list[Network], domain: Domain) -> dict:
     """Descriptive: per architecture (every run, met rule or not) and objective, each seed's mean over the
     episodes of each shell of :func:`train_distance`, and across seeds their mean and standard deviation; how
-    many grid points each shell holds. Where an architecture's scores fall off outside the training ranges."""
+    many grid points each shell holds. Where an architecture's scores fall off outside the training ranges.
+    When the domain has a safety rule, also ``safe_share``: the share of episodes that meet it on their own
+    (one episode's scores against the rule's thresholds), per shell and over the whole grid (``all``)."""
     shell = shell_of(train_distance(table, domain))
     first = table["network"] == 0
     points = {SHELLS[k]: int(np.unique(table["task"][first & (shell == k)]).size) for k in range(len(SHELLS))}
     out = {"points": points, "groups": {}}
+    safe = domain.safe(np.stack([table["f0"], table["f1"]], axis=1)) if domain.cfg.safety else None
+    if safe is not None:
+        out["safety"] = " and ".join(f"{r.objective} {r.op} {r.value:g}" for r in domain.cfg.safety)
+
+    def across(idx, column, rows) -> dict:
+        means = [float(column[(table["network"] == i) & rows].mean()) for i in idx]
+        return {"mean": float(np.mean(means)), "std": float(np.std(means, ddof=1)) if len(idx) > 1 else 0.0,
+                "per_seed": {nets[i].seed: m for i, m in zip(idx, means)}}
+
+    shells = [(name, shell == k) for k, name in enumerate(SHELLS) if points[name]]
     for g, idx in groups_of(nets, by_arch=True).items():
-        entry = {}
-        for j, ob in enumerate(domain.objectives):
-            per = {}
-            for k, name in enumerate(SHELLS):
-                if not points[name]:
-                    continue
-                means = [float(table[f"f{j}"][(table["network"] == i) & (shell == k)].mean()) for i in idx]
-                per[name] = {"mean": float(np.mean(means)), "std": float(np.std(means, ddof=1)) if len(idx) > 1
-                             else 0.0, "per_seed": {nets[i].seed: m for i, m in zip(idx, means)}}
-            entry[ob.name] = per
+        entry = {ob.name: {name: across(idx, table[f"f{j}"], rows) for name, rows in shells}
+                 for j, ob in enumerate(domain.objectives)}
+        if safe is not None:
+            entry["safe_share"] = {name: across(idx, safe, rows) for name, rows in
+                                   [*shells, ("all", np.ones(len(safe), dtype=bool))]}
         out["groups"][g] = entry
     return out
