@@ -394,9 +394,9 @@ def test_a_small_study_end_to_end(tmp_path):
     assert "Seed-level comparisons" in report and "pipe_hits" in report
     # a 2-step grid is the generalization box's corners: every point on its edge, the outermost shell alone
     assert st["by_distance"]["points"] == {"inside": 0, "0-1/3 out": 0, "1/3-2/3 out": 0, "2/3-1 out": 16}
+    assert "all_runs" not in st  # every run met its rule: the groups are the architectures
     assert st["by_distance"]["groups"]["cs"]["hits"]["2/3-1 out"]["mean"] == pytest.approx(
-        np.mean(list(st["all_runs"]["groups"]["cs"]["hits"]["per_seed"].values())
-                if "all_runs" in st else list(st["groups"]["cs"]["hits"]["per_seed"].values())))
+        np.mean(list(st["groups"]["cs"]["hits"]["per_seed"].values())))
     assert "## Outside the training ranges (descriptive)" in report and "2/3-1 out (16 points)" in report
     share = st["by_distance"]["groups"]["cs"]["safe_share"]["all"]["per_seed"][str(seed)]
     assert share == pytest.approx(np.mean(table["f0"][table["network"] == first_cs] <= 0.01))  # FB: hits <= 0.01

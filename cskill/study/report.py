@@ -78,13 +78,18 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
     return fig
 
 
+def _arch_order(archs) -> list[str]:
+    """The paper's architectures first, in its order, then the others (the baselines) by name."""
+    order = ["cs", "c", "s", "s_large"]
+    return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
+
+
 def seed_plot(st: dict, domain: Domain):
     """What the claim is decided on: each training seed's mean over the grid, per group (filled: runs that met
     their rule; hollow: ``-unfinished``), with the group's mean and its 95 % bootstrap interval, per objective;
     one colour per architecture."""
-    order = ["cs", "c", "s", "s_large"]
     arch = {g: g.removesuffix(UNFINISHED) for g in st["groups"]}
-    archs = sorted(set(arch.values()), key=lambda a: (order.index(a) if a in order else len(order), a))
+    archs = _arch_order(set(arch.values()))
     groups = sorted(st["groups"], key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
     fig, axes = plt.subplots(1, len(domain.objectives), figsize=(max(4.2, 0.9 * len(groups) + 1.5)
                                                                   * len(domain.objectives), 3.6),
@@ -111,11 +116,6 @@ def seed_plot(st: dict, domain: Domain):
     fig.suptitle("dots: training seeds (met / missed: the run's stopping rule; hollow: missed); bar: the group's "
                  "mean; line: its 95 % bootstrap interval", fontsize=8)
     return fig
-
-
-def _arch_order(archs) -> list[str]:
-    order = ["cs", "c", "s", "s_large"]
-    return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
 
 
 def distance_plot(st: dict, domain: Domain):

@@ -34,7 +34,7 @@ from cskill.study import episode_cache
 from cskill.study.runs import UNFINISHED, group, is_agent
 
 PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
-         # the gradient-RL baselines against CS and against S, the architecture whose runs met the rule most often
+         # the gradient-RL baselines against CS and against S (no memory at all; FB's best evolved architecture)
          ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("s", "recurrent_ppo"), ("s", "ppo_stack"),
          ("recurrent_ppo", "ppo_stack"))
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
@@ -382,21 +382,28 @@ def by_distance(table: Table, nets: list[Network], domain: Domain) -> dict:
     first = table["network"] == 0
     points = {SHELLS[k]: int(np.unique(table["task"][first & (shell == k)]).size) for k in range(len(SHELLS))}
     out = {"points": points, "groups": {}}
-    safe = domain.safe(np.stack([table["f0"], table["f1"]], axis=1)) if domain.cfg.safety else None
-    if safe is not None:
+    columns = {f"f{j}": table[f"f{j}"] for j in range(len(domain.objectives))}
+    if domain.cfg.safety:
         out["safety"] = " and ".join(f"{r.objective} {r.op} {r.value:g}" for r in domain.cfg.safety)
+        columns["safe"] = domain.safe(np.stack([table["f0"], table["f1"]], axis=1)).astype(np.float64)
+    names = [k for k in SHELLS if points[k]]  # the shells with points, in order
+    rank = np.cumsum([points[k] > 0 for k in SHELLS]) - 1  # a shell's place among them
+    n = len(nets)
+    # (network, shell) means of every column in one pass: the table grouped by network x shell
+    per = mean_scores({"key": table["network"] * len(names) + rank[shell], **columns}, n * len(names), "key",
+                      tuple(columns)).reshape(n, len(names), len(columns))
+    whole = mean_scores({"network": table["network"], **columns}, n, "network", tuple(columns))
 
-    def across(idx, column, rows) -> dict:
-        means = [float(column[(table["network"] == i) & rows].mean()) for i in idx]
+    def across(idx, means) -> dict:
         return {"mean": float(np.mean(means)), "std": float(np.std(means, ddof=1)) if len(idx) > 1 else 0.0,
-                "per_seed": {nets[i].seed: m for i, m in zip(idx, means)}}
+                "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)}}
 
-    shells = [(name, shell == k) for k, name in enumerate(SHELLS) if points[name]]
     for g, idx in groups_of(nets, by_arch=True).items():
-        entry = {ob.name: {name: across(idx, table[f"f{j}"], rows) for name, rows in shells}
+        entry = {ob.name: {k: across(idx, per[idx, s, j]) for s, k in enumerate(names)}
                  for j, ob in enumerate(domain.objectives)}
-        if safe is not None:
-            entry["safe_share"] = {name: across(idx, safe, rows) for name, rows in
-                                   [*shells, ("all", np.ones(len(safe), dtype=bool))]}
+        if "safe" in columns:
+            c = list(columns).index("safe")
+            entry["safe_share"] = {**{k: across(idx, per[idx, s, c]) for s, k in enumerate(names)},
+                                   "all": across(idx, whole[idx, c])}
         out["groups"][g] = entry
     return out
