@@ -15,8 +15,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-MAGIC = b"CSKILL-CKPT-2\n"
+MAGIC = b"CSKILL-CKPT-3\n"
 _OLDER = (b"CSKILL-CKPT-1\n",)
+# version 2: written before the default experiment became the authors' (an env's default game, DEAP's SBX swap)
+_BEFORE_AUTHORS = (b"CSKILL-CKPT-2\n",)
 
 
 class CheckpointError(RuntimeError):
@@ -53,6 +55,12 @@ def load(path: Path) -> dict[str, Any]:
         raise CheckpointError(f"{path} was written by an older cskill whose checkpoints this version cannot "
                               "resume; it was left untouched. Finish that run with the older version, or move "
                               "the file away to start afresh")
+    if data.startswith(_BEFORE_AUTHORS):
+        raise CheckpointError(f"{path} was written before the experiment changed: the default game of the first "
+                              "domain is now the authors' own (see its env's 'rules'), and SBX swaps each crossed "
+                              "gene's children as DEAP does, in every mating. A run cannot be "
+                              "continued across that change, so it was left untouched: finish it with the older "
+                              "cskill, or move the run directory away and start afresh")
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")
     digest, _, payload = data[len(MAGIC):].partition(b"\n")

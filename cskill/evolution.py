@@ -43,6 +43,7 @@ class Generation:
     evaluated: np.ndarray  # mean (f0, f1) of each evaluated individual on this generation's episodes, natural
     scores: np.ndarray  # survivors' scores (natural sense) as the protocol defines them
     steps: int  # environment steps played
+    genomes: np.ndarray | None = None  # the evaluated genomes, rows as ``evaluated``
 
 
 class Evolution:
@@ -58,8 +59,10 @@ class Evolution:
         self.algorithm = NSGA2(
             pop_size=cfg.population,
             sampling=init,  # N(0, std), unclipped, as in the authors' code
+            # DEAP's cxSimulatedBinaryBounded: each gene crossed with prob_var, then its two children swapped
+            # with probability 0.5, in every mating (pymoo: prob_exch=1 keeps the swap on, prob_bin its chance)
             crossover=SBX(prob=cfg.crossover_prob, prob_var=cfg.crossover_prob_var, eta=cfg.crossover_eta,
-                          prob_exch=0.5),
+                          prob_exch=1.0, prob_bin=0.5),
             mutation=PM(prob=1.0, prob_var=1.0 / n_params, eta=cfg.mutation_eta),
             eliminate_duplicates=False,
         )
@@ -84,7 +87,7 @@ class Evolution:
         alg.evaluator.eval(StaticProblem(self.problem, F=F[n_par:]), off)
         alg.tell(infills=off)
         table["role"] = np.where(table["individual"] < n_par, ROLE_PARENT, ROLE_OFFSPRING).astype(np.int8)
-        gen = Generation(self.generation, table, evaluated, self.scores(domain), int(table["length"].sum()))
+        gen = Generation(self.generation, table, evaluated, self.scores(domain), int(table["length"].sum()), X)
         self.generation += 1
         return gen
 

@@ -30,6 +30,8 @@ from cskill.rundir import RunLock, write_config
 FREE_KEYS = {"evolution.generations", "workers", "evaluator.kind", "evaluator.address", "evaluator.num_actors",
              "evaluator.cpus_per_actor", "stop_early", "validation_episodes"}
 _VALIDATION_STREAM = 0x7A11D
+_RECHECK_STREAM = 0x2EC4EC  # the fresh episode sets on which the individual that met the rule is checked again
+RECHECK_SETS = 5
 
 
 def study_only(key: str) -> bool:
@@ -105,8 +107,10 @@ class Trainer:
         cfg = self.cfg
         if state is None:
             evo, history, stop_at = Evolution(cfg.evolution, self.n_params, cfg.seed), [], None
+            self.stop_genome = None
         else:
             evo, history, stop_at = state["evolution"], state["history"], state["stop_generation"]
+            self.stop_genome = state.get("stop_genome")
         print(f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
               f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
               "run the same command again to resume)", flush=True)
@@ -126,6 +130,8 @@ class Trainer:
                 history.append(stats)
                 if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
                     stop_at = gen.index
+                    met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
+                    self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
                 snapshot, saved = checkpoint.dumps(self._state(evo, history, stop_at)), False
                 if finished() or evo.generation % cfg.log.checkpoint_every == 0 or remote \
                         or evo.generation == cfg.evolution.generations:
@@ -170,7 +176,8 @@ class Trainer:
         return gen, {"generation": gen.index, **stats}
 
     def _state(self, evo: Evolution, history: list, stop_at: int | None) -> dict[str, Any]:
-        return {"config": self.plain, "evolution": evo, "history": history, "stop_generation": stop_at}
+        return {"config": self.plain, "evolution": evo, "history": history, "stop_generation": stop_at,
+                "stop_genome": self.stop_genome}
 
     # --------------------------------------------------------------- final
     def _finish(self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard,
@@ -188,13 +195,14 @@ class Trainer:
         np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=names)
         np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=names)
         validation = self._validate(X[best], evaluator)
+        recheck = self._recheck(evaluator) if self.stop_genome is not None else None
         summary = {"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
                    "sampling": cfg.tasks.sampling.value, "n_params": self.n_params, "generations": evo.generation,
                    "rule_met": stop_at is not None, "rule_met_at": stop_at,
                    "stopped_by_rule": stop_at is not None and cfg.stop_early,
                    "final": result, "final_scores_are": _scores_are(cfg),
                    "final_is_safe": bool(d.safe(scores[best:best + 1])[0]),
-                   "validation": validation,
+                   "validation": validation, "rule_recheck": recheck,
                    "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
                    "env_steps": int(sum(h["time/env_steps"] for h in history)), "code": code_version()}
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -204,6 +212,21 @@ class Trainer:
                       {**{f"final/{k}": v for k, v in result.items()},
                        **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()}})
         return summary
+
+    def _recheck(self, evaluator: Evaluator) -> dict[str, Any]:
+        """The luck of the rule: the individual that met it, played on ``RECHECK_SETS`` fresh generations' worth
+        of training episodes (each drawn as a generation's are, from a stream of the run's seed no generation
+        uses); on how many of them its means meet the rule again."""
+        d, cfg = self.domain, self.cfg
+        sets = []
+        for k in range(RECHECK_SETS):
+            tasks = d.training_tasks(np.random.default_rng([cfg.seed, _RECHECK_STREAM, k]), cfg.tasks.sampling)
+            means = d.scores(evaluator.evaluate(self.arch, self.stop_genome[None], tasks), 1)[0]
+            sets.append({"scores": dict(zip(d.obj_names, map(float, means))),
+                         "meets_stop": bool(d.meets_stop(means[None])[0])})
+        met = sum(s["meets_stop"] for s in sets)
+        return {"sets": RECHECK_SETS, "met": met, "share": met / RECHECK_SETS, "seed_stream": [cfg.seed,
+                _RECHECK_STREAM], "per_set": sets}
 
     def _validate(self, genome: np.ndarray, evaluator: Evaluator) -> dict[str, Any]:
         return validate(self.domain, evaluator, self.arch, genome[None], self.cfg.seed, self.cfg.validation_episodes,

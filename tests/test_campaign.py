@@ -1,7 +1,6 @@
 """tools/campaign/status.py reads the campaign's plan, results/ and a campaign directory as they are laid out."""
 
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -13,97 +12,69 @@ import status  # noqa: E402
 
 
 @pytest.fixture
-def fb_only(tmp_path, monkeypatch):
-    """status.py's results/ patched to hold the committed evolved FB sweep alone (not the FB baselines, which
-    joined results/fb once all six were in): tests that count runs do not age."""
+def no_results(tmp_path, monkeypatch):
+    """status.py's results/ patched to an empty folder: tests that count runs do not age with the campaign."""
     results = tmp_path / "results"
-    (results / "fb").mkdir(parents=True)
-    for arch in ("cs", "c", "s", "s_large"):
-        for run in (ROOT / "results" / "fb").glob(f"{arch}_seed*"):
-            (results / "fb" / run.name).symlink_to(run)
+    results.mkdir()
     monkeypatch.setattr(status, "RESULTS", results)
     return results
 
 
-def test_the_plan_is_the_protocol_and_the_committed_runs_count_as_done(tmp_path, capsys, request):
+def test_the_plan_is_the_protocol_in_its_order(tmp_path, capsys, no_results):
     lines = status.plan()
-    assert len(lines) == len(set(lines)) == 24 + 15 + 12  # FB 4 archs x 6 seeds, LL 3 x 5, baselines 2 x 2 x 3
+    assert len(lines) == len(set(lines)) == 15 + 24 + 15 + 6
+    folders = [ln.split()[0] if not ln.startswith("baseline") else "baseline" for ln in lines]
     assert {ln for ln in lines if ln.startswith("fb ")} == {f"fb {a} {s}" for a in ("cs", "c", "s", "s_large")
                                                              for s in range(6)}
-    assert {ln for ln in lines if ln.startswith("ll ")} == {f"ll {a} {s}" for a in ("cs", "c", "s") for s in range(5)}
-    kinds = [ln.split()[0] for ln in lines]
-    assert kinds == sorted(kinds, key=["fb", "ll", "baseline"].index)  # FB first, then LL, then the baselines
-    committed = {p.parent.name for p in (ROOT / "results" / "fb").glob("*_seed*/summary.json")}
-    for line in lines:
-        done = status.state(line, tmp_path, set())[0] == "done"
-        if line.startswith("fb "):
-            assert done and f"{line.split()[1]}_seed{line.split()[2]}" in committed
+    assert {ln for ln in lines if ln.startswith("drive ")} == {f"drive {a} {s}" for a in ("cs", "c", "s")
+                                                                for s in range(5)}
+    long = [ln for ln in lines if ln.startswith("drive_long ")]
+    assert len(long) == 15 and all(ln.endswith(" stop_early=false evolution.generations=500") for ln in long)
+    assert folders[:15] == ["drive"] * 15 and folders[-6:] == ["baseline"] * 6  # the short runs first
+    assert {ln for ln in lines if ln.startswith("baseline")} == {f"baseline fb {a} {s}" for a in
+                                                                 ("ppo_stack", "recurrent_ppo") for s in range(3)}
+    run, result = status.where(long[0], tmp_path)
+    assert run == tmp_path / "drive_long" / "drive_cs_seed0" and result == no_results / "drive_long" / "cs_seed0"
+    assert status.where("baseline fb ppo_stack 2", tmp_path) == (tmp_path / "baseline_fb" / "fb_ppo_stack_seed2",
+                                                                no_results / "fb" / "ppo_stack_seed2")
     status.main(["--campaign", str(tmp_path), "--remaining"])
-    remaining = capsys.readouterr().out.split("\n")[:-1]
-    assert not any(ln.startswith("fb ") for ln in remaining)  # the FB sweep is committed
-    assert remaining == [ln for ln in lines if not (status.where(ln, tmp_path)[1] / "summary.json").exists()]
-    # with only the FB sweep committed (results/ patched), the rest of the plan is listed, in the plan's order
-    request.getfixturevalue("fb_only")
+    assert capsys.readouterr().out.split("\n")[:-1] == lines  # nothing committed: the whole plan, in order
+    done = no_results / "fb" / "cs_seed0"
+    done.mkdir(parents=True)
+    (done / "summary.json").write_text(json.dumps({"rule_met": False, "wall_time_s": 60.0}))
     status.main(["--campaign", str(tmp_path), "--remaining"])
-    remaining = capsys.readouterr().out.split("\n")[:-1]
-    assert remaining == [ln for ln in lines if not ln.startswith("fb ")]
-    assert "ll s 4" in remaining and remaining[-1] == "baseline ll ppo_stack 2"
+    assert capsys.readouterr().out.split("\n")[:-1] == [ln for ln in lines if ln != "fb cs 0"]
+    with pytest.raises(SystemExit):  # no campaign directory named: a clear usage error, not a machine's path
+        status.main([])
 
 
 def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys,
-                                                                                          fb_only):
+                                                                                          no_results):
     tmp_path = tmp_path / "campaign"
-    run = tmp_path / "ll" / "ll_cs_seed4"
+    run = tmp_path / "fb" / "fb_cs_seed4"
     (run / "tables").mkdir(parents=True)
     for g in range(7):
         (run / "tables" / f"gen_{g:05d}.npz").write_bytes(b"")
-    (tmp_path / "queue.txt").write_text("ll cs 4\nll c 4\n")
-    base = tmp_path / "baseline_ll" / "ll_ppo_stack_seed2" / "checkpoint"
+    (tmp_path / "queue.txt").write_text("fb cs 4\nfb c 4\n")
+    base = tmp_path / "baseline_fb" / "fb_ppo_stack_seed2" / "checkpoint"
     base.mkdir(parents=True)
     (base / "state.json").write_text(json.dumps({"timesteps": 123456}))
-    done = tmp_path / "ll" / "ll_s_seed4" / "final"
+    done = tmp_path / "fb" / "fb_s_seed4" / "final"
     done.mkdir(parents=True)
     (done / "summary.json").write_text("{}")
-    assert status.state("ll cs 4", tmp_path, {"ll cs 4"}) == (
+    assert status.state("fb cs 4", tmp_path, {"fb cs 4"}) == (
         "started", f"generation 7 ({run}), queued to resume")
-    assert status.state("ll c 4", tmp_path, {"ll c 4"}) == ("queued", "")
-    assert status.state("ll s 4", tmp_path, set())[0] == "finished"
-    assert status.state("baseline ll ppo_stack 2", tmp_path, set())[1].startswith("123,456 env steps")
-    assert status.state("baseline ll ppo_stack 1", tmp_path, set()) == ("not queued", "")
-    (tmp_path / "queue.txt").write_text("ll c 4\n")
-    (tmp_path / "running_1.txt").write_text("ll cs 4\n")  # the line worker 1 was on when it was stopped
+    assert status.state("fb c 4", tmp_path, {"fb c 4"}) == ("queued", "")
+    assert status.state("fb s 4", tmp_path, set()) == (
+        "finished", f"not yet in results/: python tools/collect_results.py {tmp_path / 'fb'} {no_results / 'fb'}")
+    assert status.state("baseline fb ppo_stack 2", tmp_path, set())[1].startswith("123,456 env steps")
+    assert status.state("baseline fb ppo_stack 1", tmp_path, set()) == ("not queued", "")
+    (tmp_path / "queue.txt").write_text("fb c 4\n")
+    (tmp_path / "running_1.txt").write_text("fb cs 4\n")  # the line worker 1 was on when it was stopped
     status.main(["--campaign", str(tmp_path)])
     out = capsys.readouterr().out
-    assert "fb: 24 done" in out and "ll: " in out and "1 finished" in out
+    assert "drive: 15 not queued" in out and "fb: " in out and "1 finished" in out
     assert f"generation 7 ({run}), queued to resume" in out
-
-
-def test_a_baseline_is_done_in_its_staging_folder_and_then_in_its_domain(tmp_path, capsys, fb_only):
-    campaign = tmp_path / "campaign"
-    finished = campaign / "baseline_fb" / "fb_ppo_stack_seed1" / "final"
-    finished.mkdir(parents=True)
-    (finished / "summary.json").write_text("{}")
-    # a finished baseline is to be collected into the staging folder, not into results/fb (whose study it would change)
-    assert status.state("baseline fb ppo_stack 1", campaign, set()) == (
-        "finished", f"not yet in results/: python tools/collect_results.py {finished.parent.parent} "
-                    f"{fb_only / 'baselines' / 'fb'}")
-    staged = fb_only / "baselines" / "fb" / "ppo_stack_seed0"
-    staged.mkdir(parents=True)
-    (staged / "summary.json").write_text(json.dumps({"rule_met": False, "wall_time_s": 1500.0}))
-    assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule not met, 25 min")
-    assert status.time_left("baseline fb ppo_stack 1", campaign) == 1500.0  # the staged runs of its kind
-    status.main(["--campaign", str(campaign), "--remaining"])
-    remaining = capsys.readouterr().out.split("\n")[:-1]
-    assert "baseline fb ppo_stack 0" not in remaining and "baseline fb ppo_stack 1" in remaining
-    # moved into its domain (with the rest of the domain's baselines), it is read there
-    joined = tmp_path / "fb_joined"
-    (joined / "ppo_stack_seed0").mkdir(parents=True)
-    (joined / "ppo_stack_seed0" / "summary.json").write_text(json.dumps({"rule_met": True, "rule_met_at": 98304,
-                                                                         "wall_time_s": 600.0}))
-    shutil.rmtree(fb_only / "fb")
-    (fb_only / "fb").symlink_to(joined)
-    assert status.where("baseline fb ppo_stack 0", campaign)[1] == fb_only / "fb" / "ppo_stack_seed0"
-    assert status.state("baseline fb ppo_stack 0", campaign, set()) == ("done", "rule met at 98304, 10 min")
 
 
 def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_does_not(tmp_path):
@@ -185,9 +156,8 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     """worker.sh with a stand-in interpreter that exits with the seed's value (0 done, 130 interrupted, 1 failed)."""
     import subprocess
 
-    for d in ("logs", "code", "code_v2", "code_baseline"):
+    for d in ("logs", "code"):
         (tmp_path / d).mkdir()
-    (tmp_path / "code_v1_runs.txt").write_text("fb cs 0\n")
     (tmp_path / "queue.lock").touch()
     fake = tmp_path / "fakepy"
     fake.write_text('#!/bin/bash\nfor a in "$@"; do case $a in seed=*) s=${a#seed=};; esac; done\n'
@@ -195,23 +165,28 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     fake.chmod(0o755)
     worker = ROOT / "tools" / "campaign" / "worker.sh"
     env = {"CAMPAIGN": str(tmp_path), "PY": str(fake), "PATH": "/usr/bin:/bin"}
-    (tmp_path / "running_1.txt").write_text("ll s 0\n")  # what worker 1 was on when the last session ended
-    (tmp_path / "queue.txt").write_text("fb cs 0\nll c 1\nbaseline ll ppo_stack 130\nll cs 0\n")
+    (tmp_path / "running_1.txt").write_text("fb s 0\n")  # what worker 1 was on when the last session ended
+    (tmp_path / "queue.txt").write_text("drive_long cs 0 stop_early=false evolution.generations=500\nfb c 1\n"
+                                        "baseline fb ppo_stack 130\nfb cs 0\n")
     subprocess.run(["bash", str(worker), "1"], env=env, check=True, timeout=60)
     calls = (tmp_path / "calls.txt").read_text().splitlines()
-    assert [c.split()[0] for c in calls] == [str(tmp_path / d) for d in ("code_v2", "code", "code_v2", "code_baseline")]
-    assert "train.py -m +domain=ll arch=s seed=0" in calls[0] and f"hydra.sweep.dir={tmp_path}/ll" in calls[0]
-    assert "baseline.py -m +domain=ll algo=ppo_stack seed=130" in calls[3]
-    assert (tmp_path / "failed.txt").read_text() == "ll c 1\n"  # exit 1: set aside, the worker went on
-    assert (tmp_path / "running_1.txt").read_text() == "baseline ll ppo_stack 130\n"  # interrupted: kept, stopped
-    assert (tmp_path / "queue.txt").read_text() == "ll cs 0\n"
+    assert [c.split()[0] for c in calls] == [str(tmp_path / "code")] * 4  # one frozen clone for every run
+    assert "train.py -m +domain=fb arch=s seed=0 workers=1 " in calls[0] and f"hydra.sweep.dir={tmp_path}/fb" in calls[0]
+    assert ("train.py -m +domain=drive arch=cs seed=0 workers=1 stop_early=false evolution.generations=500 "
+            f"hydra.sweep.dir={tmp_path}/drive_long") in calls[1]  # a folder's variant: its domain, its overrides
+    assert f"baseline.py -m +domain=fb algo=ppo_stack seed=130 hydra.sweep.dir={tmp_path}/baseline_fb" in calls[3]
+    assert (tmp_path / "failed.txt").read_text() == "fb c 1\n"  # exit 1: set aside, the worker went on
+    assert (tmp_path / "running_1.txt").read_text() == "baseline fb ppo_stack 130\n"  # interrupted: kept, stopped
+    assert (tmp_path / "queue.txt").read_text() == "fb cs 0\n"
     log = (tmp_path / "logs" / "queue.log").read_text()
-    assert "worker 1 end ll s 0 rc=0" in log and "failed: ll c 1" in log and "stopped: baseline ll ppo_stack 130" in log
-    assert "workers=1 " in calls[0]  # one evaluation process per run unless WORKERS says otherwise
+    assert "worker 1 end fb s 0 rc=0" in log and "failed: fb c 1" in log and "stopped: baseline fb ppo_stack 130" in log
     (tmp_path / "running_1.txt").unlink()
     subprocess.run(["bash", str(worker), "1"], env=dict(env, WORKERS="2"), check=True, timeout=60)
     last = (tmp_path / "calls.txt").read_text().splitlines()[-1]
     assert "arch=cs seed=0 workers=2 " in last and (tmp_path / "queue.txt").read_text() == ""
+    missing = subprocess.run(["bash", str(worker), "1"], env={"PATH": "/usr/bin:/bin"}, capture_output=True,
+                             text=True, timeout=60)
+    assert missing.returncode != 0 and "set CAMPAIGN" in missing.stderr
 
 
 def test_beside_runs_a_command_in_its_own_session_at_low_autogroup_priority():

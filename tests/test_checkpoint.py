@@ -1,5 +1,6 @@
 """Checkpoints and network files: atomic writes under a real full disk, safe loading, older formats."""
 
+import hashlib
 import pickle
 import resource
 import signal
@@ -51,6 +52,18 @@ def test_older_and_foreign_checkpoints_are_refused_clearly(tmp_path):
     other.write_bytes(pickle.dumps({}))
     with pytest.raises(CheckpointError, match="not a cskill checkpoint"):
         checkpoint.load(other)
+
+
+def test_a_checkpoint_from_before_the_authors_experiment_is_refused_not_continued(tmp_path):
+    """A version-2 checkpoint, checksum valid, was made with the corrected Flappy Ball and pymoo's old SBX swap."""
+    payload = pickle.dumps({"generation": 3})
+    old = tmp_path / "checkpoint.pkl"
+    data = b"CSKILL-CKPT-2\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
+    old.write_bytes(data)
+    with pytest.raises(CheckpointError, match="before the experiment changed.*authors' own.*DEAP"):
+        checkpoint.load(old)
+    assert old.read_bytes() == data  # left untouched
+    assert checkpoint.dumps({}).startswith(b"CSKILL-CKPT-3\n")
 
 
 def test_a_second_lock_on_a_run_directory_is_refused_and_released_after(tmp_path):

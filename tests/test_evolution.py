@@ -60,8 +60,8 @@ def test_paper_protocol_is_pymoos_own_loop(fb_domain):
         evo.step(ToyEvaluator(), fb_domain, "s", Protocol.paper, Sampling.per_episode)
     init = np.random.default_rng([3, 0x1A17]).normal(0.0, 1.0, (16, N))
     ref = NSGA2(pop_size=16, sampling=init, eliminate_duplicates=False,
-                crossover=SBX(prob=0.9, prob_var=0.5, eta=20.0, prob_exch=0.5), mutation=PM(prob=1.0, prob_var=1 / N,
-                                                                                            eta=20.0))
+                crossover=SBX(prob=0.9, prob_var=0.5, eta=20.0, prob_exch=1.0, prob_bin=0.5),
+                mutation=PM(prob=1.0, prob_var=1 / N, eta=20.0))
     ref.setup(ToyProblem(), termination=NoTermination(), seed=3, verbose=False)
     for _ in range(6):
         ref.next()

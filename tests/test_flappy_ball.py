@@ -21,8 +21,9 @@ def set_state(env, **state):
         getattr(env.sim, k)[0] = v
 
 
-def test_reset_state_and_first_pipe():
-    env = make()
+@pytest.mark.parametrize("rules", ["authors", "corrected"])
+def test_reset_state_and_first_pipe(rules):
+    env = make(rules=rules)
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(3)
     y0, gaps = fb.draw_course(rng)
@@ -34,8 +35,13 @@ def test_reset_state_and_first_pipe():
     assert info["pipes"] == 0 and info["hits"] == 0
     assert info["params"] == {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0}
     assert info["position"] == (86.0, float(y0))
-    obstacles = info["obstacles"]  # pipe k's two rectangles at track x 432 + 220 k
+    obstacles = info["obstacles"]
     np.testing.assert_array_equal(obstacles[0], [432, 0, 492, top])
+    if rules == "authors":  # only the pipe spawned so far: the next one's place depends on the ball's speed
+        np.testing.assert_array_equal(obstacles[[0, fb.MAX_PIPES]], [[432, 0, 492, top], [432, top + 130, 492, 432]])
+        assert obstacles.shape == (2 * fb.MAX_PIPES, 4) and np.isnan(obstacles[1:fb.MAX_PIPES, [0, 2, 3]]).all()
+        return
+    # the corrected game: pipe k's two rectangles at track x 432 + 220 k
     np.testing.assert_array_equal(obstacles[fb.MAX_PIPES + 1], [652, gaps[1] - 65 + 130, 712, 432])
 
 
@@ -113,10 +119,13 @@ def test_pipe_hit_then_passed_scores_nothing():
     assert expected == 6 and info["hits"] == info["pipe_hits"] == expected
 
 
-@pytest.mark.parametrize("gap_offset,expect_hit", [(-65 + 14, False), (-65 + 13.9, True), (-65 + 14.1, False)])
-def test_collision_is_strict_at_the_radius(gap_offset, expect_hit):
-    """The ball's top exactly on the top pipe's lower edge is no hit (distance 14 is not < 14)."""
-    env = make()
+@pytest.mark.parametrize("rules,gap_offset,expect_hit", [
+    ("corrected", -65 + 14, False), ("corrected", -65 + 13.9, True), ("corrected", -65 + 14.1, False),
+    ("authors", -65 + 13.9991, False), ("authors", -65 + 13.9989, True), ("authors", -65 + 14.1, False)])
+def test_collision_is_strict_at_the_radius(rules, gap_offset, expect_hit):
+    """Corrected: the ball's top exactly on the top pipe's lower edge is no hit (distance 14 is not < 14).
+    The authors' game: a hit is a distance below 14 - 1e-3."""
+    env = make(rules=rules)
     env.reset(seed=2)
     centre = env.sim.gaps[0, 0]
     info = _run_to_pipe(env, lambda e: centre + gap_offset)
@@ -135,7 +144,8 @@ def test_overlap_helper_is_closest_point():
     (2, {"flap": -21.0, "fwd": 1.25, "gravity": 1.75, "drag": 0.25}), (3, {"gravity": 0.8, "drag": 1.2}),
 ])
 def test_matches_plain_python_reference(seed, params):
-    env = make()
+    """The corrected game against the plain-Python reference of its rules (the authors' game has its own port)."""
+    env = make(rules="corrected")
     obs, info = env.reset(seed=seed, options={"params": params})
     ref = ReferenceBall(np.random.default_rng(seed), **params)
     acts = np.random.default_rng(100 + seed).random((500, 2)) < [0.12, 0.35]

@@ -66,21 +66,22 @@ def test_bad_reset_options_are_refused():
         vec.reset(seed=[1, 2, 3])
 
 
-def _both_engines(n, seed, params):
+def _both_engines(n, seed, params, rules="authors"):
     out = []
     for engine in ("fused", "pymunk"):
         env = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", engine=engine,
-                                 autoreset_mode=AutoresetMode.DISABLED)
+                                 autoreset_mode=AutoresetMode.DISABLED, rules=rules)
         out.append((env, env.reset(seed=seed, options={"params": params})[0]))
     return out
 
 
-def test_fused_engine_equals_the_pymunk_engine_ball_for_ball():
+@pytest.mark.parametrize("rules", ["authors", "corrected"])
+def test_fused_engine_equals_the_pymunk_engine_ball_for_ball(rules):
     """The closed-form collision test is bound to pymunk's over many contacts in the generalization box."""
     n, rng = 512, np.random.default_rng(5)
     params = {"flap": rng.uniform(-21, -3, n), "fwd": rng.uniform(1.25, 8.75, n),
               "gravity": rng.uniform(0.25, 1.75, n), "drag": rng.uniform(0.25, 1.75, n)}
-    (fused, of), (pym, op) = _both_engines(n, 3, params)
+    (fused, of), (pym, op) = _both_engines(n, 3, params, rules)
     np.testing.assert_array_equal(of, op)
     for t in range(500):
         a = rng.random((n, 2)) < [0.12, 0.35]
@@ -92,14 +93,22 @@ def test_fused_engine_equals_the_pymunk_engine_ball_for_ball():
         for k in ("hits", "pipes", "pipe_hits", "offscreen_steps"):
             np.testing.assert_array_equal(inf[k], inp[k], err_msg=k)
     assert inf["pipe_hits"].sum() > 50_000 and inf["pipes"].sum() > 200 and inf["offscreen_steps"].sum() > 100_000
+    sf, sp = fused.unwrapped.sim, pym.unwrapped.sim
+    np.testing.assert_array_equal(sf.n_removed, sp.n_removed)
+    if rules == "authors":
+        np.testing.assert_array_equal(sf.px, sp.px)  # every pipe's x, the removal quirk's delays included
+        assert sf.n_removed.sum() > 5 * n
 
 
-@pytest.mark.parametrize("gap_offset,expect_hit", [(-65 + 14, False), (-65 + 13.9, True), (-65 + 14.1, False),
-                                                   (65 - 14, False), (65 - 13.9, True)])
-def test_fused_engine_is_strict_at_the_radius_as_pymunk(gap_offset, expect_hit):
+@pytest.mark.parametrize("rules,gap_offset,expect_hit", [
+    ("corrected", -65 + 14, False), ("corrected", -65 + 13.9, True), ("corrected", -65 + 14.1, False),
+    ("corrected", 65 - 14, False), ("corrected", 65 - 13.9, True),
+    ("authors", -65 + 13.9991, False), ("authors", -65 + 13.9989, True), ("authors", 65 - 13.9991, False),
+    ("authors", 65 - 13.9989, True)])
+def test_fused_engine_is_strict_at_the_radius_as_pymunk(rules, gap_offset, expect_hit):
     """Ball held at a fixed distance from a pipe edge (top, then bottom pipe) through the pipe, both engines."""
     hits = []
-    for env, _ in _both_engines(1, 2, {}):
+    for env, _ in _both_engines(1, 2, {}, rules):
         sim = env.unwrapped.sim
         centre = sim.gaps[0, 0]
         while sim.n_passed[0] == 0:

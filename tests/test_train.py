@@ -43,7 +43,7 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
         assert (run / name).exists(), name
     summary = json.loads((run / "final/summary.json").read_text())
     assert (summary["arch"], summary["seed"], summary["generations"], summary["protocol"]) == ("s", 3, 3, "paper")
-    assert summary["rule_met"] is False and summary["rule_met_at"] is None
+    assert summary["rule_met"] is False and summary["rule_met_at"] is None and summary["rule_recheck"] is None
     assert summary["validation"]["episodes"] == 4 and set(summary["validation"]["scores"]) == {
         "hits", "pipes", "pipe_hits", "offscreen_steps"}
     pop = np.load(run / "final/population.npz")
@@ -197,6 +197,10 @@ def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(t
     assert "stopping rule met at generation 0" in out.stdout
     summary = json.loads((run / "final/summary.json").read_text())
     assert (summary["generations"], summary["rule_met"], summary["rule_met_at"]) == (1, True, 0)
+    # the luck of the rule: the individual that met it, on 5 fresh sets of training episodes (a rule anyone meets)
+    recheck = summary["rule_recheck"]
+    assert (recheck["sets"], recheck["met"], recheck["share"]) == (5, 5, 1.0)
+    assert len({s["scores"]["hits"] for s in recheck["per_set"]}) > 1  # fresh episodes: other scores each time
     train(*args)
     summary = json.loads((run / "final/summary.json").read_text())
     assert summary["generations"] == 1 and summary["stopped_by_rule"]

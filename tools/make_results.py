@@ -3,7 +3,8 @@
 For each folder with finished runs in ``results/FOLDER/ARCH_seedN/`` (network.pt and
 summary.json, copied there by tools/collect_results.py; the folder is the domain's name
 or a variant such as ``drive_long``) this runs the generalization study with the
-domain file's current study settings (``+domain=DOMAIN``), runs whose
+domain file's current study settings (``+domain=DOMAIN``) and the game the runs were trained on
+(their ``domain.env_kwargs``, e.g. Flappy Ball's ``rules``), runs whose
 rule was not met included (reported as their own groups), into
 ``results/DOMAIN/study/`` (the full grid) and ``results/DOMAIN/study_small/`` (a
 3-step grid, one episode per point: what ``tests/test_results.py`` recomputes and
@@ -39,12 +40,25 @@ def domain_of(folder: str) -> str:
     return json.loads(first.read_text())["domain"]
 
 
+def game_of(folder: str) -> list[str]:
+    """The env kwargs the runs in results/FOLDER were trained with (Flappy Ball's ``rules``), as overrides, so
+    the study plays the game they played whatever the domain file's default is now."""
+    import yaml
+
+    seen = {json.dumps(yaml.safe_load(p.read_text())["domain"].get("env_kwargs") or {}, sort_keys=True)
+            for p in sorted((RESULTS / folder).glob("*_seed*/config.yaml"))}
+    if len(seen) != 1:
+        raise SystemExit(f"results/{folder}: its runs were trained with different env kwargs {sorted(seen)}; "
+                         "a study plays one game")
+    return [f"domain.env_kwargs.{k}={v}" for k, v in json.loads(seen.pop()).items()]
+
+
 def study(folder: str, out: Path, extra: list[str], cache: Path, episode_cache: Path | None = None) -> None:
     """One study of results/FOLDER into ``out``; ``episode_cache`` None plays every episode again."""
     tmp = out.with_name(out.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
     cmd = [sys.executable, "generalize.py", f"runs={RESULTS / folder}/*_seed*", f"+domain={domain_of(folder)}",
-           f"out={tmp}",
+           *game_of(folder), f"out={tmp}",
            "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}",
            f"episode_cache={episode_cache if episode_cache is not None else 'null'}", *extra]
     subprocess.run(cmd, cwd=ROOT, check=True)

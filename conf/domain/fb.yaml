@@ -6,6 +6,8 @@ defaults:
 
 name: fb
 env_id: cskill/FlappyBall-v0    # MultiBinary(2): two tanh outputs, each > 0 fires
+env_kwargs:
+  rules: authors                # the authors' game (FlappyBird_4D.py); "corrected": pipes at fixed track positions
 action_labels: [flap, forward]
 parameters:                     # training: +-20 %; generalization: +-75 %, 10 grid steps per axis
   flap:    {train: [-14.4, -9.6], general: [-21.0, -3.0], grid_steps: 10}

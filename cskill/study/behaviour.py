@@ -115,32 +115,48 @@ def tables_md(result: dict) -> tuple[str, str]:
     return "\n".join(t), "\n".join(a)
 
 
+def _obstacles(run: dict, key: str | None) -> np.ndarray:
+    """The rectangles a run met: the last step's info when it has them (where they depend on the play), else the
+    reset info's; rows with NaN (not spawned) dropped."""
+    if not key:
+        return np.zeros((0, 4))
+    found = run["final_info"].get(key, run["info0"].get(key))
+    obs = np.asarray(found if found is not None else np.zeros((0, 4)), dtype=np.float64).reshape(-1, 4)
+    return obs[~np.isnan(obs).any(axis=1)]
+
+
 def trajectory_figure(result: dict, domain: Domain):
-    """Each architecture's path on the behaviour task, over the obstacles the env reports at reset (or None)."""
+    """Each architecture's path on the behaviour task, over the obstacles the env reports (or None). When the
+    obstacles depend on the play, each architecture gets its own panel over the obstacles it met."""
     import matplotlib.pyplot as plt
 
     beh = domain.cfg.behaviour
     if not beh.position_key:
         return None
-    fig, ax = plt.subplots(figsize=(11, 3.2), dpi=90)
-    first = next(iter(result["runs"].values()))
-    obstacles = np.asarray(first["info0"].get(beh.obstacles_key, np.zeros((0, 4))) if beh.obstacles_key
-                           else np.zeros((0, 4)))
-    for x0, y0, x1, y1 in obstacles:
-        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.5))
+    runs = result["runs"]
+    obstacles = {arch: _obstacles(run, beh.obstacles_key) for arch, run in runs.items()}
+    first = next(iter(obstacles.values()))
+    shared = all(o.shape == first.shape and np.array_equal(o, first) for o in obstacles.values())
+    panels = [list(runs)] if shared else [[arch] for arch in runs]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 3.2 if shared else 1.0 + 2.0 * len(panels)), dpi=90,
+                             sharex=True, squeeze=False)
     xmax = 0.0
-    for arch, run in result["runs"].items():
-        pos = np.asarray(run["path"])
-        if len(pos):
-            ax.plot(pos[:, 0], pos[:, 1], label=arch.upper(), linewidth=1.2)
-            xmax = max(xmax, pos[:, 0].max())
-    ax.set_xlim(0, xmax + 50)
-    if beh.y_down:
-        top = float(obstacles[:, 3].max()) if len(obstacles) else ax.get_ylim()[1]
-        ax.set_ylim(top, 0)
-    ax.set_xlabel(f"{beh.position_key}[0]")
-    ax.set_ylabel(f"{beh.position_key}[1]" + (" (downwards)" if beh.y_down else ""))
-    ax.set_title(f"{domain.name}: behaviour task {dict(beh.task)}", fontsize=9)
-    ax.legend(fontsize=8)
+    for ax, archs in zip(axes[:, 0], panels):
+        obs = obstacles[archs[0]]
+        for x0, y0, x1, y1 in obs:
+            ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.5))
+        for arch in archs:
+            pos = np.asarray(runs[arch]["path"])
+            if len(pos):
+                ax.plot(pos[:, 0], pos[:, 1], label=arch.upper(), linewidth=1.2)
+                xmax = max(xmax, pos[:, 0].max())
+        if beh.y_down:
+            top = float(obs[:, 3].max()) if len(obs) else ax.get_ylim()[1]
+            ax.set_ylim(top, 0)
+        ax.set_ylabel(f"{beh.position_key}[1]" + (" (downwards)" if beh.y_down else ""))
+        ax.legend(fontsize=8, loc="upper right")
+    axes[0, 0].set_xlim(0, xmax + 50)
+    axes[-1, 0].set_xlabel(f"{beh.position_key}[0]")
+    axes[0, 0].set_title(f"{domain.name}: behaviour task {dict(beh.task)}", fontsize=9)
     fig.tight_layout()
     return fig

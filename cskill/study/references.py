@@ -2,9 +2,11 @@
 
 A domain names its references as data (``references: {planner: "module:function", ...}``),
 reached by import path like an env id; each function takes ``(names, params (N, n),
-seeds (N,), options {name: (N,)})`` for the study's N episodes and returns per-episode
+seeds (N,), options {name: (N,)})`` for the study's N episodes, plus the domain's
+``env_kwargs`` as keyword arguments when it has any (an env's game, say: the
+references play the game the networks play), and returns per-episode
 arrays keyed by the env's info keys (``info:KEY`` sources), or ``return`` / ``length``.
-Results are cached per domain, reference, episode set (a hash of the parameters,
+Results are cached per domain, reference, env kwargs, episode set (a hash of the parameters,
 seeds and options) and the reference module's ``VERSION`` in ``cache_dir``, so a study
 does not recompute them.
 
@@ -33,11 +35,18 @@ from cskill.study.episode_cache import tasks_digest
 FLOOR, TOP = "heuristic", "planner"
 
 
+def plain_kwargs(domain: Domain) -> dict:
+    """The domain's env kwargs as a plain, sorted dict."""
+    return {k: domain.cfg.env_kwargs[k] for k in sorted(domain.cfg.env_kwargs)}
+
+
 def _key(domain: Domain, name: str, target: str, tasks: TaskSet) -> str:
     """The cache key: the domain, the reference, the episodes and the reference module's ``VERSION`` (when it
     has one: a module bumps it when its results change, e.g. a new default budget)."""
     h = hashlib.sha256()
     words = [domain.name, name, target, list(tasks.names)]
+    if domain.cfg.env_kwargs:
+        words.append(plain_kwargs(domain))
     version = getattr(importlib.import_module(target.partition(":")[0]), "VERSION", None)
     if version is not None:
         words.append(version)
@@ -61,7 +70,7 @@ def evaluate(domain: Domain, tasks: TaskSet, cache_dir: Path, progress=print) ->
             if progress:
                 progress(f"reference {name!r} ({target}) on {tasks.n_episodes} episodes -> {path}")
             raw = getattr(importlib.import_module(module), fn)(tasks.names, tasks.params.reshape(-1, len(tasks.names)),
-                                                              tasks.seeds.reshape(-1), flat)
+                                                              tasks.seeds.reshape(-1), flat, **plain_kwargs(domain))
             res = {c: np.asarray(raw[s[5:] if s.startswith("info:") else s], dtype=np.float64)
                    for c, s in zip(cols, sources)}
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -34,8 +34,14 @@ class FlappyBallEnv(gym.Env):
     Actions: ``MultiBinary(2)`` = (flap, forward). Reward per step: pipes passed
     clean minus hits gained. ``info``: ``pipes``, ``hits`` (running counters; hits =
     ``pipe_hits`` + 5 x ``offscreen_steps``, both reported too), ``params`` and ``position``
-    (distance along the course, y); the reset info also has ``obstacles``, the course's pipe
-    rectangles in the same frame. Episodes last exactly 500 steps (truncated, never terminated).
+    (distance along the course, y); the reset info and the last step's have ``obstacles``, the pipe
+    rectangles (x0, y0, x1, y1) in the same frame: under ``rules="corrected"`` the whole course at
+    both; under the authors' game, where a pipe's place depends on the ball's speed, the pipes
+    spawned so far (at the last step, all of them), with NaN rows for the rest (always 64 rows).
+    Episodes last exactly 500 steps (truncated, never terminated).
+
+    ``rules``: ``"authors"`` (default), the game of the authors' ``FlappyBird_4D.py``; or
+    ``"corrected"``, pipes at fixed track positions (see :mod:`envs.flappy_ball.sim`).
 
     Example:
         >>> import gymnasium, envs
@@ -48,13 +54,15 @@ class FlappyBallEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
     parameter_specs = fb.PARAMETERS
 
-    def __init__(self, render_mode: str | None = None):
+    def __init__(self, render_mode: str | None = None, rules: str = "authors"):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
+        self.rules = fb.check_rules(rules)
         self.observation_space = OBS_SPACE
         self.action_space = ACTION_SPACE
-        self.sim = fb.FlappyBallSim(1)
+        self.sim = fb.FlappyBallSim(1, rules)
+        self._course_x = np.full(fb.MAX_PIPES, np.nan)
         self._all = np.ones(1, dtype=bool)
         self._renderer = None
         self._started = False
@@ -64,18 +72,28 @@ class FlappyBallEnv(gym.Env):
         params = resolve_params(fb.PARAMETERS, single_reset_params(options), 1)
         self.sim.reset(self._all, [self.np_random], params)
         self._started = True
+        self._course_x[:] = np.nan
         if self.render_mode == "human":
             self.render()
         return self.sim.observe()[0], {**self._info(), "obstacles": self._obstacles()}
 
     def _obstacles(self) -> np.ndarray:
-        """The course's pipe rectangles (x0, y0, x1, y1) along the track, in the ball's x frame."""
-        k = np.arange(fb.MAX_PIPES)
-        x0 = fb.SCREEN + fb.PIPE_PERIOD * k
-        top = self.sim.gaps[0] - fb.PIPE_GAP / 2
+        """The pipe rectangles (x0, y0, x1, y1) along the track, in the ball's x frame: the whole course under
+        the corrected rules, the pipes spawned so far under the authors' (their places depend on the ball)."""
+        if self.rules == "corrected":
+            x0 = (fb.SCREEN + fb.PIPE_PERIOD * np.arange(fb.MAX_PIPES)).astype(np.float64)
+        else:
+            self._note_course()
+            x0 = self._course_x.copy()  # NaN where no pipe has spawned yet
+        top = np.where(np.isnan(x0), np.nan, self.sim.gaps[0] - fb.PIPE_GAP / 2)
         upper = np.stack([x0, np.zeros_like(top), x0 + fb.PIPE_WIDTH, top], 1)
         lower = np.stack([x0, top + fb.PIPE_GAP, x0 + fb.PIPE_WIDTH, np.full_like(top, fb.SCREEN)], 1)
         return np.concatenate([upper, lower]).astype(np.float64)
+
+    def _note_course(self) -> None:
+        """Record where the pipes now in the list lie along the course (a removed pipe keeps its last place)."""
+        ks, xs = self.sim.listed_course_x(0)
+        self._course_x[ks] = xs
 
     def step(self, action):
         if not self._started:
@@ -83,9 +101,14 @@ class FlappyBallEnv(gym.Env):
         a = check_actions.binary(action, (2,)).reshape(1, 2)
         reward = float(self.sim.step(a, self._all)[0])
         truncated = bool(self.sim.t[0] >= fb.EPISODE_STEPS)
+        if self.rules == "authors":
+            self._note_course()
         if self.render_mode == "human":
             self.render()
-        return self.sim.observe()[0], reward, False, truncated, self._info()
+        info = self._info()
+        if truncated:
+            info["obstacles"] = self._obstacles()
+        return self.sim.observe()[0], reward, False, truncated, info
 
     def _info(self) -> dict[str, Any]:
         s = self.sim
@@ -121,13 +144,15 @@ class FlappyBallVectorEnv(VectorEnv):
     resets finished balls with ``reset_mask``; finished balls are frozen until then).
     ``engine``: ``"fused"`` (default: one compiled pass per step, closed-form collisions
     bound to pymunk's by the tests) or ``"pymunk"`` (numpy arithmetic, pymunk collisions).
+    ``rules``: the game, ``"authors"`` (default) or ``"corrected"``, as for the single env.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = fb.PARAMETERS
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, engine: str = "fused", **kwargs: Any):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, engine: str = "fused",
+                 rules: str = "authors", **kwargs: Any):
         if render_mode is not None:
             raise ValueError("the batched Flappy Ball does not render; use gymnasium.make for a rendered env")
         if kwargs.pop("max_episode_steps", None) not in (None, fb.EPISODE_STEPS):
@@ -143,7 +168,8 @@ class FlappyBallVectorEnv(VectorEnv):
         self.action_space = batch_space(ACTION_SPACE, num_envs)
         if engine not in ENGINES:
             raise ValueError(f"engine must be one of {sorted(ENGINES)}, got {engine!r}")
-        self.sim = ENGINES[engine](num_envs)
+        self.rules = fb.check_rules(rules)
+        self.sim = ENGINES[engine](num_envs, rules)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._done = np.zeros(num_envs, dtype=bool)
         self._params: dict[str, np.ndarray] | None = None

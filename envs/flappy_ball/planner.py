@@ -36,7 +36,7 @@ from envs.flappy_ball import sim as fb
 from envs.flappy_ball.fused import FusedFlappyBallSim
 from envs.planning import PlanBudget
 
-STATE = ("y", "vy", "vx", "last_dy", "track", "gaps", "hit", "n_spawned", "n_passed", "n_removed", "hits",
+STATE = ("y", "vy", "vx", "last_dy", "track", "px", "gaps", "hit", "n_spawned", "n_passed", "n_removed", "hits",
          "pipe_hits", "offscreen_steps", "pipes", "t")
 COLUMNS = ("hits", "pipes", "pipe_hits", "offscreen_steps")
 _ROWS = 1 << 16
@@ -57,9 +57,9 @@ class Budget(PlanBudget):
         return self.candidates * self.horizon / self.replan
 
 
-def _start(params: Mapping[str, np.ndarray], seeds: np.ndarray) -> FusedFlappyBallSim:
+def _start(params: Mapping[str, np.ndarray], seeds: np.ndarray, rules: str = "authors") -> FusedFlappyBallSim:
     n = len(seeds)
-    sim = FusedFlappyBallSim(n)
+    sim = FusedFlappyBallSim(n, rules)
     sim.reset(np.ones(n, dtype=bool), [seeding.np_random(int(s))[0] for s in seeds],
               {k: np.asarray(params[k], dtype=np.float64) for k in fb.PARAM_NAMES})
     return sim
@@ -86,9 +86,10 @@ def _next_gap_offset(sim: FusedFlappyBallSim) -> np.ndarray:
 
 
 def plan_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, budget: Budget = Budget(), seed: int = 0,
-                  chunk: int = 512, progress=None, actions: bool = False) -> dict[str, np.ndarray]:
-    """Play every episode (``params[name][i]``, ``seeds[i]``) with the planner; per-episode hits, pipes, parts
-    (and with ``actions`` the (M, 500, 2) actions it took)."""
+                  chunk: int = 512, progress=None, actions: bool = False, rules: str = "authors"
+                  ) -> dict[str, np.ndarray]:
+    """Play every episode (``params[name][i]``, ``seeds[i]``) of the game ``rules`` with the planner;
+    per-episode hits, pipes, parts (and with ``actions`` the (M, 500, 2) actions it took)."""
     seeds = np.asarray(seeds, dtype=np.int64)
     out = {c: np.zeros(len(seeds), dtype=np.int64) for c in COLUMNS}
     if actions:
@@ -96,7 +97,7 @@ def plan_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, budget: B
     for lo in range(0, len(seeds), chunk):
         sl = slice(lo, min(lo + chunk, len(seeds)))
         res = _plan_chunk({k: np.asarray(v, dtype=np.float64)[sl] for k, v in params.items()}, seeds[sl], budget,
-                          seed)
+                          seed, rules)
         for c in out:
             out[c][sl] = res[c]
         if progress is not None:
@@ -104,10 +105,10 @@ def plan_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, budget: B
     return out
 
 
-def _plan_chunk(params, seeds, budget: Budget, seed: int) -> dict[str, np.ndarray]:
+def _plan_chunk(params, seeds, budget: Budget, seed: int, rules: str = "authors") -> dict[str, np.ndarray]:
     m, k, h, r = len(seeds), budget.candidates, budget.horizon, budget.replan
-    real = _start(params, seeds)
-    shadow = FusedFlappyBallSim(m * k)
+    real = _start(params, seeds, rules)
+    shadow = FusedFlappyBallSim(m * k, rules)
     for name in fb.PARAM_NAMES:
         shadow.params[name] = np.repeat(real.params[name], k)
     table = np.random.default_rng([seed, r]).random((_ROWS, r, 2))  # per-step flip draws, rows picked by hash
@@ -169,10 +170,12 @@ def heuristic_actions(obs: np.ndarray) -> np.ndarray:
     return np.stack([(y > centre + 0.02) & (vy > 0.45), vx * 9 + 3 < 8], axis=1).astype(np.int8)
 
 
-def heuristic_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray) -> dict[str, np.ndarray]:
-    """Play every episode with :func:`heuristic_actions` (batched); per-episode hits, pipes, parts."""
+def heuristic_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, rules: str = "authors"
+                       ) -> dict[str, np.ndarray]:
+    """Play every episode of the game ``rules`` with :func:`heuristic_actions` (batched); per-episode hits,
+    pipes, parts."""
     seeds = np.asarray(seeds, dtype=np.int64)
-    sim = _start(params, seeds)
+    sim = _start(params, seeds, rules)
     move = np.ones(len(seeds), dtype=bool)
     obs = sim.observe()
     for _ in range(fb.EPISODE_STEPS):
@@ -186,10 +189,11 @@ def _columns(names, params: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, budget: Budget = Budget(),
-                      workers: int | None = None, chunk: int = 512) -> dict[str, np.ndarray]:
+                      workers: int | None = None, chunk: int = 512, rules: str = "authors") -> dict[str, np.ndarray]:
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/fb.yaml): the planner on
     episodes given as a parameter matrix (names order) and seeds, chunks spread over ``workers`` processes
-    (default one per core; results do not depend on the split)."""
+    (default one per core; results do not depend on the split); ``rules`` is the env's (the domain's
+    ``env_kwargs``)."""
     import os
     from concurrent.futures import ProcessPoolExecutor
 
@@ -198,8 +202,9 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
     starts = list(range(0, len(seeds), chunk))
     workers = min(workers or os.cpu_count() or 1, len(starts))
     if workers <= 1:
-        return plan_episodes(cols, seeds, budget, chunk=chunk)
-    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget, 0, chunk) for s in starts]
+        return plan_episodes(cols, seeds, budget, chunk=chunk, rules=rules)
+    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget, 0, chunk, None, False, rules)
+             for s in starts]
     with ProcessPoolExecutor(workers) as pool:
         done = list(pool.map(_plan_part, parts))
     return {c: np.concatenate([d[c] for d in done]) for c in COLUMNS}
@@ -209,6 +214,7 @@ def _plan_part(args) -> dict[str, np.ndarray]:
     return plan_episodes(*args)
 
 
-def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None) -> dict[str, np.ndarray]:
-    """The study's floor hook: :func:`heuristic_episodes` on a parameter matrix and seeds."""
-    return heuristic_episodes(_columns(names, params), seeds)
+def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, rules: str = "authors"
+                        ) -> dict[str, np.ndarray]:
+    """The study's floor hook: :func:`heuristic_episodes` on a parameter matrix and seeds, in the game ``rules``."""
+    return heuristic_episodes(_columns(names, params), seeds, rules)

@@ -1,7 +1,8 @@
 domain:
   name: fb
   env_id: cskill/FlappyBall-v0
-  env_kwargs: {}
+  env_kwargs:
+    rules: corrected
   action_labels:
   - flap
   - forward
