@@ -113,13 +113,13 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     sys.path.insert(0, str(ROOT / "tools"))
     import collect_results
 
-    c1 = json.loads((ROOT / "results" / "fb" / "c_seed1" / "summary.json").read_text())
-    cs5 = json.loads((ROOT / "results" / "fb" / "cs_seed5" / "summary.json").read_text())
+    c1 = json.loads((ROOT / "results" / "fb_superseded" / "c_seed1" / "summary.json").read_text())
+    cs5 = json.loads((ROOT / "results" / "fb_superseded" / "cs_seed5" / "summary.json").read_text())
     # the values typed into results/README.md's FB table before this tool existed
     assert collect_results.row(c1) == "| C seed 1 | met at generation 1178 | 0.00, 25.00 | 3.30, 23.48 | 26 min |"
     assert collect_results.row(cs5).startswith(
         "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |")
-    fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb").glob("*_seed*/summary.json"))]
+    fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb_superseded").glob("*_seed*/summary.json"))]
     table = collect_results.costs(fb)
     assert [ln.split(" | ")[0] for ln in table[2:]] == ["| cs", "| c", "| s", "| s_large", "| ppo_stack",
                                                         "| recurrent_ppo"]
@@ -171,7 +171,8 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     subprocess.run(["bash", str(worker), "1"], env=env, check=True, timeout=60)
     calls = (tmp_path / "calls.txt").read_text().splitlines()
     assert [c.split()[0] for c in calls] == [str(tmp_path / "code")] * 4  # one frozen clone for every run
-    assert "train.py -m +domain=fb arch=s seed=0 workers=1 " in calls[0] and f"hydra.sweep.dir={tmp_path}/fb" in calls[0]
+    assert "train.py -m +domain=fb arch=s seed=0 workers=1 " in calls[0]
+    assert f"hydra.sweep.dir={tmp_path}/fb" in calls[0]
     assert ("train.py -m +domain=drive arch=cs seed=0 workers=1 stop_early=false evolution.generations=500 "
             f"hydra.sweep.dir={tmp_path}/drive_long") in calls[1]  # a folder's variant: its domain, its overrides
     assert f"baseline.py -m +domain=fb algo=ppo_stack seed=130 hydra.sweep.dir={tmp_path}/baseline_fb" in calls[3]

@@ -63,7 +63,7 @@ def test_a_clone_of_the_final_network_does_not_stand_in_for_it():
         rescore_population.final_row(X, recorded, np.array([1.0, 2.0], np.float32), [74.0, 99.9])
 
 
-@pytest.mark.parametrize("domain", ["fb", "ll"])
+@pytest.mark.parametrize("domain", ["fb_superseded", "ll"])
 def test_the_committed_rescored_final_rows_are_the_trainer_s_final_networks(domain):
     """Each committed rescored.json names, as its final network, the copy whose recorded scores are summary.json's
     final scores and whose fresh scores are its validation scores."""

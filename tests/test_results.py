@@ -58,14 +58,14 @@ def test_the_comparison_forgives_rounding_across_cpus_and_nothing_else():
 
 
 def test_there_are_committed_studies_to_check():
-    assert {"drive", "fb", "ll"} <= set(COMMITTED)
+    assert {"drive_superseded", "fb_superseded", "ll"} <= set(COMMITTED)
 
 
 RESCORED = sorted(p.parent.name for p in (ROOT / "results").glob("*/rescored.json"))
 
 
 @pytest.mark.e2e
-@pytest.mark.parametrize("domain", [d for d in RESCORED if d == "fb"])  # one FB run: 13 s; an LL run takes a minute
+@pytest.mark.parametrize("domain", [d for d in RESCORED if d.startswith("fb")])  # one FB run: 13 s; an LL run takes a minute
 def test_a_committed_rescored_population_is_reproduced(domain):
     import rescore_population
     first = json.loads((ROOT / "results" / domain / "rescored.json").read_text())[0]

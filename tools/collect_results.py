@@ -1,14 +1,13 @@
 """Copy each finished run's small outputs from a campaign directory into results/ (for committing).
 
-    python tools/collect_results.py /work/campaign/fb results/fb
+    python tools/collect_results.py "$CAMPAIGN/fb" results/fb
 
 Per finished run (final/summary.json present): config.yaml, final/summary.json,
 final/network.pt (a baseline run's final/agent.pt), final/curve.csv and an evolved run's
 final/population.npz (its last population, for tools/rescore_population.py) go to
 results/DOMAIN/ARCH_seedN/. No checkpoints, no per-episode training tables. Runs still
-going are listed. Baseline campaigns: python tools/collect_results.py /work/campaign/baseline_fb
-results/baselines/fb, where they wait until all of the domain's baselines are in; then they move to results/fb
-(git mv) and the domain's study is rebuilt with them (a partial set would change the committed study).
+going are listed. Baseline campaigns: python tools/collect_results.py "$CAMPAIGN/baseline_fb" results/fb;
+the domain's study is rebuilt once all of its runs are in (``make results``).
 
     python tools/collect_results.py --rows results/ll      # a results/README.md table row per committed run
     python tools/collect_results.py --costs results/fb     # env steps and wall time per approach, side by side

@@ -7,7 +7,7 @@ run's validation episodes (the same fresh episodes as ``final/summary.json``'s v
 network's row reproduces its validation scores, a check that is printed) and sets the recorded scores beside
 the fresh ones.
 
-    python tools/rescore_population.py /work/campaign/ll/ll_cs_seed0 [RUN ...] [--json OUT] [--workers N]
+    python tools/rescore_population.py "$CAMPAIGN/ll/ll_cs_seed0" [RUN ...] [--json OUT] [--workers N]
     python tools/rescore_population.py results/fb/*_seed* --json results/fb/rescored.json   (committed runs)
     python tools/rescore_population.py results/ll/cs_seed3 --merge --json results/ll/rescored.json \
         --md results/ll/rescored.md      (one new run added to a committed table; the others are not replayed)

@@ -1,14 +1,11 @@
-"""Where the reproduction campaign stands: every planned run, done (in results/), started, queued or not yet queued.
+"""Where the campaign stands: every planned run, done (in results/), started, queued or not yet queued.
 
-    python tools/campaign/status.py                       # a table, then a count per domain
-    python tools/campaign/status.py --remaining           # the planned runs not yet in results/ (a new queue.txt)
-    python tools/campaign/status.py --campaign DIR        # another campaign directory (default /work/campaign)
+    python tools/campaign/status.py --campaign DIR        # a table, then a count per folder (or CAMPAIGN=DIR)
+    python tools/campaign/status.py --campaign DIR --remaining   # the planned runs not yet in results/ (a queue)
 
-A run is *done* when its outputs are committed in ``results/DOMAIN/ARCH_seedN/`` (a baseline's first in
-``results/baselines/DOMAIN/ALGO_seedN/``: there until all its domain's baselines are in and join the domain's
-study, which a partial set would change); *finished* when its
+A run is *done* when its outputs are committed in ``results/FOLDER/ARCH_seedN/``; *finished* when its
 run directory has ``final/summary.json`` but results/ does not have it yet (collect it:
-``python tools/collect_results.py CAMPAIGN/DOMAIN results/DOMAIN``); *started* when its run directory
+``python tools/collect_results.py CAMPAIGN/FOLDER results/FOLDER``); *started* when its run directory
 exists (an evolved run's generation is the number of per-generation tables it wrote, a baseline's env
 steps those of its last checkpoint; "running" while it writes tables; "queued to resume" when it is not running
 and a worker's running_N.txt or queue.txt names it;
@@ -40,18 +37,18 @@ def plan() -> list[str]:
 
 
 def where(line: str, campaign: Path) -> tuple[Path, Path]:
-    """(run directory in the campaign, its folder in results/) of a plan line."""
+    """(run directory in the campaign, its folder in results/) of a plan line: "FOLDER ARCH SEED [OVERRIDE ...]"
+    or "baseline FOLDER ALGO SEED"; the domain is FOLDER up to its first "_" (a run directory is named by its
+    domain, as Hydra's sweep names it)."""
     words = line.split()
     if words[0] == "baseline":
-        domain, name, seed = words[1:]
-        run = campaign / f"baseline_{domain}" / f"{domain}_{name}_seed{seed}"
+        folder, name, seed = words[1:4]
+        sweep = campaign / f"baseline_{folder}"
     else:
-        domain, name, seed = words
-        run = campaign / domain / f"{domain}_{name}_seed{seed}"
-    result = RESULTS / domain / f"{name}_seed{seed}"
-    if words[0] == "baseline" and not result.exists():  # staged in results/baselines/ until its domain's all are in
-        result = RESULTS / "baselines" / domain / result.name
-    return run, result
+        folder, name, seed = words[:3]
+        sweep = campaign / folder
+    domain = folder.split("_")[0]
+    return sweep / f"{domain}_{name}_seed{seed}", RESULTS / folder / f"{name}_seed{seed}"
 
 
 def pace_s(run: Path, tables: list[Path], window: int = 50, idle_s: float = 900.0) -> tuple[float, int] | None:
@@ -141,11 +138,15 @@ def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--campaign", type=Path, default=Path("/work/campaign"), help="the campaign directory")
+    ap.add_argument("--campaign", type=Path, default=os.environ.get("CAMPAIGN"),
+                    help="the campaign directory (default: $CAMPAIGN)")
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
     ap.add_argument("--cores", type=int, default=os.cpu_count() or 1,
                     help="cores sharing the runs left, for the time estimate (default: this machine's)")
     args = ap.parse_args(argv)
+    if args.campaign is None:
+        ap.error("give the campaign directory: --campaign DIR, or CAMPAIGN=DIR in the environment")
+    args.campaign = Path(args.campaign)
     queued = set()
     for f in [args.campaign / "queue.txt", *sorted(args.campaign.glob("running_*.txt"))]:  # a worker's own line
         queued |= set(f.read_text().splitlines()) if f.exists() else set()
@@ -159,7 +160,7 @@ def main(argv=None) -> None:
         print(f"{line:<{width}}  {st:<10}  {detail}".rstrip())
     counts: dict[str, dict[str, int]] = {}
     for line, st, _ in rows:
-        key = " ".join(line.split()[:2]) if line.startswith("baseline") else line.split()[0]
+        key = " ".join(line.split()[:2]) if line.startswith("baseline") else line.split()[0]  # e.g. "drive_long"
         counts.setdefault(key, {}).setdefault(st, 0)
         counts[key][st] += 1
     print()

@@ -2,7 +2,7 @@
 # End a session's share of the campaign cleanly: no worker starts a new run, every run saves its checkpoint
 # and exits, and the line of each run that was in progress is kept in running_N.txt for worker N to resume.
 set -u
-CAMPAIGN=${CAMPAIGN:-/work/campaign}
+: "${CAMPAIGN:?set CAMPAIGN to the campaign directory}"
 pkill -f "worker.sh" || true                      # first, or a worker would pop the next line when its run exits
 pkill -TERM -f "train.py -m|baseline.py" || true  # each run saves its checkpoint (train.py: exit 130)
 for _ in $(seq 240); do pgrep -f "train.py -m|baseline.py" > /dev/null || break; sleep 0.5; done

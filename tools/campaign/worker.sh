@@ -1,19 +1,17 @@
 #!/bin/bash
 # One campaign worker: runs the line it was on (running_N.txt) or pops the next line of $CAMPAIGN/queue.txt
-# (under flock), and runs it to its end from a frozen code clone. Runs resume from their checkpoints.
-#   "DOMAIN ARCH SEED"            an evolved run (train.py), e.g. "ll cs 3"
-#   "baseline DOMAIN ALGO SEED"   a gradient-RL baseline (baseline.py, clone code_baseline/)
-# Evolved lines listed in code_v1_runs.txt run from code/ (9b333ce, the torch network); every other evolved
-# line from code_v2/ (bf22a66, the fused network kernel, float32-close to torch; same protocol).
+# (under flock), and runs it to its end from the campaign's frozen code clone ($CAMPAIGN/code, see setup.sh).
+# Runs resume from their checkpoints. Lines (plan.txt):
+#   "FOLDER ARCH SEED [OVERRIDE ...]"   an evolved run (train.py) into $CAMPAIGN/FOLDER; the domain is FOLDER up
+#                                       to its first "_" (e.g. "drive_long cs 0 stop_early=false ...")
+#   "baseline FOLDER ALGO SEED"         a gradient-RL baseline (baseline.py) into $CAMPAIGN/baseline_FOLDER
 # A run that ends with 0 is done; one that was interrupted or killed (exit 130, 137, 143: a session's end)
 # stays in running_N.txt and this worker stops, so the next worker N resumes it; any other exit is logged,
 # the line goes to failed.txt, and the worker goes on with the queue.
-# Start two (one per core):  (setsid nohup ./worker.sh 1 >/dev/null 2>&1 </dev/null &); the same with 2
-# or one with both cores per run:  (WORKERS=2 setsid nohup ./worker.sh 1 ...): each evolved run then evaluates in 2
-# processes (`workers` is a free setting: the same population as workers=1) and ends in about half the time, so
-# a run is more likely to finish within one session and less work is lost if the machine is replaced.
-CAMPAIGN=${CAMPAIGN:-/work/campaign}
-PY=${PY:-/work/main/.venv/bin/python}
+# Start two (one per core):  (CAMPAIGN=DIR setsid nohup ./worker.sh 1 >/dev/null 2>&1 </dev/null &); the same with 2.
+# WORKERS=2: each evolved run evaluates in 2 processes (`workers` is a free setting: the same population).
+: "${CAMPAIGN:?set CAMPAIGN to the campaign directory (see tools/campaign/README.md)}"
+PY=${PY:-$CAMPAIGN/code/.venv/bin/python}
 WORKERS=${WORKERS:-1}  # evaluation processes per evolved run
 W=$1
 running="$CAMPAIGN/running_$W.txt"
@@ -28,12 +26,15 @@ while true; do
   fi
   set -- $line
   log "start $line"
+  cd "$CAMPAIGN/code" || exit 1
   if [ "$1" = baseline ]; then
-    cd "$CAMPAIGN/code_baseline"
-    $PY baseline.py -m +domain=$2 algo=$3 seed=$4 hydra.sweep.dir="$CAMPAIGN/baseline_$2" >> "$CAMPAIGN/logs/baseline_$2_w$W.log" 2>&1 < /dev/null
+    folder=$2; domain=${folder%%_*}
+    $PY baseline.py -m +domain=$domain algo=$3 seed=$4 "${@:5}" hydra.sweep.dir="$CAMPAIGN/baseline_$folder" \
+      >> "$CAMPAIGN/logs/baseline_${folder}_w$W.log" 2>&1 < /dev/null
   else
-    if grep -qx "$line" "$CAMPAIGN/code_v1_runs.txt"; then cd "$CAMPAIGN/code"; else cd "$CAMPAIGN/code_v2"; fi
-    $PY train.py -m +domain=$1 arch=$2 seed=$3 workers=$WORKERS hydra.sweep.dir="$CAMPAIGN/$1" >> "$CAMPAIGN/logs/${1}_w$W.log" 2>&1 < /dev/null
+    folder=$1; domain=${folder%%_*}
+    $PY train.py -m +domain=$domain arch=$2 seed=$3 workers=$WORKERS "${@:4}" hydra.sweep.dir="$CAMPAIGN/$folder" \
+      >> "$CAMPAIGN/logs/${folder}_w$W.log" 2>&1 < /dev/null
   fi
   rc=$?
   log "end $line rc=$rc ($(pwd))"
