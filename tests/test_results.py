@@ -65,7 +65,8 @@ RESCORED = sorted(p.parent.name for p in (ROOT / "results").glob("*/rescored.jso
 
 
 @pytest.mark.e2e
-@pytest.mark.parametrize("domain", [d for d in RESCORED if d.startswith("fb")])  # one FB run: 13 s; an LL run takes a minute
+# one FB run: 13 s; an LL run takes a minute
+@pytest.mark.parametrize("domain", [d for d in RESCORED if d.startswith("fb")])
 def test_a_committed_rescored_population_is_reproduced(domain):
     import rescore_population
     first = json.loads((ROOT / "results" / domain / "rescored.json").read_text())[0]
