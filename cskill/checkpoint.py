@@ -1,33 +1,52 @@
-"""Atomic, verified checkpoints: a corrupt or mismatched one is refused and never overwritten.
+"""Atomic, verified checkpoints that carry no code: a corrupt or mismatched one is refused and never overwritten.
 
-A checkpoint is a header, the SHA-256 of the payload and the pickled state. It is
-written to a temp file unique to its writer, fsynced and renamed over the old one,
-so a crash or a full disk leaves the previous checkpoint intact.
+A checkpoint is a header, the SHA-256 of the payload and the payload: an ``.npz``
+archive of plain arrays (numbers only) with the state's plain data (dicts, lists,
+strings, numbers) as one JSON document among them. It is read with
+``numpy.load(allow_pickle=False)`` and ``json.loads``, so a file, even one whose
+checksum an attacker recomputed, can hand the loader numbers and strings but never
+an object to build or a function to call. The SHA-256 catches damage, not tampering.
+It is written to a temp file unique to its writer, fsynced and renamed over the old
+one, so a crash or a full disk leaves the previous checkpoint intact.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
+import json
 import os
-import pickle
 import uuid
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-MAGIC = b"CSKILL-CKPT-3\n"
+import numpy as np
+
+MAGIC = b"CSKILL-CKPT-4\n"
 _OLDER = (b"CSKILL-CKPT-1\n",)
 # version 2: written before the default experiment became the authors' (an env's default game, DEAP's SBX swap)
 _BEFORE_AUTHORS = (b"CSKILL-CKPT-2\n",)
+_PICKLED = (b"CSKILL-CKPT-3\n",)  # the authors' experiment, but a pickled state: never unpickled
+_META = "__meta__"
 
 
 class CheckpointError(RuntimeError):
     """A checkpoint that cannot be used or written; the message says why and what to do."""
 
 
-def dumps(state: dict[str, Any]) -> bytes:
-    """The bytes of a checkpoint: header, SHA-256 of the payload, pickled state."""
-    payload = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+def dumps(meta: dict[str, Any], arrays: dict[str, np.ndarray] | None = None) -> bytes:
+    """The bytes of a checkpoint: header, SHA-256 of the payload, and the payload (``meta`` as JSON, the arrays
+    as numbers: object arrays are refused)."""
+    arrays = dict(arrays or {})
+    if _META in arrays:
+        raise ValueError(f"{_META!r} is reserved")
+    for name, a in arrays.items():
+        if np.asarray(a).dtype.hasobject:
+            raise TypeError(f"checkpoint array {name!r} holds Python objects; only numbers can be saved")
+    buf = io.BytesIO()
+    np.savez(buf, **{_META: np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)}, **arrays)
+    payload = buf.getvalue()
     return MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
 
 
@@ -48,8 +67,8 @@ def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
                               "Free some disk space and run the same command again to resume") from err
 
 
-def load(path: Path) -> dict[str, Any]:
-    """Read and verify a checkpoint."""
+def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read and verify a checkpoint: (its plain data, its arrays). Nothing in the file is executed."""
     data = Path(path).read_bytes()
     if data.startswith(_OLDER):
         raise CheckpointError(f"{path} was written by an older cskill whose checkpoints this version cannot "
@@ -61,6 +80,10 @@ def load(path: Path) -> dict[str, Any]:
                               "gene's children as DEAP does, in every mating. A run cannot be "
                               "continued across that change, so it was left untouched: finish it with the older "
                               "cskill, or move the run directory away and start afresh")
+    if data.startswith(_PICKLED):
+        raise CheckpointError(f"{path} holds a pickled state, which this cskill never unpickles (a pickle can run "
+                              "code); it was left untouched. Finish that run with the cskill that wrote it, or move "
+                              "the file away to start afresh")
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")
     digest, _, payload = data[len(MAGIC):].partition(b"\n")
@@ -68,9 +91,15 @@ def load(path: Path) -> dict[str, Any]:
         raise CheckpointError(f"{path} is corrupt (checksum mismatch); it was left untouched. "
                               "Move it away to start afresh, or restore a copy")
     try:
-        return pickle.loads(payload)
-    except Exception as err:  # a checksum-valid file from an incompatible version
-        raise CheckpointError(f"{path} could not be unpickled ({err}); it was left untouched") from None
+        with np.load(io.BytesIO(payload), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(arrays.pop(_META).tobytes().decode())
+        if not isinstance(meta, dict):
+            raise ValueError("its data is not a mapping")
+    except Exception as err:  # a checksum-valid file that is not ours (or from an incompatible version)
+        raise CheckpointError(f"{path} could not be read as a cskill checkpoint ({type(err).__name__}: {err}); "
+                              "it was left untouched. Move it away to start afresh") from None
+    return meta, arrays
 
 
 def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Callable[[str], bool]) -> None:

@@ -13,10 +13,18 @@ through the algorithm's own evaluator. Two protocols:
 
 Either way the stopping rule is checked on the individuals evaluated this
 generation, on this generation's episodes.
+
+A checkpoint of an evolution holds no pymoo object: only the scores told each
+generation (and a digest of the genomes asked). pymoo is deterministic given its
+seed and what it is told, so :meth:`Evolution.restore` replays the asks and tells,
+without playing an episode, and arrives at the same state bit for bit (tested,
+with resume after SIGKILL); a digest that differs (another pymoo, another code)
+is refused.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,14 +54,25 @@ class Generation:
     genomes: np.ndarray | None = None  # the evaluated genomes, rows as ``evaluated``
 
 
+class ReplayError(RuntimeError):
+    """A checkpoint's record does not replay to the same genomes (another pymoo or another code wrote it)."""
+
+
+def _digest(X: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(X, dtype=np.float32).tobytes()).hexdigest()[:16]
+
+
 class Evolution:
     """The pymoo algorithm and the generation counter; ``step(evaluator, ...)`` runs one generation.
 
-    Holds no domain or evaluator, so a checkpoint of it is only pymoo's state.
+    Holds no domain or evaluator. Its record (the scores told and a digest of the genomes asked, per
+    generation) is its checkpoint: :meth:`state` and :meth:`restore`.
     """
 
     def __init__(self, cfg: EvolutionConfig, n_params: int, seed: int):
         self.seed = seed
+        self.told: list[np.ndarray] = []  # per generation: the minimised scores told (parents first with fair)
+        self.digests: list[str] = []  # per generation: digest of the genomes asked
         self.problem = Problem(n_var=n_params, n_obj=2, xl=-cfg.gene_bound, xu=cfg.gene_bound)
         init = np.random.default_rng([seed, 0x1A17]).normal(0.0, cfg.init_std, (cfg.population, n_params))
         self.algorithm = NSGA2(
@@ -69,27 +88,62 @@ class Evolution:
         self.algorithm.setup(self.problem, termination=NoTermination(), seed=seed, verbose=False)
         self.generation = 0
 
+    def _ask(self, protocol: Protocol):
+        """pymoo's offspring, the parents replayed with them (``fair``) or None, and the genomes to play."""
+        off = self.algorithm.ask()
+        parents = self.algorithm.pop if (protocol is Protocol.fair and self.generation > 0) else None
+        X_off = off.get("X").astype(np.float32)
+        X = X_off if parents is None else np.vstack([parents.get("X").astype(np.float32), X_off])
+        return off, parents, X
+
+    def _tell(self, off, parents, X: np.ndarray, F: np.ndarray) -> None:
+        n_par = len(X) - len(off)
+        if parents is not None:
+            parents.set("F", F[:n_par])
+        self.algorithm.evaluator.eval(StaticProblem(self.problem, F=F[n_par:]), off)
+        self.algorithm.tell(infills=off)
+        self.told.append(np.asarray(F, dtype=np.float64).copy())
+        self.digests.append(_digest(X))
+
     def step(self, evaluator: Evaluator, domain: Domain, arch: str, protocol: Protocol,
              sampling: Sampling) -> Generation:
         """Ask, evaluate (the offspring; with ``fair`` the parents too), tell."""
-        alg = self.algorithm
-        off = alg.ask()
-        parents = alg.pop if (protocol is Protocol.fair and self.generation > 0) else None
-        X_off = off.get("X").astype(np.float32)
-        X = X_off if parents is None else np.vstack([parents.get("X").astype(np.float32), X_off])
+        off, parents, X = self._ask(protocol)
         tasks = domain.training_tasks(np.random.default_rng([self.seed, self.generation]), sampling)
         table = evaluator.evaluate(arch, X, tasks)
         evaluated = domain.scores(table, len(X))
         F = domain.to_min(evaluated)
         n_par = len(X) - len(off)
-        if parents is not None:
-            parents.set("F", F[:n_par])
-        alg.evaluator.eval(StaticProblem(self.problem, F=F[n_par:]), off)
-        alg.tell(infills=off)
+        self._tell(off, parents, X, F)
         table["role"] = np.where(table["individual"] < n_par, ROLE_PARENT, ROLE_OFFSPRING).astype(np.int8)
         gen = Generation(self.generation, table, evaluated, self.scores(domain), int(table["length"].sum()), X)
         self.generation += 1
         return gen
+
+    def state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """The checkpoint of this evolution: plain data and number arrays only."""
+        counts = np.array([len(f) for f in self.told], dtype=np.int64)
+        told = np.concatenate(self.told) if self.told else np.zeros((0, 2))
+        return {"generation": self.generation, "digests": list(self.digests)}, {"told": told, "told_counts": counts}
+
+    @classmethod
+    def restore(cls, cfg: EvolutionConfig, n_params: int, seed: int, protocol: Protocol, meta: dict,
+                arrays: dict[str, np.ndarray]) -> Evolution:
+        """The evolution a checkpoint records, rebuilt by replaying its asks and tells (no episode is played)."""
+        told, counts = np.asarray(arrays["told"], dtype=np.float64), np.asarray(arrays["told_counts"])
+        digests, n = list(meta["digests"]), int(meta["generation"])
+        if not (len(counts) == len(digests) == n) or counts.sum() != len(told) or told.ndim != 2:
+            raise ReplayError(f"the record holds {len(counts)} generations of scores, {len(digests)} digests and "
+                              f"{len(told)} rows for {n} generations")
+        evo = cls(cfg, n_params, seed)
+        for g, (lo, hi) in enumerate(zip(np.r_[0, np.cumsum(counts)[:-1]], np.cumsum(counts))):
+            off, parents, X = evo._ask(protocol)
+            if len(X) != hi - lo or _digest(X) != digests[g]:
+                raise ReplayError(f"generation {g} replays to other genomes than the run asked: the checkpoint was "
+                                  "written by another version of cskill or pymoo")
+            evo._tell(off, parents, X, told[lo:hi])
+            evo.generation += 1
+        return evo
 
     def genomes(self) -> np.ndarray:
         """The current population's genomes (P, n_params), float32."""

@@ -20,7 +20,7 @@ from cskill.config import EvaluatorKind, Sampling, TrainConfig, check_train, pla
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
-from cskill.evolution import Evolution, Generation
+from cskill.evolution import Evolution, Generation, ReplayError
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
 from cskill.networks import count_params
@@ -62,7 +62,7 @@ def interrupt(signum, frame):
 
 
 class Trainer:
-    """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.pkl``.
+    """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.npz``.
 
     The config is checked and the checkpoint read before anything is written; the run
     directory is then locked (one writer) for the whole run.
@@ -75,7 +75,7 @@ class Trainer:
         self.domain = Domain(cfg.domain)
         self.arch = cfg.arch.value
         self.n_params = count_params(self.arch, self.domain.n_obs, self.domain.n_act)
-        self.ckpt = self.run_dir / "checkpoint.pkl"
+        self.ckpt = self.run_dir / "checkpoint.npz"
 
     # ------------------------------------------------------------------ run
     def run(self) -> dict[str, Any]:
@@ -93,11 +93,25 @@ class Trainer:
                 tmp.unlink(missing_ok=True)
 
     def _read_checkpoint(self) -> dict[str, Any] | None:
+        old = self.run_dir / "checkpoint.pkl"
+        if old.exists() and not self.ckpt.exists():
+            raise checkpoint.CheckpointError(
+                f"{old} is a pickled checkpoint of an older cskill, which this one never loads (a pickle can run "
+                "code); it was left untouched. Finish that run with the cskill that wrote it, or use another "
+                "hydra.run.dir")
         if not self.ckpt.exists():
             return None
-        state = checkpoint.load(self.ckpt)
-        checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
-        return state
+        meta, arrays = checkpoint.load(self.ckpt)
+        try:
+            checkpoint.check_compatible(flatten(meta["config"]), flatten(self.plain), is_free)
+            evo = Evolution.restore(self.cfg.evolution, self.n_params, self.cfg.seed, self.cfg.protocol,
+                                    meta["evolution"], {k[4:]: v for k, v in arrays.items() if k.startswith("evo_")})
+            genome = arrays.get("stop_genome")
+            return {"evolution": evo, "history": list(meta["history"]), "stop_generation": meta["stop_generation"],
+                    "stop_genome": None if genome is None else genome.astype(np.float32)}
+        except (KeyError, TypeError, ValueError, ReplayError) as err:
+            raise checkpoint.CheckpointError(f"{self.ckpt} cannot be resumed ({type(err).__name__}: {err}); it was "
+                                             "left untouched. Move it away to start afresh") from None
 
     def _write_config(self) -> None:
         (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
@@ -132,7 +146,7 @@ class Trainer:
                     stop_at = gen.index
                     met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
                     self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
-                snapshot, saved = checkpoint.dumps(self._state(evo, history, stop_at)), False
+                snapshot, saved = self._state(evo, history, stop_at), False
                 if finished() or evo.generation % cfg.log.checkpoint_every == 0 or remote \
                         or evo.generation == cfg.evolution.generations:
                     checkpoint.write_atomic(self.ckpt, snapshot)
@@ -175,9 +189,14 @@ class Trainer:
             checkpoint.write_atomic(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", buf.getvalue(), "table")
         return gen, {"generation": gen.index, **stats}
 
-    def _state(self, evo: Evolution, history: list, stop_at: int | None) -> dict[str, Any]:
-        return {"config": self.plain, "evolution": evo, "history": history, "stop_generation": stop_at,
-                "stop_genome": self.stop_genome}
+    def _state(self, evo: Evolution, history: list, stop_at: int | None) -> bytes:
+        """The checkpoint's bytes: plain data and number arrays (the evolution as its record of tells)."""
+        meta, arrays = evo.state()
+        arrays = {f"evo_{k}": v for k, v in arrays.items()}
+        if self.stop_genome is not None:
+            arrays["stop_genome"] = np.asarray(self.stop_genome, dtype=np.float32)
+        return checkpoint.dumps({"config": self.plain, "evolution": meta, "history": history,
+                                 "stop_generation": stop_at}, arrays)
 
     # --------------------------------------------------------------- final
     def _finish(self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard,

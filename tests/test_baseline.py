@@ -151,6 +151,41 @@ def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
         BaselineTrainer(_cfg(seed=5, total_timesteps=512), tmp_path / "a").run()
 
 
+def test_a_resumed_baseline_reads_only_tensors_from_sb3s_zip(tmp_path):
+    """SB3's zip holds its attributes as JSON with cloudpickled entries; a tampered one (a valid zip, a payload
+    that writes a file when unpickled) resumes from its tensors and runs nothing."""
+    import base64
+    import pickle
+    import zipfile
+
+    BaselineTrainer(_cfg(), tmp_path / "a").run()
+    state = json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())
+    model = tmp_path / "a" / "checkpoint" / state["model"]
+    marker = tmp_path / "ran.txt"
+    payload = base64.b64encode(pickle.dumps(_WritesAFile(marker))).decode()
+    with zipfile.ZipFile(model) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(members["data"])
+    data["lr_schedule"] = {":type:": "<class 'function'>", ":serialized:": payload}
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(model, "w") as z:
+        for n, b in members.items():
+            z.writestr(n, b)
+    pickle.loads(base64.b64decode(payload))  # the payload does run when unpickled...
+    assert marker.exists()
+    marker.unlink()
+    more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # ...but not on resume
+    assert more["timesteps"] == 384 and not marker.exists()
+
+
+class _WritesAFile:
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (Path.write_text, (Path(self.path), "ran"))
+
+
 def test_a_met_rule_stops_the_run(tmp_path):
     d = load_domain("fb")
     d.stop[0].value, d.stop[1].value = 1e9, 0  # any agent meets this rule

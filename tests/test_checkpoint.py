@@ -1,6 +1,7 @@
 """Checkpoints and network files: atomic writes under a real full disk, safe loading, older formats."""
 
 import hashlib
+import io
 import pickle
 import resource
 import signal
@@ -19,19 +20,19 @@ from cskill.rundir import RunDirBusy, RunLock
 
 
 def test_a_write_that_hits_the_file_size_limit_says_so_and_keeps_the_previous_checkpoint(tmp_path):
-    path = tmp_path / "checkpoint.pkl"
+    path = tmp_path / "checkpoint.npz"
     checkpoint.write_atomic(path, checkpoint.dumps({"generation": 1}))
     old_limit = resource.getrlimit(resource.RLIMIT_FSIZE)
     old_handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the kernel then fails the write with EFBIG
     try:
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, old_limit[1]))
         with pytest.raises(CheckpointError, match="could not write the checkpoint .*the previous one is intact"):
-            checkpoint.write_atomic(path, checkpoint.dumps({"generation": 2, "blob": b"x" * 100_000}))
+            checkpoint.write_atomic(path, checkpoint.dumps({"generation": 2}, {"blob": np.ones(100_000)}))
     finally:
         resource.setrlimit(resource.RLIMIT_FSIZE, old_limit)
         signal.signal(signal.SIGXFSZ, old_handler)
-    assert checkpoint.load(path) == {"generation": 1}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint.pkl"]  # no temp file left
+    assert checkpoint.load(path) == ({"generation": 1}, {})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint.npz"]  # no temp file left
 
 
 def test_temp_files_are_unique_per_writer(tmp_path, monkeypatch):
@@ -63,7 +64,50 @@ def test_a_checkpoint_from_before_the_authors_experiment_is_refused_not_continue
     with pytest.raises(CheckpointError, match="before the experiment changed.*authors' own.*DEAP"):
         checkpoint.load(old)
     assert old.read_bytes() == data  # left untouched
-    assert checkpoint.dumps({}).startswith(b"CSKILL-CKPT-3\n")
+    assert checkpoint.dumps({}).startswith(b"CSKILL-CKPT-4\n")
+
+
+class _WritesAFile:
+    """Unpickling this runs code: it writes a file (what a tampered checkpoint would do)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (Path.write_text, (Path(self.path), "ran"))
+
+
+def _signed(header: bytes, payload: bytes) -> bytes:
+    return header + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload  # anyone can recompute it
+
+
+def test_a_tampered_checkpoint_with_a_valid_checksum_runs_no_code(tmp_path):
+    marker = tmp_path / "ran.txt"
+    pickle.loads(pickle.dumps(_WritesAFile(marker)))
+    assert marker.exists()  # the payload does run...
+    marker.unlink()
+    pickled = tmp_path / "pickled.npz"  # ...but not from a checkpoint of the pickled format
+    pickled.write_bytes(_signed(b"CSKILL-CKPT-3\n", pickle.dumps({"evolution": _WritesAFile(marker)})))
+    with pytest.raises(CheckpointError, match="pickled state, which this cskill never unpickles"):
+        checkpoint.load(pickled)
+    buf = io.BytesIO()  # nor from the current format with an object array (a pickle inside the .npz)
+    np.savez(buf, __meta__=np.frombuffer(b"{}", np.uint8), evil=np.array([_WritesAFile(marker)], dtype=object))
+    inside = tmp_path / "inside.npz"
+    inside.write_bytes(_signed(b"CSKILL-CKPT-4\n", buf.getvalue()))
+    with pytest.raises(CheckpointError, match="could not be read as a cskill checkpoint"):
+        checkpoint.load(inside)
+    assert not marker.exists()
+    with pytest.raises(TypeError, match="only numbers"):
+        checkpoint.dumps({}, {"x": np.array([object()], dtype=object)})
+
+
+def test_checkpoint_data_and_arrays_round_trip(tmp_path):
+    meta = {"history": [{"a": 0.1, "b": float("nan"), "n": 3}], "config": {"x": [1, "y", None]}}
+    arrays = {"told": np.random.default_rng(0).random((5, 2)), "counts": np.arange(3)}
+    checkpoint.write_atomic(tmp_path / "c.npz", checkpoint.dumps(meta, arrays))
+    got, back = checkpoint.load(tmp_path / "c.npz")
+    assert got["config"] == meta["config"] and got["history"][0]["a"] == 0.1 and np.isnan(got["history"][0]["b"])
+    assert back.keys() == arrays.keys() and all(np.array_equal(back[k], arrays[k]) for k in arrays)
 
 
 def test_a_second_lock_on_a_run_directory_is_refused_and_released_after(tmp_path):

@@ -14,7 +14,7 @@ from cskill import checkpoint
 from cskill.config import EvolutionConfig, Protocol, Sampling, load_domain
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.evolution import Evolution
+from cskill.evolution import Evolution, ReplayError
 from cskill.metrics import hypervolume
 
 N = 12
@@ -82,7 +82,7 @@ def test_fair_protocol_gives_survivors_this_generations_scores(fb_domain):
         assert len(gen.table["f0"]) == (32 if protocol is Protocol.fair else 16) * 4
 
 
-def test_a_pickled_evolution_resumes_exactly(tmp_path):
+def test_a_checkpointed_evolution_resumes_exactly(tmp_path):
     cfg = load_domain("fb")
     domain = Domain(dataclasses.replace(cfg, episodes_per_task=1))
     ev, evaluator = EvolutionConfig(population=8), LocalEvaluator(domain)
@@ -91,8 +91,11 @@ def test_a_pickled_evolution_resumes_exactly(tmp_path):
         whole.step(evaluator, domain, "s", Protocol.paper, Sampling.per_episode)
     half = Evolution(ev, 287, seed=2)
     half.step(evaluator, domain, "s", Protocol.paper, Sampling.per_episode)
-    checkpoint.write_atomic(tmp_path / "c.pkl", checkpoint.dumps({"evolution": half}))
-    resumed = checkpoint.load(tmp_path / "c.pkl")["evolution"]
+    meta, arrays = half.state()
+    checkpoint.write_atomic(tmp_path / "c.npz", checkpoint.dumps(meta, arrays))
+    meta, arrays = checkpoint.load(tmp_path / "c.npz")
+    resumed = Evolution.restore(ev, 287, 2, Protocol.paper, meta, arrays)  # replayed: no episode is played
+    assert resumed.generation == 1 and np.array_equal(resumed.genomes(), half.genomes())
     for _ in range(2):
         resumed.step(evaluator, domain, "s", Protocol.paper, Sampling.per_episode)
     np.testing.assert_array_equal(whole.genomes(), resumed.genomes())
@@ -100,6 +103,8 @@ def test_a_pickled_evolution_resumes_exactly(tmp_path):
     other = Evolution(ev, 287, seed=3)
     other.step(evaluator, domain, "s", Protocol.paper, Sampling.per_episode)
     assert not np.array_equal(other.genomes(), half.genomes())  # another seed, another run
+    with pytest.raises(ReplayError, match="other genomes"):  # a record that does not replay is refused
+        Evolution.restore(ev, 287, 3, Protocol.paper, meta, arrays)
 
 
 def test_hypervolume_by_hand(fb_domain):

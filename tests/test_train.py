@@ -37,7 +37,7 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
     run = tmp_path / "run"
     out = train("+domain=fb", "arch=s", "seed=3", "evolution.generations=3", *TINY, f"hydra.run.dir={run}")
     assert f"run directory: {run}" in out.stdout and "\r" not in out.stdout + out.stderr  # plain lines in a file
-    for name in ("config.yaml", ".hydra/config.yaml", ".hydra/overrides.yaml", "checkpoint.pkl", "final/network.pt",
+    for name in ("config.yaml", ".hydra/config.yaml", ".hydra/overrides.yaml", "checkpoint.npz", "final/network.pt",
                  "final/population.npz", "final/pareto.npz", "final/summary.json", "final/curve.csv",
                  "tables/gen_00002.npz"):
         assert (run / name).exists(), name
@@ -141,7 +141,7 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (cut / "final").exists()  # really killed mid-run
-    (cut / ".checkpoint.pkl.99999.deadbeef.tmp").write_bytes(b"half")  # as a kill mid-write leaves
+    (cut / ".checkpoint.npz.99999.deadbeef.tmp").write_bytes(b"half")  # as a kill mid-write leaves
     train(*args, f"hydra.run.dir={cut}")
     a, b = np.load(tmp_path / "whole/final/population.npz"), np.load(cut / "final/population.npz")
     np.testing.assert_array_equal(a["X"], b["X"])
@@ -156,7 +156,7 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted: checkpoint of generation" in err
-    assert (term / "checkpoint.pkl").exists() and not (term / "final").exists()
+    assert (term / "checkpoint.npz").exists() and not (term / "final").exists()
     train(*slow)
     np.testing.assert_array_equal(a["X"], np.load(term / "final/population.npz")["X"])
 
@@ -170,7 +170,7 @@ def test_corrupt_or_mismatched_checkpoint_is_refused_and_the_directory_left_as_i
                   check=False)
     assert other.returncode != 0 and "other settings" in other.stderr and "seed" in other.stderr
     assert snapshot(run) == before  # .hydra/ and config.yaml untouched by the refused resume
-    ckpt = run / "checkpoint.pkl"
+    ckpt = run / "checkpoint.npz"
     data = bytearray(ckpt.read_bytes())
     data[-10] ^= 0xFF
     ckpt.write_bytes(bytes(data))

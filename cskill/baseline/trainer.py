@@ -102,11 +102,19 @@ class BaselineTrainer:
         cfg = self.cfg
         start = 0 if state is None else int(state["timesteps"])
         venv = agents.make_vec_env(self.domain, self.algo, cfg.n_envs, cfg.seed, start)
-        if state is None:
-            model = agents.new_model(self.domain, self.algo, venv, cfg.seed)
-        else:
+        model = agents.new_model(self.domain, self.algo, venv, cfg.seed)
+        if state is not None:
+            # SB3's zip is read for its tensors only (its .pth files, with weights_only=True): the model is built
+            # from this run's config, never from the zip's pickled data, so a file there cannot run code
             agents.set_reward_scale(venv, state.get("reward_scale"))
-            model = agents.algorithm(self.algo.kind).load(str(self.ckpt / state["model"]), env=venv, device="cpu")
+            try:
+                model.set_parameters(str(self.ckpt / state["model"]), exact_match=True, device="cpu")
+            except Exception as err:
+                raise CheckpointError(f"{self.ckpt / state['model']} does not hold this run's policy "
+                                      f"({type(err).__name__}: {err}); it was left untouched. Move the checkpoint/ "
+                                      "folder away to start afresh") from None
+            model.num_timesteps = int(state["timesteps"])
+            model._n_updates = int(state.get("n_updates", 0))
             model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
         model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
         return model
@@ -143,6 +151,7 @@ class BaselineTrainer:
                 state["train_seconds"] += time.perf_counter() - t0
                 state["timesteps"] = int(model.num_timesteps)
                 state["reward_scale"] = agents.reward_scale(model.get_env())
+                state["n_updates"] = int(getattr(model, "_n_updates", 0))
                 check = self._check(model, evaluator, len(state["checks"]))
                 check.update(logger.pop())
                 state["checks"].append(check)
