@@ -29,7 +29,7 @@ def prepare(cfg):
 
     ``tasks`` maps each study variant's name ("" when the domain has none) to its task set.
     """
-    from cskill.config import check_study
+    from cskill.config import DomainConfig, check_study, trusted_domain
     from cskill.domain import Domain
     from cskill.study.grid import study_tasks, study_variants
     from cskill.study.runs import load_networks
@@ -39,9 +39,13 @@ def prepare(cfg):
     nets = load_networks(runs, cfg.include_unfinished)
     if not nets:
         raise ValueError("no runs given; pass runs=[DIR,...] or a glob such as runs='runs/fb/*/seed*'")
-    domain = Domain(cfg.domain or nets[0].domain)
-    if domain.name != nets[0].domain.name:
-        raise ValueError(f"the runs were trained on {nets[0].domain.name!r}, not {domain.name!r}")
+    # what the study plays comes from the installed domain files (or the command line), never from a file
+    given = cfg.domain if isinstance(cfg.domain, DomainConfig) else OmegaConf.to_object(cfg.domain) if cfg.domain \
+        else None
+    chosen = trusted_domain(nets[0].domain, given, source=nets[0].run)
+    for net in nets[1:]:
+        trusted_domain(net.domain, chosen, source=net.run)
+    domain = Domain(chosen)
     return nets, domain, {name: study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes, options)
                           for name, options in study_variants(domain).items()}
 

@@ -61,10 +61,28 @@ def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except OSError as err:
-        tmp.unlink(missing_ok=True)
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
         kept = "the previous one is intact" if path.exists() else "there was none before"
         raise CheckpointError(f"could not write the {what} {path} ({err.strerror or err}); {kept}. "
-                              "Free some disk space and run the same command again to resume") from err
+                              f"{_fix(err)}") from err
+
+
+def _fix(err: OSError) -> str:
+    """What to do about a failed write, by its cause."""
+    import errno
+
+    if err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return "Free some disk space and run the same command again to resume"
+    if err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return "The directory is not writable: choose another (hydra.run.dir=... or out=...) or fix its permissions"
+    if err.errno == errno.ENAMETOOLONG:
+        return "A file or directory name is too long for the file system: choose a shorter one"
+    if err.errno == errno.ENOENT:
+        return "Its directory does not exist"
+    return "Check the directory and run the same command again"
 
 
 def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

@@ -12,6 +12,7 @@ import argparse
 
 import numpy as np
 
+from cskill.config import trusted_domain
 from cskill.domain import Domain
 from cskill.evaluation import make_evaluator
 from cskill.study.runs import load_networks
@@ -31,7 +32,9 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error(f"--workers must be >= 0, got {args.workers}")
     try:
         nets = load_networks(args.runs, include_unfinished=True)
-        domain = Domain(nets[0].domain)
+        domain = Domain(trusted_domain(nets[0].domain, source=nets[0].run))
+        for net in nets[1:]:
+            trusted_domain(net.domain, domain.cfg, source=net.run)
         point = domain.nominal()
         for name, value in parse_assignments(args.param).items():
             if name not in domain.names:

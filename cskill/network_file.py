@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import DomainConfig, plain, typed
+from cskill.config import DomainConfig, plain, typed_from_file
 from cskill.networks import ContextSkillNet, count_params, genome_to_module
 
 FORMAT = "cskill-network/2"
@@ -91,7 +91,7 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
             raise KeyError("genome")
         domain = blob["domain"] if blob.get("format") == FORMAT else _upgrade_v1_domain(dict(blob["domain"]))
         net = Network(str(run if run is not None else path.parent.parent), str(blob["arch"]), int(blob["seed"]),
-                      blob["genome"].numpy().astype(np.float32), typed(DomainConfig, domain),
+                      blob["genome"].numpy().astype(np.float32), typed_from_file(DomainConfig, domain, str(path)),
                       int(blob["n_obs"]), int(blob["n_act"]), dict(blob.get("scores", {})),
                       int(blob.get("generation", 0)), dict(summary or {}))
         need = count_params(net.arch, net.n_obs, net.n_act)
@@ -136,11 +136,12 @@ def policy_from_run(path: str | Path):
     ``(env_id, env_kwargs, policy)`` where ``policy(obs, first)`` maps one observation
     to the env's action, zeroing the context memory when ``first`` is True.
     """
+    from cskill.config import trusted_domain
     from cskill.domain import Domain
 
     p = Path(path)
     net = read_final(p) if p.is_dir() else read_network(p)
-    domain = Domain(net.domain)
+    domain = Domain(trusted_domain(net.domain, source=str(p)))
     if not hasattr(net, "module"):  # a baseline agent: its player on one slot
         player = net.spec().player(domain, 1, 1)
 

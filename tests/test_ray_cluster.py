@@ -54,5 +54,6 @@ def test_training_on_ray_stops_with_a_message_and_a_checkpoint_when_the_cluster_
     # either way every finished generation is in the checkpoint (with evaluator=ray each one is saved)
     from cskill import checkpoint
 
-    saved, tables = len(checkpoint.load(run / "checkpoint.npz")[0]["history"]), len(list((run / "tables").glob("*.npz")))
+    saved = len(checkpoint.load(run / "checkpoint.npz")[0]["history"])
+    tables = len(list((run / "tables").glob("*.npz")))
     assert tables >= 3 and saved in (tables, tables - 1)  # at most the generation being written when it died

@@ -27,7 +27,7 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cskill.config import Sampling  # noqa: E402
+from cskill.config import Sampling, trusted_domain  # noqa: E402
 from cskill.domain import Domain  # noqa: E402
 from cskill.evaluation import make_evaluator  # noqa: E402
 from cskill.study.runs import load_networks  # noqa: E402
@@ -58,7 +58,7 @@ def rescore(run: Path, workers: int = 1) -> dict:
         raise FileNotFoundError(f"{run / 'final' / 'population.npz'} not found: is {run} a finished evolved run?")
     net = load_networks([run], include_unfinished=True)[0]
     summary, cfg = net.summary, yaml.safe_load((run / "config.yaml").read_text())
-    domain = Domain(net.domain)
+    domain = Domain(trusted_domain(net.domain, source=str(run)))  # the installed domain, the run's env kwargs
     pop = np.load(final / "population.npz")
     X, recorded = pop["X"], pop["scores"]
     tasks = validation_tasks(domain, net.seed, int(cfg.get("validation_episodes", 100)), Sampling(summary["sampling"]))

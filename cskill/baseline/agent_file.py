@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import AlgoConfig, DomainConfig, plain, typed
+from cskill.config import AlgoConfig, DomainConfig, plain, typed, typed_from_file
 from cskill.domain import Domain
 
 FORMAT = "cskill-agent/1"
@@ -89,9 +89,9 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
     try:
         if not isinstance(blob, dict) or blob.get("format") != FORMAT:
             raise KeyError("format")
-        algo = typed(AlgoConfig, blob["algo"])
+        algo = typed_from_file(AlgoConfig, blob["algo"], str(path))
         agent = Agent(str(run if run is not None else path.parent.parent), algo.name, int(blob["seed"]),
-                      plain(algo), dict(blob["state_dict"]), typed(DomainConfig, blob["domain"]),
+                      plain(algo), dict(blob["state_dict"]), typed_from_file(DomainConfig, blob["domain"], str(path)),
                       int(blob.get("timesteps", 0)), dict(summary or {}))
     except Exception as err:
         raise AgentFileError(f"{path} is not a readable cskill agent ({type(err).__name__}: {err})") from None

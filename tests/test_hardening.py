@@ -1,0 +1,74 @@
+"""A hostile or careless user's inputs: files that would run code, two writers, dead parents, huge sizes, bad
+command lines. Each case is refused at once with a message that names the key or file and the fix."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cskill.config import load_domain, plain
+from cskill.network_file import NetworkFileError, read_network, save_network
+from cskill.networks import count_params
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBE = "cskill_probe_module"
+
+
+def _probe(tmp_path: Path) -> Path:
+    """A module that leaves a marker when it is imported (what foreign code named by a file would do)."""
+    (tmp_path / f"{PROBE}.py").write_text(
+        "from pathlib import Path\n"
+        f"Path({str(tmp_path / 'imported')!r}).write_text('yes')\n"
+        "def fn(*a, **k):\n    raise SystemExit('called')\n")
+    return tmp_path / "imported"
+
+
+def _network(path: Path, domain) -> Path:
+    import numpy as np
+
+    d = load_domain("fb")
+    n = count_params("s", 6, 2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_network(path, np.zeros(n, np.float32), "s", 6, 2, domain, 0, 1, {"hits": 0.0, "pipes": 0.0})
+    (path.parent / "summary.json").write_text(json.dumps({"domain": d.name, "arch": "s", "seed": 0,
+                                                         "rule_met": True, "rule_met_at": 0}))
+    return path
+
+
+def _study(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}:{ROOT}"}
+    return subprocess.run([sys.executable, "generalize.py", *args, f"out={tmp_path / 'study'}", "grid_steps=2",
+                           "episodes=1", "workers=1", "progress=false", "animate=false", "behaviour=false",
+                           f"reference_cache={tmp_path / 'cache'}", "episode_cache=null"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_a_network_file_cannot_choose_what_the_study_imports(tmp_path):
+    marker = _probe(tmp_path)
+    foreign_env = dataclasses.replace(load_domain("fb"), env_id=f"{PROBE}:Probe-v0")
+    _network(tmp_path / "a" / "final" / "network.pt", foreign_env)
+    out = _study(tmp_path, f"runs=[{tmp_path / 'a'}]", "references=false")
+    assert out.returncode != 0 and "domain.env_id: file" in out.stderr and "installed" in out.stderr
+    assert not marker.exists()  # refused before gymnasium could import the module the file names
+    foreign_refs = dataclasses.replace(load_domain("fb"), references={"planner": f"{PROBE}:fn"})
+    _network(tmp_path / "b" / "final" / "network.pt", foreign_refs)
+    out = _study(tmp_path, f"runs=[{tmp_path / 'b'}]", "references=true")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert not marker.exists()  # the installed domain's references were played, not the file's
+    stats = json.loads((tmp_path / "study" / "stats.json").read_text())
+    assert set(stats["references"]["references"]) == set(load_domain("fb").references)
+
+
+def test_an_embedded_config_is_plain_data_never_interpolated(tmp_path, monkeypatch):
+    monkeypatch.setenv("CSKILL_SECRET", "s3cret")
+    d = dataclasses.replace(load_domain("fb"), action_labels=["${oc.env:CSKILL_SECRET}", "forward"])
+    path = _network(tmp_path / "final" / "network.pt", d)
+    with pytest.raises(NetworkFileError, match=r"interpolations .* at action_labels\[0\]"):
+        read_network(path)
+    assert plain(load_domain("fb"))["action_labels"] == ["flap", "forward"]
