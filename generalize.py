@@ -52,10 +52,8 @@ def prepare(cfg):
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="generalize")
 def main(cfg: DictConfig) -> dict:
-    from tqdm import tqdm
-
-    from cskill.evaluation import make_evaluator
-    from cskill.study import pipeline
+    from cskill.checkpoint import fix_for
+    from cskill.rundir import RunDirBusy, RunLock
 
     cfg = OmegaConf.to_object(cfg)
     try:
@@ -63,6 +61,28 @@ def main(cfg: DictConfig) -> dict:
     except (FileNotFoundError, ValueError) as err:
         sys.exit(f"error: {err}")
     out = Path(cfg.out)
+    if out.exists() and not out.is_dir():
+        sys.exit(f"error: out={out} is a file, not a directory; choose another out=")
+    lock = RunLock(out, choose="out=", remove=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock.__enter__()  # one writer per study directory: a second study on the same out= is refused at once
+    except RunDirBusy as err:
+        sys.exit(f"error: {err}")
+    except OSError as err:
+        sys.exit(f"error: cannot write the study into out={out} ({err.strerror or err}); {fix_for(err)}")
+    try:
+        return _run(cfg, nets, domain, tasks, out)
+    finally:
+        lock.__exit__(None, None, None)
+
+
+def _run(cfg, nets, domain, tasks, out: Path) -> dict:
+    from tqdm import tqdm
+
+    from cskill.evaluation import make_evaluator
+    from cskill.study import pipeline
+
     try:
         evaluator = make_evaluator(domain, cfg.workers, cfg.evaluator)
     except RuntimeError as err:  # EvaluatorError: no cluster there

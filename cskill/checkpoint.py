@@ -67,10 +67,10 @@ def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
             pass
         kept = "the previous one is intact" if path.exists() else "there was none before"
         raise CheckpointError(f"could not write the {what} {path} ({err.strerror or err}); {kept}. "
-                              f"{_fix(err)}") from err
+                              f"{fix_for(err)}") from err
 
 
-def _fix(err: OSError) -> str:
+def fix_for(err: OSError) -> str:
     """What to do about a failed write, by its cause."""
     import errno
 

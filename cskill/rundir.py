@@ -17,8 +17,9 @@ class RunLock:
     The lock file stays (it records the last holder's pid); only the kernel lock matters.
     """
 
-    def __init__(self, run_dir: Path):
+    def __init__(self, run_dir: Path, choose: str = "hydra.run.dir", remove: bool = False):
         self.path = Path(run_dir) / ".lock"
+        self.choose, self.remove = choose, remove  # the setting to change; remove the file when released
         self._fd: int | None = None
 
     def __enter__(self) -> RunLock:
@@ -30,7 +31,7 @@ class RunLock:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
             os.close(fd)
             raise RunDirBusy(f"{self.path.parent} is in use by another running process (pid {holder}); wait for "
-                             "it to finish, or choose another hydra.run.dir") from None
+                             f"it to finish, or choose another {self.choose}") from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         self._fd = fd
@@ -38,6 +39,8 @@ class RunLock:
 
     def __exit__(self, *exc) -> None:
         if self._fd is not None:
+            if self.remove:
+                self.path.unlink(missing_ok=True)
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None

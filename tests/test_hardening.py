@@ -41,9 +41,27 @@ def _network(path: Path, domain) -> Path:
     return path
 
 
-def _study(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+def unwritable_dir(tmp_path: Path) -> Path:
+    """A directory path this process cannot create or write: read-only for a user; under /sys for root (whom no
+    permission bit stops)."""
+    if os.geteuid() != 0:
+        d = tmp_path / "read_only"
+        d.mkdir()
+        d.chmod(0o500)
+        return d / "inside"
+    d = Path("/sys/cskill_test_unwritable")
+    try:
+        d.mkdir()
+    except PermissionError:
+        return d
+    d.rmdir()
+    pytest.skip("no unwritable place for root on this machine")
+
+
+def _study(tmp_path: Path, *args: str, out: Path | None = None) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}:{ROOT}"}
-    return subprocess.run([sys.executable, "generalize.py", *args, f"out={tmp_path / 'study'}", "grid_steps=2",
+    out = out or tmp_path / "study"
+    return subprocess.run([sys.executable, "generalize.py", *args, f"out={out}", "grid_steps=2",
                            "episodes=1", "workers=1", "progress=false", "animate=false", "behaviour=false",
                            f"reference_cache={tmp_path / 'cache'}", "episode_cache=null"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
@@ -72,3 +90,43 @@ def test_an_embedded_config_is_plain_data_never_interpolated(tmp_path, monkeypat
     with pytest.raises(NetworkFileError, match=r"interpolations .* at action_labels\[0\]"):
         read_network(path)
     assert plain(load_domain("fb"))["action_labels"] == ["flap", "forward"]
+
+
+def test_a_second_study_on_the_same_out_is_refused_at_once(tmp_path):
+    import time
+
+    net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = tmp_path / "study"
+    args = [sys.executable, "generalize.py", f"runs=[{net.parent.parent}]", f"out={out}", "episodes=1", "workers=1",
+            "progress=false", "animate=false", "behaviour=false", "references=false", "episode_cache=null"]
+    first = subprocess.Popen([*args, "grid_steps=8"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / ".lock").exists():  # the event: the first study holds the directory
+            assert first.poll() is None and time.monotonic() < deadline, "the first study never took its lock"
+            time.sleep(0.05)
+        second = subprocess.run([*args, "grid_steps=2"], cwd=ROOT, env=env, capture_output=True, text=True,
+                                timeout=300)
+        assert second.returncode != 0 and "in use by another running process" in second.stderr
+        assert "out=" in second.stderr
+        assert first.poll() is None  # refused while the first was still at work
+    finally:
+        _, err = first.communicate(timeout=600)
+    assert first.returncode == 0, err[-2000:]
+    assert (out / "stats.json").exists() and (out / "report.md").exists()
+    assert not (out / "INCOMPLETE").exists() and not (out / ".lock").exists()
+
+
+@pytest.mark.parametrize("kind", ["file", "read-only"])
+def test_a_study_into_an_unusable_out_says_so(tmp_path, kind):
+    net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
+    if kind == "file":
+        out = tmp_path / "out"
+        out.write_text("not a directory")
+    else:
+        out = unwritable_dir(tmp_path)
+    res = _study(tmp_path, f"runs=[{net.parent.parent}]", "references=false", out=out)
+    assert res.returncode != 0 and "Traceback" not in res.stderr
+    assert ("is a file" if kind == "file" else "not writable") in res.stderr
