@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+
+from envs.procs import pool
 
 
 def in_chunks(play: Callable[..., dict[str, np.ndarray]], columns: Mapping[str, np.ndarray], seeds: np.ndarray,
@@ -22,8 +23,8 @@ def in_chunks(play: Callable[..., dict[str, np.ndarray]], columns: Mapping[str, 
     if workers <= 1:
         done = [play(*p) for p in parts]
     else:
-        with ProcessPoolExecutor(workers) as pool:
-            done = list(pool.map(_Part(play), parts))
+        with pool(workers) as workers_pool:  # the workers end with this process, however it ends
+            done = list(workers_pool.map(_Part(play), parts))
     return {k: np.concatenate([d[k] for d in done]) for k in keys}
 
 

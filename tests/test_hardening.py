@@ -130,3 +130,60 @@ def test_a_study_into_an_unusable_out_says_so(tmp_path, kind):
     res = _study(tmp_path, f"runs=[{net.parent.parent}]", "references=false", out=out)
     assert res.returncode != 0 and "Traceback" not in res.stderr
     assert ("is a file" if kind == "file" else "not writable") in res.stderr
+
+
+def _children(pid: int) -> set[int]:
+    """The live processes whose parent is ``pid`` (from /proc)."""
+    kids = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            kids.add(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return False
+    return fields[0] != "Z"
+
+
+@pytest.mark.parametrize("program", ["train", "study"])
+def test_workers_end_when_their_parent_is_killed(tmp_path, program):
+    import signal
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if program == "train":
+        cmd = [sys.executable, "train.py", "+domain=fb", "arch=s", "workers=2", "evolution.population=8",
+               "evolution.generations=2500", f"hydra.run.dir={tmp_path / 'run'}"]
+    else:
+        net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
+        cmd = [sys.executable, "generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}",
+               "workers=2", "grid_steps=10", "episodes=3", "references=false", "progress=false",
+               "episode_cache=null"]
+    parent = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    try:
+        deadline, workers = time.monotonic() + 180, set()
+        while len(workers) < 2:  # the event: its two workers are up
+            assert parent.poll() is None and time.monotonic() < deadline, "the workers never started"
+            workers = {k for k in _children(parent.pid)
+                       if "multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")}
+            time.sleep(0.1)
+        everyone = workers | _children(parent.pid)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 30
+        while any(_alive(k) for k in everyone) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        left = [k for k in everyone if _alive(k)]
+        assert not left, f"still alive after their parent was killed: {left}"
+    finally:
+        if parent.poll() is None:
+            os.killpg(parent.pid, signal.SIGKILL)

@@ -20,6 +20,7 @@ import torch
 
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation.engine import Table, concat_tables, rollout, sort_table
+from envs import procs
 
 
 class EvaluatorError(RuntimeError):
@@ -117,7 +118,7 @@ class ProcessEvaluator:
         self.pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
+        return procs.pool(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)  # die with us
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         if self.recycling.due():

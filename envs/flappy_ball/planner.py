@@ -195,7 +195,8 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
     (default one per core; results do not depend on the split); ``rules`` is the env's (the domain's
     ``env_kwargs``)."""
     import os
-    from concurrent.futures import ProcessPoolExecutor
+
+    from envs.procs import pool
 
     cols = _columns(names, params)
     seeds = np.asarray(seeds, dtype=np.int64)
@@ -205,8 +206,8 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
         return plan_episodes(cols, seeds, budget, chunk=chunk, rules=rules)
     parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget, 0, chunk, None, False, rules)
              for s in starts]
-    with ProcessPoolExecutor(workers) as pool:
-        done = list(pool.map(_plan_part, parts))
+    with pool(workers) as workers_pool:
+        done = list(workers_pool.map(_plan_part, parts))
     return {c: np.concatenate([d[c] for d in done]) for c in COLUMNS}
 
 
