@@ -17,7 +17,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from cskill.config import available, register
+from cskill.config import available, command_line_keys, register
 
 CONF = str(Path(__file__).resolve().parent / "conf")
 register()
@@ -46,7 +46,8 @@ def main(cfg: DictConfig) -> dict:
     run_dir = Path(hc.runtime.output_dir)
     files = {"hydra.yaml": OmegaConf.to_yaml(hc), "overrides.yaml": OmegaConf.to_yaml(list(hc.overrides.task))}
     try:
-        summary = BaselineTrainer(OmegaConf.to_object(cfg), run_dir, files).run()
+        given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
+        summary = BaselineTrainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
     except (ConfigError, CheckpointError, RunDirBusy) as err:
         if run_dir.is_dir() and not any(run_dir.iterdir()):
             run_dir.rmdir()
@@ -61,4 +62,7 @@ if __name__ == "__main__":
     if not any(a.lstrip("+~").startswith("domain=") or a in ("--help", "-h", "--hydra-help", "--info")
                for a in sys.argv[1:]):
         _no_domain()
+    from cskill.rundir import check_output_args
+
+    check_output_args(sys.argv[1:])  # a directory that cannot be written: one line, before Hydra creates it
     main()

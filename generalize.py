@@ -46,6 +46,11 @@ def prepare(cfg):
     for net in nets[1:]:
         trusted_domain(net.domain, chosen, source=net.run)
     domain = Domain(chosen)
+    from cskill.config import ConfigError, study_size_errors
+
+    too_big = study_size_errors(chosen, cfg.grid_steps, cfg.episodes, len(nets), "grid_steps / episodes")
+    if too_big:  # checked before a single array is allocated
+        raise ConfigError(too_big[0])
     return nets, domain, {name: study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes, options)
                           for name, options in study_variants(domain).items()}
 

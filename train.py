@@ -16,7 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from cskill.config import available, register
+from cskill.config import available, command_line_keys, register
 
 CONF = str(Path(__file__).resolve().parent / "conf")
 register()
@@ -54,7 +54,8 @@ def main(cfg: DictConfig) -> dict:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
     try:
-        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files).run()
+        given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
+        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
     except (ConfigError, CheckpointError, RunDirBusy, EvaluatorError) as err:
         _fail(str(err), run_dir)
     except KeyboardInterrupt:
@@ -76,4 +77,7 @@ def _has_domain(argv: list[str]) -> bool:
 if __name__ == "__main__":
     if not _has_domain(sys.argv[1:]):
         _no_domain()
+    from cskill.rundir import check_output_args
+
+    check_output_args(sys.argv[1:])  # a directory that cannot be written: one line, before Hydra creates it
     main()

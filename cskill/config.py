@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -479,25 +480,99 @@ def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
     return e
 
 
-def _apply(overrides: dict, target: Any, key: str, fixed: tuple[str, ...] = ()) -> None:
-    """Set ``overrides`` (a domain's own settings, ``domain.KEY``) on the dataclass ``target``."""
+def _apply(overrides: dict, target: Any, key: str, fixed: tuple[str, ...] = (), given: frozenset[str] = frozenset(),
+           block: str = "") -> list[str]:
+    """Set ``overrides`` (a domain's own settings, ``domain.KEY``) on the dataclass ``target``, except those the
+    command line set (``given``: its keys, e.g. ``evolution.population``): command line > domain file >
+    defaults. Returns the keys applied."""
     known = {f.name for f in dataclasses.fields(target)} - set(fixed)
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ConfigError(f"domain.{key}: unknown key(s) {unknown}; known: {sorted(known)}")
+    applied = []
     for name, value in overrides.items():
-        setattr(target, name, value)
+        if f"{block}.{name}" not in given:
+            setattr(target, name, value)
+            applied.append(name)
+    return applied
 
 
-def apply_domain_evolution(cfg: TrainConfig) -> None:
-    """Put the domain's own evolution settings (``domain.evolution``) into ``cfg.evolution``."""
-    _apply(cfg.domain.evolution, cfg.evolution, "evolution")
+def command_line_keys(overrides: list[str]) -> frozenset[str]:
+    """The keys a Hydra command line sets (``evolution.population=8`` -> ``evolution.population``)."""
+    return frozenset(o.split("=", 1)[0].lstrip("+~") for o in overrides if "=" in o)
 
 
-def check_train(cfg: TrainConfig) -> None:
-    """Refuse a training config with any value it may not have (all problems at once)."""
-    apply_domain_evolution(cfg)
-    ev, log, e = cfg.evolution, cfg.log, []
+def apply_domain_evolution(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> list[str]:
+    """Put the domain's own evolution settings (``domain.evolution``) into ``cfg.evolution``, where the command
+    line (``given``) did not set them."""
+    return _apply(cfg.domain.evolution, cfg.evolution, "evolution", given=given, block="evolution")
+
+
+def memory_available() -> int:
+    """Bytes of memory this machine can still give (Linux's MemAvailable; else the physical memory)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+
+
+STUDY_BYTES_PER_EPISODE = 64  # the task set's row (parameters, seed) and the bookkeeping of one episode
+STUDY_BYTES_PER_PLAY = 160  # one network's row of the per-episode table and its statistics
+
+
+def study_size(d: DomainConfig, steps: int | None = None, episodes: int | None = None, networks: int = 1
+               ) -> tuple[int, int]:
+    """(episodes, estimated bytes) of a study of ``networks`` networks on the domain's grid (``steps`` per axis
+    overrides the domain's; ``episodes`` per point too), in Python integers (no overflow)."""
+    points = 1
+    for p in d.parameters.values():
+        points *= int(steps or p.grid_steps)
+    n = points * int(episodes or d.general_episodes) * max(1, len(d.study_variants))
+    plays = n * max(1, len(next(iter(d.episode_variants.values()), [None])))
+    return n, n * (STUDY_BYTES_PER_EPISODE + 8 * len(d.parameters)) + plays * networks * STUDY_BYTES_PER_PLAY
+
+
+def study_size_errors(d: DomainConfig, steps: int | None, episodes: int | None, networks: int, key: str
+                      ) -> list[str]:
+    """A message when the study would not fit in this machine's available memory (checked before allocating)."""
+    n, need = study_size(d, steps, episodes, networks)
+    have = memory_available()
+    if need <= 0.8 * have:
+        return []
+    return [f"{key}: the study's grid would be {n:,} episodes for {networks} network(s), about {need / 2**30:,.1f} "
+            f"GB, more than this machine's {have / 2**30:,.1f} GB available; lower the grid steps or the episodes "
+            "per point"]
+
+
+def nonfinite_numbers(data: Any, where: str = "") -> list[str]:
+    """The keys of every NaN or infinite number in a plain config (no setting may be one)."""
+    if isinstance(data, dict):
+        return [w for k, v in data.items() for w in nonfinite_numbers(v, f"{where}.{k}" if where else str(k))]
+    if isinstance(data, (list, tuple)):
+        return [w for i, v in enumerate(data) for w in nonfinite_numbers(v, f"{where}[{i}]")]
+    if isinstance(data, float) and not math.isfinite(data):
+        return [f"{where}: {data} is not a finite number"]
+    return []
+
+
+MAX_SEED = 2**63 - 1
+
+
+def seed_errors(seed: Any, key: str = "seed") -> list[str]:
+    """A message when a seed is not an integer in [0, 2^63)."""
+    ok = isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED
+    return [] if ok else [f"{key}: {seed!r} must be an integer in [0, 2^63 - 1] (numpy seeds are non-negative)"]
+
+
+def check_train(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> None:
+    """Refuse a training config with any value it may not have (all problems at once). The domain's own
+    evolution settings apply where the command line (``given``) did not set them."""
+    apply_domain_evolution(cfg, given)
+    ev, log = cfg.evolution, cfg.log
+    e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
     _need(e, ev.population >= 4 and ev.population % 2 == 0, "evolution.population", ev.population,
           "must be an even number >= 4 (offspring come in pairs)")
     _need(e, ev.generations >= 1, "evolution.generations", ev.generations, "must be >= 1")
@@ -517,13 +592,15 @@ def check_train(cfg: TrainConfig) -> None:
         v = getattr(log, key)
         _need(e, v >= 1, f"log.{key}", v, "must be >= 1 (a number of generations)")
     e += domain_errors(cfg.domain)
+    if not any(k.startswith("domain.parameters") for k in e):
+        e += study_size_errors(cfg.domain, None, None, 1, "domain.parameters.*.grid_steps")
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
 
 
 def check_study(cfg: StudyConfig) -> None:
-    """Refuse a study config with a value it may not have."""
-    e: list[str] = []
+    """Refuse a study config with a value it may not have (all problems at once)."""
+    e: list[str] = seed_errors(cfg.seed)
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core)")
     _need(e, cfg.grid_steps is None or cfg.grid_steps >= 1, "grid_steps", cfg.grid_steps, "must be >= 1")
     _need(e, cfg.episodes is None or cfg.episodes >= 1, "episodes", cfg.episodes, "must be >= 1")
@@ -533,15 +610,37 @@ def check_study(cfg: StudyConfig) -> None:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
 
 
-def apply_domain_baseline(cfg: BaselineConfig) -> None:
-    """Put the domain's own baseline settings (``domain.baseline``) into ``cfg.algo``."""
-    _apply(cfg.domain.baseline, cfg.algo, "baseline", fixed=("name", "kind"))
+def apply_domain_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> list[str]:
+    """Put the domain's own baseline settings (``domain.baseline``) into ``cfg.algo``, where the command line
+    (``given``) did not set them."""
+    return _apply(cfg.domain.baseline, cfg.algo, "baseline", fixed=("name", "kind"), given=given, block="algo")
 
 
-def check_baseline(cfg: BaselineConfig) -> None:
-    """Refuse a baseline config with any value it may not have (all problems at once)."""
-    apply_domain_baseline(cfg)
-    a, e = cfg.algo, []
+MAX_AGENT_PARAMS = 50_000_000  # 200 MB of float32 weights: far beyond any policy here, well below a machine's memory
+
+
+def mlp_params(sizes: list[int]) -> int:
+    """Weights and biases of a dense network with these layer sizes (Python integers: no overflow)."""
+    return sum(int(a) * int(b) + int(b) for a, b in zip(sizes, sizes[1:]))
+
+
+def agent_size_errors(net_arch: list[int], n_obs: int, n_act: int, lstm: int = 0, key: str = "algo.net_arch"
+                      ) -> list[str]:
+    """A message when an agent's actor and critic would be too large to build (checked before building it)."""
+    sizes = [n_obs + lstm, *net_arch]
+    n = 2 * mlp_params(sizes) + int(net_arch[-1] if net_arch else n_obs) * (n_act + 1) + 8 * lstm * (n_obs + lstm)
+    if n <= MAX_AGENT_PARAMS:
+        return []
+    return [f"{key}: {list(net_arch)} makes an agent of about {n:,} parameters ({4 * n / 2**30:,.1f} GB), more than "
+            f"the {MAX_AGENT_PARAMS:,} this package builds; use smaller hidden sizes"]
+
+
+def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> list[str]:
+    """Refuse a baseline config with any value it may not have (all problems at once). The domain's own
+    baseline settings apply where the command line (``given``) did not set them; returns those applied."""
+    applied = apply_domain_baseline(cfg, given)
+    a = cfg.algo
+    e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
     _need(e, cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1")
     for key in ("total_timesteps", "check_every", "checkpoint_every", "validation_episodes"):
         _need(e, getattr(cfg, key) >= 1, key, getattr(cfg, key), "must be >= 1")
@@ -552,6 +651,8 @@ def check_baseline(cfg: BaselineConfig) -> None:
     _need(e, a.kind is not Algo.recurrent_ppo or a.n_stack == 1, "algo.n_stack", a.n_stack,
           "must be 1 for recurrent_ppo (its LSTM is the memory)")
     _need(e, all(h >= 1 for h in a.net_arch), "algo.net_arch", a.net_arch, "hidden sizes must be >= 1")
+    if all(h >= 1 for h in a.net_arch):
+        e += agent_size_errors(list(a.net_arch), 1, 1, int(a.lstm_hidden_size) if a.kind is Algo.recurrent_ppo else 0)
     for key in ("gamma", "gae_lambda"):
         v = getattr(a, key)
         _need(e, _finite(v) and 0.0 < v <= 1.0, f"algo.{key}", v, "must be in (0, 1]")
@@ -564,3 +665,4 @@ def check_baseline(cfg: BaselineConfig) -> None:
     e += domain_errors(cfg.domain)
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
+    return applied

@@ -119,12 +119,15 @@ class Domain:
         if given != known:
             raise ConfigError(f"domain {self.name!r}: parameters {sorted(given)} must be the env's "
                               f"{sorted(known)}")
+        bad = []  # every parameter's problem, at once
         for name, p in self.cfg.parameters.items():
             lo, hi = self.specs[name].bounds
             if not lo <= p.general[0] <= p.train[0] <= self.specs[name].nominal <= p.train[1] <= p.general[1] <= hi:
-                raise ConfigError(f"domain {self.name!r}: parameter {name!r} needs physical low {lo} <= general "
-                                  f"low <= train low <= nominal {self.specs[name].nominal} <= train high <= "
-                                  f"general high <= physical high {hi}; got train {p.train}, general {p.general}")
+                bad.append(f"parameter {name!r} needs physical low {lo} <= general low <= train low <= nominal "
+                           f"{self.specs[name].nominal} <= train high <= general high <= physical high {hi}; got "
+                           f"train {p.train}, general {p.general} (domain.parameters.{name})")
+        if bad:
+            raise ConfigError(f"domain {self.name!r}: " + "; ".join(bad))
 
     # ---------------------------------------------------------------- tasks
     def nominal(self) -> np.ndarray:

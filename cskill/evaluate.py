@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from cskill.config import trusted_domain
+from cskill.config import seed_errors, trusted_domain
 from cskill.domain import Domain
 from cskill.evaluation import make_evaluator
 from cskill.study.runs import load_networks
@@ -20,12 +20,22 @@ from cskill.study.stats import evaluate_networks
 from envs.parameters import parse_assignments, positive_int
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got {text!r}") from None
+    if seed_errors(value, "--seed"):
+        raise argparse.ArgumentTypeError(seed_errors(value, "--seed")[0])
+    return value
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", help="run directories (or glob patterns) holding final/network.pt")
     ap.add_argument("--episodes", type=positive_int, default=100, help="fresh episodes per network")
     ap.add_argument("--param", action="append", default=[], help="NAME=VALUE, others nominal (repeatable)")
-    ap.add_argument("--seed", type=int, default=2026, help="seed of the episodes")
+    ap.add_argument("--seed", type=_seed, default=2026, help="seed of the episodes (an integer >= 0)")
     ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
     args = ap.parse_args(argv)
     if args.workers < 0:

@@ -56,3 +56,36 @@ def write_config(run_dir: Path, plain: dict, hydra_files: dict[str, str]) -> Non
         (run_dir / ".hydra").mkdir(exist_ok=True)
         for name, text in hydra_files.items():
             (run_dir / ".hydra" / name).write_text(text)
+
+
+def output_dir_problem(path: Path, key: str) -> str | None:
+    """Why ``path`` cannot hold a run's files (None when it can): a name too long for the file system, a place
+    that cannot be created or written. Checked before Hydra or a run creates anything there."""
+    from cskill.checkpoint import fix_for
+
+    path = Path(path)
+    long = [p for p in path.parts if len(os.fsencode(p)) > 255]
+    if long:
+        return (f"{key}={path}: the name {long[0][:40]}... has {len(os.fsencode(long[0]))} bytes, more than the "
+                "255 a file system allows; choose a shorter one")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".cskill-probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        return f"{key}={path}: cannot write there ({err.strerror or err}). {fix_for(err)}"
+    return None
+
+
+def check_output_args(argv: list[str], default: str = "runs") -> None:
+    """Exit with a one-line message when a command line's run or sweep directory cannot be written."""
+    import sys
+
+    given = [a.split("=", 1) for a in argv if a.split("=", 1)[0] in ("hydra.run.dir", "hydra.sweep.dir")]
+    for key, value in given or [("the default output directory", default)]:
+        if "${" in value:
+            continue  # resolved by Hydra; its parent is checked as it is created
+        problem = output_dir_problem(Path(value), key)
+        if problem:
+            sys.exit(f"error: {problem}")

@@ -68,8 +68,9 @@ class Trainer:
     directory is then locked (one writer) for the whole run.
     """
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, hydra_files: dict[str, str] | None = None):
-        check_train(cfg)
+    def __init__(self, cfg: TrainConfig, run_dir: Path, hydra_files: dict[str, str] | None = None,
+                 given: frozenset[str] = frozenset()):
+        check_train(cfg, given)  # given: the keys the command line set (they win over the domain's own)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)

@@ -13,7 +13,9 @@ point that cskill installs (this package itself knows no networks).
 from __future__ import annotations
 
 import argparse
+import os
 from importlib.metadata import entry_points
+from pathlib import Path
 
 import gymnasium
 import imageio.v2 as imageio
@@ -54,6 +56,23 @@ def _policy(name: str, env_id: str, seed: int):
         raise SystemExit(f"error: {err}") from None
 
 
+def _check_out(out: Path) -> None:
+    """Refuse an --out that cannot be written as a .gif or .mp4, naming the fix."""
+    if out.suffix.lower() not in (".gif", ".mp4"):
+        raise SystemExit(f"error: --out {out}: the recording is written as .gif or .mp4, not {out.suffix or 'no'} "
+                         "suffix; name the file NAME.gif or NAME.mp4")
+    if out.is_dir():
+        raise SystemExit(f"error: --out {out} is a directory; name a file in it, e.g. {out / 'episode.gif'}")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        probe = out.with_name(f".{out.name}.{os.getpid()}.probe")
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise SystemExit(f"error: --out {out} cannot be written ({err.strerror or err}); choose a writable "
+                         "directory") from None
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="flappy_ball.gif", help="output file (.gif or .mp4)")
@@ -65,6 +84,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--policy", default="heuristic", help="heuristic, reference, random or run:DIR")
     ap.add_argument("--fps", type=positive_int, default=30)
     args = ap.parse_args(argv)
+    _check_out(Path(args.out))  # before the rollout: a bad --out costs nothing
     env_id, kwargs, policy = _policy(args.policy, args.env, args.seed)
     options = {}
     for item in args.option:

@@ -187,3 +187,210 @@ def test_workers_end_when_their_parent_is_killed(tmp_path, program):
     finally:
         if parent.poll() is None:
             os.killpg(parent.pid, signal.SIGKILL)
+
+
+def _run(*args: str, cwd: Path = ROOT, timeout: int = 300) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def test_a_study_too_large_for_memory_is_refused_with_its_estimate_before_allocating(tmp_path):
+    net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
+    res = _run("generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}", "grid_steps=2000",
+               "references=false", timeout=120)
+    assert res.returncode != 0 and "Traceback" not in res.stderr and "MemoryError" not in res.stderr
+    assert "48,000,000,000,000 episodes" in res.stderr  # 2000^4 points x 3 episodes, by hand
+    assert "GB" in res.stderr and "grid_steps" in res.stderr
+    assert not (tmp_path / "study").exists()
+
+
+def test_a_domain_grid_too_large_for_memory_is_refused_at_training():
+    from cskill.config import ConfigError, TrainConfig, check_train
+
+    d = load_domain("fb")
+    d.parameters["gravity"].grid_steps = 1_000_000_000
+    with pytest.raises(ConfigError, match=r"domain.parameters.\*.grid_steps: the study's grid would be .* GB"):
+        check_train(TrainConfig(domain=d))
+
+
+def _agent_blob(**algo_changes) -> dict:
+    from cskill.baseline.agent_file import FORMAT
+    from cskill.config import load_algo
+
+    algo = plain(load_algo("ppo_stack"))
+    algo.update(algo_changes)
+    return {"format": FORMAT, "state_dict": {}, "algo": algo, "domain": plain(load_domain("fb")), "seed": 0,
+            "timesteps": 0}
+
+
+def test_an_agent_file_too_large_to_build_is_refused_before_building(tmp_path):
+    import time
+
+    import torch
+
+    pytest.importorskip("stable_baselines3")
+    from cskill.baseline.agent_file import AgentFileError, read_agent
+
+    path = tmp_path / "agent.pt"
+    torch.save(_agent_blob(net_arch=[200000, 200000]), path)
+    start = time.monotonic()
+    with pytest.raises(AgentFileError, match=r"agent.pt: its algo.net_arch: \[200000, 200000\] makes an agent"):
+        read_agent(path)
+    assert time.monotonic() - start < 10  # no 160 GB allocation was tried
+
+
+def test_an_agent_file_missing_a_weight_names_it(tmp_path):
+    import torch
+
+    pytest.importorskip("stable_baselines3")
+    from cskill.baseline import agents
+    from cskill.baseline.agent_file import AgentFileError, read_agent, save_agent
+    from cskill.config import load_algo
+    from cskill.domain import Domain
+
+    d, algo = Domain(load_domain("fb")), load_algo("ppo_stack")
+    model = agents.new_model(d, algo, agents.make_vec_env(d, algo, 1, 0), 0)
+    path = tmp_path / "agent.pt"
+    save_agent(path, model.policy, algo, d.cfg, 0, 0)
+    read_agent(path)  # whole: readable
+    blob = torch.load(path, weights_only=True)
+    dropped = sorted(blob["state_dict"])[0]
+    del blob["state_dict"][dropped]
+    torch.save(blob, path)
+    with pytest.raises(AgentFileError, match=rf"agent.pt: its weights do not fit its policy .*{dropped}"):
+        read_agent(path)
+
+
+def test_the_command_line_wins_over_the_domain_file_and_every_number_is_checked(tmp_path):
+    from cskill.config import (
+        BaselineConfig,
+        ConfigError,
+        TrainConfig,
+        check_baseline,
+        check_train,
+        command_line_keys,
+        load_algo,
+    )
+
+    cfg = TrainConfig(domain=load_domain("drive"))
+    cfg.evolution.population = 8  # as Hydra composes evolution.population=8
+    check_train(cfg, command_line_keys(["+domain=drive", "evolution.population=8"]))
+    assert cfg.evolution.population == 8  # the command line's, not the domain file's 48
+    cfg = TrainConfig(domain=load_domain("drive"))
+    check_train(cfg)
+    assert cfg.evolution.population == 48  # the domain file's, over the default 96
+    b = BaselineConfig(domain=load_domain("fb"), algo=load_algo("ppo_stack"))
+    b.algo.gamma, b.algo.ent_coef = float("nan"), float("inf")
+    with pytest.raises(ConfigError) as err:
+        check_baseline(b, command_line_keys(["algo.gamma=nan", "algo.ent_coef=inf"]))
+    assert "algo.gamma" in str(err.value) and "algo.ent_coef" in str(err.value)
+    run = tmp_path / "run"
+    res = _run("train.py", "+domain=drive", "arch=s", "evolution.population=8", "evolution.generations=1",
+               "validation_episodes=1", "workers=1", f"hydra.run.dir={run}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    import yaml
+
+    assert yaml.safe_load((run / "config.yaml").read_text())["evolution"]["population"] == 8
+    assert len(__import__("numpy").load(run / "final" / "population.npz")["X"]) == 8
+
+
+@pytest.mark.parametrize("program", ["train.py", "baseline.py"])
+def test_a_bad_seed_is_refused_by_name_before_any_file_is_written(tmp_path, program):
+    if program == "baseline.py":
+        pytest.importorskip("stable_baselines3")
+    run = tmp_path / "run"
+    res = _run(program, "+domain=fb", "seed=-1", f"hydra.run.dir={run}", timeout=120)
+    assert res.returncode != 0 and "Traceback" not in res.stderr
+    assert "seed: -1 must be an integer in [0, 2^63 - 1]" in res.stderr
+    assert not run.exists() or not any(run.iterdir())
+
+
+def test_study_and_evaluate_name_a_bad_seed(tmp_path, capsys):
+    from cskill import evaluate
+
+    net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
+    res = _run("generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}", "seed=-1",
+               timeout=120)
+    assert res.returncode != 0 and "seed: -1 must be an integer" in res.stderr
+    with pytest.raises(SystemExit):
+        evaluate.main([str(net.parent.parent), "--seed", "-1"])
+    assert "--seed: -1 must be an integer" in capsys.readouterr().err
+
+
+def test_run_paths_are_taken_literally(tmp_path, capsys):
+    from cskill import evaluate
+    from cskill.study.runs import find_runs
+
+    net = _network(tmp_path / "run[1]" / "final" / "network.pt", load_domain("fb"))
+    run = str(net.parent.parent)
+    assert find_runs([run]) == [run]
+    out = evaluate.main([run, "--episodes", "1", "--workers", "1"])
+    assert list(out) == [run]
+    with pytest.raises(FileNotFoundError, match="no existing path, and read as a glob pattern"):
+        find_runs([str(tmp_path / "nothing[2]")])
+
+
+@pytest.mark.parametrize("env_id,bad", [("cskill/FlappyBall-v0", {"gravity": float("nan")}),
+                                        ("cskill/LunarLander-v0", {"gravity": float("nan")})])
+def test_a_refused_first_reset_leaves_the_env_usable(env_id, bad):
+    import gymnasium
+    import numpy as np
+
+    import envs  # noqa: F401
+
+    env = gymnasium.make(env_id)
+    with pytest.raises(ValueError, match="gravity"):
+        env.reset(seed=0, options={"params": bad})
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step(env.action_space.sample())
+    assert np.isfinite(obs).all()
+
+
+@pytest.mark.parametrize("program", ["train.py", "baseline.py"])
+@pytest.mark.parametrize("kind", ["unwritable", "long"])
+def test_a_run_directory_that_cannot_be_made_says_so(tmp_path, program, kind):
+    where = unwritable_dir(tmp_path) if kind == "unwritable" else tmp_path / ("x" * 300)
+    res = _run(program, "+domain=fb", f"hydra.run.dir={where}", timeout=120)
+    assert res.returncode != 0 and "Traceback" not in res.stderr
+    assert ("cannot write there" if kind == "unwritable" else "more than the 255") in res.stderr
+
+
+@pytest.mark.parametrize("name", ["episode.txt", "unwritable"])
+def test_record_checks_its_output_before_the_rollout(tmp_path, name, monkeypatch):
+    import time
+
+    from envs import record
+
+    out = unwritable_dir(tmp_path) / "e.gif" if name == "unwritable" else tmp_path / name
+    start = time.monotonic()
+    with pytest.raises(SystemExit) as err:
+        record.main(["--out", str(out), "--steps", "100000"])
+    assert (".gif or .mp4" if name.endswith(".txt") else "cannot be written") in str(err.value)
+    assert time.monotonic() - start < 5  # no rollout was played first
+
+
+def test_plot_curve_names_a_missing_or_malformed_curve(tmp_path):
+    sys.path.insert(0, str(ROOT / "tools"))
+    import plot_curve
+
+    with pytest.raises(SystemExit, match="has no curve"):
+        plot_curve.main([str(tmp_path / "nowhere")])
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "curve.csv").write_text("generation,x\n0,not-a-number\n")
+    (run / "config.yaml").write_text("domain: {objectives: []}\n")
+    with pytest.raises(SystemExit, match="is not a readable learning curve"):
+        plot_curve.main([str(run)])
+
+
+def test_all_of_a_domains_range_problems_are_reported_at_once():
+    from cskill.config import ConfigError
+    from cskill.domain import Domain
+
+    d = load_domain("fb")
+    d.parameters["flap"].general = [-30.0, -3.0]
+    d.parameters["gravity"].general = [-1.0, 13.0]
+    with pytest.raises(ConfigError) as err:
+        Domain(d)
+    assert "'flap'" in str(err.value) and "'gravity'" in str(err.value)

@@ -20,11 +20,25 @@ import yaml  # noqa: E402
 
 
 def _curve(run: Path) -> tuple[dict[str, list[float]], dict]:
+    """A run's curve columns and config; a missing or malformed one ends the program with a message."""
     path = run / "final" / "curve.csv" if (run / "final" / "curve.csv").exists() else run / "curve.csv"
-    with path.open() as f:
-        rows = list(csv.DictReader(f))
-    cols = {k: [float(r[k]) for r in rows] for k in rows[0]}
-    return cols, yaml.safe_load((run / "config.yaml").read_text())
+    if not path.exists():
+        raise SystemExit(f"error: {run} has no curve ({run / 'final' / 'curve.csv'} or {run / 'curve.csv'}): is it "
+                         "a finished run or a results entry?")
+    try:
+        with path.open() as f:
+            rows = list(csv.DictReader(f))
+        if not rows:
+            raise ValueError("it has no rows")
+        cols = {k: [float(r[k]) for r in rows] for k in rows[0]}
+        if "generation" not in cols:
+            raise ValueError("it has no 'generation' column")
+        cfg = yaml.safe_load((run / "config.yaml").read_text())
+        cfg["domain"]["objectives"]  # noqa: B018
+    except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError) as err:
+        raise SystemExit(f"error: {path} (or its config.yaml) is not a readable learning curve "
+                         f"({type(err).__name__}: {err})") from None
+    return cols, cfg
 
 
 def main(argv=None) -> None:
@@ -39,6 +53,9 @@ def main(argv=None) -> None:
     for run in map(Path, args.runs):
         cols, cfg = _curve(run)
         label = f"{cfg['arch']} seed {cfg['seed']}"
+        missing = [c for name in objectives for c in (f"train_{name}_best", f"train_{name}_median") if c not in cols]
+        if missing:
+            raise SystemExit(f"error: {run}'s curve has no column {missing[0]!r} (another domain's run?)")
         for ax, name in zip(axes[0], objectives):
             line, = ax.plot(cols["generation"], cols[f"train_{name}_best"], label=f"{label} best")
             ax.plot(cols["generation"], cols[f"train_{name}_median"], color=line.get_color(), alpha=0.4,
@@ -55,7 +72,10 @@ def main(argv=None) -> None:
         ax.legend(fontsize=7)
     fig.suptitle(f"{first['name']}: population scores per generation")
     fig.tight_layout()
-    fig.savefig(args.out)
+    try:
+        fig.savefig(args.out)
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"error: cannot write {args.out} ({err}); choose a writable .png path") from None
     print(f"wrote {args.out}")
 
 

@@ -17,7 +17,16 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import AlgoConfig, DomainConfig, plain, typed, typed_from_file
+from cskill.config import (
+    Algo,
+    AlgoConfig,
+    DomainConfig,
+    agent_size_errors,
+    plain,
+    trusted_domain,
+    typed,
+    typed_from_file,
+)
 from cskill.domain import Domain
 
 FORMAT = "cskill-agent/1"
@@ -98,4 +107,15 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
     bad = [k for k, v in agent.state_dict.items() if not torch.isfinite(v).all()]
     if bad:
         raise AgentFileError(f"{path}: non-finite weights in {bad[:3]}")
+    too_big = agent_size_errors(list(algo.net_arch), 1, 1, int(algo.lstm_hidden_size)
+                                if algo.kind is Algo.recurrent_ppo else 0, "its algo.net_arch")
+    if too_big:  # before anything is built
+        raise AgentFileError(f"{path}: {too_big[0]}")
+    from cskill.baseline.agents import rebuild_policy
+
+    try:  # its weights must be exactly its policy's (built from the installed domain's spaces)
+        rebuild_policy(Domain(trusted_domain(agent.domain, source=str(path))), algo, agent.state_dict)
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()
+        raise AgentFileError(f"{path}: its weights do not fit its policy ({' '.join(first[:2])})") from None
     return agent

@@ -47,8 +47,9 @@ def is_free(key: str) -> bool:
 class BaselineTrainer:
     """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``."""
 
-    def __init__(self, cfg: BaselineConfig, run_dir: Path, hydra_files: dict[str, str] | None = None):
-        check_baseline(cfg)
+    def __init__(self, cfg: BaselineConfig, run_dir: Path, hydra_files: dict[str, str] | None = None,
+                 given: frozenset[str] = frozenset()):
+        self.applied = check_baseline(cfg, given)  # given: the keys the command line set (they win)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)
@@ -129,9 +130,9 @@ class BaselineTrainer:
         print(f"run directory: {self.run_dir}  ({self.label}, "
               f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
               "run the same command again to resume)", flush=True)
-        if cfg.domain.baseline:
-            print("the domain's own settings replace the algo's: " + ", ".join(
-                f"algo.{k}={v}" for k, v in cfg.domain.baseline.items()) + " (change them as domain.baseline.KEY=...)",
+        if self.applied:
+            print("the domain's own settings replace the algo's defaults: " + ", ".join(
+                f"algo.{k}={cfg.domain.baseline[k]}" for k in self.applied) + " (set algo.KEY=... to change one)",
                 flush=True)
         model = self._model(state if state["timesteps"] else None)
         board = Dashboard(self.run_dir / "tb", purge_step=state["timesteps"] or None)

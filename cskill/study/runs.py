@@ -13,13 +13,17 @@ UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not 
 
 
 def find_runs(patterns: Sequence[str | Path]) -> list[str]:
-    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once."""
+    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once.
+
+    A path is taken literally when it exists (a directory may be named ``run[1]``); only a path that does not
+    exist is read as a glob pattern, and then it says so when nothing matches."""
     out: list[str] = []
     for p in map(str, patterns):
-        if glob.has_magic(p):
+        if glob.has_magic(p) and not Path(p).exists():
             hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
             if not hits:
-                raise FileNotFoundError(f"no finished run (with final/network.pt or final/agent.pt) matches {p!r}")
+                raise FileNotFoundError(f"{p!r} is no existing path, and read as a glob pattern it matches no "
+                                        "finished run (with final/network.pt or final/agent.pt)")
         else:
             hits = [p]
         out += [h for h in hits if h not in out]
