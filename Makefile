@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test test-fast lint bench train baseline tensorboard record results clean
+.PHONY: install test test-fast test-e2e test-cluster lint format docs docs-serve bench train baseline tensorboard record results clean
 
 install: $(STAMP)
 
@@ -16,14 +16,30 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: lint  ## the whole suite: lint, fast in-process tests, end-to-end subprocess runs
+test: lint  ## every tier: unit (in-process), e2e (subprocess runs, the docs build), cluster (Ray, launchers)
 	$(BIN)/python -m pytest -q
 
-test-fast: install  ## the in-process tests only (about a minute)
-	$(BIN)/python -m pytest -q -m "not e2e"
+test-fast: install  ## the unit tier only: fast, in-process
+	$(BIN)/python -m pytest -q -m "not e2e and not cluster"
 
-lint: install
+test-e2e: install  ## the end-to-end tier: train.py, generalize.py, baseline.py, the install, the docs, in subprocesses
+	$(BIN)/python -m pytest -q -m e2e
+
+test-cluster: install  ## the cluster tier: a local Ray cluster and Hydra's launchers
+	$(BIN)/python -m pytest -q -m cluster
+
+lint: install  ## ruff: the rules and the formatting
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: install  ## apply ruff's formatting
+	$(BIN)/ruff format .
+
+docs: install  ## the documentation site into site/ (mkdocs, strict: a broken link fails)
+	$(BIN)/mkdocs build --strict
+
+docs-serve: install  ## the documentation site on http://127.0.0.1:8000
+	$(BIN)/mkdocs serve -a 127.0.0.1:8000
 
 bench: install
 	$(BIN)/python -m bench
@@ -46,4 +62,4 @@ record: install
 	$(BIN)/python -m envs.record --out flappy_ball.gif
 
 clean:
-	rm -rf $(VENV) *.egg-info .pytest_cache
+	rm -rf $(VENV) *.egg-info .pytest_cache site build

@@ -7,77 +7,7 @@ Examples:
 Run again with the same ``hydra.run.dir=...`` to resume from its checkpoint.
 """
 
-from __future__ import annotations
-
-import sys
-from pathlib import Path
-
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
-
-from cskill.config import available, command_line_keys, register
-
-CONF = str(Path(__file__).resolve().parent / "conf")
-register()
-
-
-def _no_domain() -> None:
-    domains = ", ".join(available("domain", CONF))
-    sys.exit(f"No domain chosen. Available domains: {domains}.\n"
-             f"Pick one with +domain=NAME, e.g.:  python train.py +domain=fb")
-
-
-def _hydra_files() -> dict[str, str]:
-    """What Hydra would have written to .hydra/ (train.py writes it once the run directory is its own)."""
-    hc = HydraConfig.get()
-    return {"hydra.yaml": OmegaConf.to_yaml(hc), "overrides.yaml": OmegaConf.to_yaml(list(hc.overrides.task))}
-
-
-def _fail(message: str, run_dir: Path) -> None:
-    """Exit with a message; a run directory Hydra just made and nobody used is removed again."""
-    if run_dir.is_dir() and not any(run_dir.iterdir()):
-        run_dir.rmdir()
-    sys.exit(f"error: {message}")
-
-
-@hydra.main(version_base="1.3", config_path="conf", config_name="train")
-def main(cfg: DictConfig) -> dict:
-    if OmegaConf.is_missing(cfg, "domain"):
-        _no_domain()
-    from cskill.checkpoint import CheckpointError
-    from cskill.config import ConfigError
-    from cskill.evaluation import EvaluatorError
-    from cskill.rundir import RunDirBusy
-    from cskill.trainer import Trainer
-
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
-    try:
-        given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
-        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
-    except (ConfigError, CheckpointError, RunDirBusy, EvaluatorError) as err:
-        _fail(str(err), run_dir)
-    except KeyboardInterrupt:
-        sys.exit(130)
-    rule = f"met at generation {summary['rule_met_at']}" if summary["rule_met"] else "not met"
-    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}  (stopping rule {rule})")
-    print(f"validation on {summary['validation']['episodes']} fresh episodes: "
-          + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary["validation"]["scores"].items()))
-    print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
-    return summary
-
-
-def _has_domain(argv: list[str]) -> bool:
-    """True when the command line picks a domain (or only asks Hydra for help)."""
-    return any(a.lstrip("+~").startswith("domain=") or a in ("--help", "-h", "--hydra-help", "--info")
-               for a in argv)
-
+from cskill.cli.train import entry, main  # noqa: F401  (main: the Hydra app)
 
 if __name__ == "__main__":
-    if not _has_domain(sys.argv[1:]):
-        _no_domain()
-    from cskill.rundir import check_output_args
-
-    check_output_args(sys.argv[1:])  # a directory that cannot be written: one line, before Hydra creates it
-    main()
+    entry()

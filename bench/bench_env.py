@@ -46,8 +46,13 @@ def bench_flappy_ball(n: int = 768, steps: int = 500, loop_steps: int = 50) -> d
 
     fast = _rate(run_vec, n * steps)
     slow = _rate(run_loop, n * loop_steps)
-    return {"balls": n, "vector_ball_steps_per_s": fast, "loop_ball_steps_per_s": slow, "ratio": fast / slow,
-            "pymunk_engine": _rate(run_pymunk, n * steps)}
+    return {
+        "balls": n,
+        "vector_ball_steps_per_s": fast,
+        "loop_ball_steps_per_s": slow,
+        "ratio": fast / slow,
+        "pymunk_engine": _rate(run_pymunk, n * steps),
+    }
 
 
 def bench_driving(n: int = 1000, steps: int = 300, loop_steps: int = 10) -> list[dict[str, float]]:
@@ -60,8 +65,13 @@ def bench_driving(n: int = 1000, steps: int = 300, loop_steps: int = 10) -> list
     for track in ("A", "A_rev", "B"):
         rng = np.random.default_rng(0)
         params = {"alpha": rng.uniform(0.65, 1.35, n), "beta": rng.uniform(0.65, 1.35, n)}
-        vec = gymnasium.make_vec("cskill/Driving-v0", num_envs=n, vectorization_mode="vector_entry_point",
-                                 autoreset_mode=AutoresetMode.NEXT_STEP, track=track)
+        vec = gymnasium.make_vec(
+            "cskill/Driving-v0",
+            num_envs=n,
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.NEXT_STEP,
+            track=track,
+        )
         obs, _ = vec.reset(options={"params": params})
         noise = rng.normal(0, 0.1, (steps, n, 2))
 
@@ -70,15 +80,17 @@ def bench_driving(n: int = 1000, steps: int = 300, loop_steps: int = 10) -> list
                 obs, *_ = vec.step(np.clip(reference_action(obs) + noise[t], -1, 1).astype(np.float32))
 
         singles = [gymnasium.make("cskill/Driving-v0", track=track) for _ in range(n)]
-        firsts = [e.reset(options={"params": {k: float(v[i]) for k, v in params.items()}})[0]
-                  for i, e in enumerate(singles)]
+        firsts = [
+            e.reset(options={"params": {k: float(v[i]) for k, v in params.items()}})[0] for i, e in enumerate(singles)
+        ]
 
         def run_loop(firsts=firsts, singles=singles, noise=noise):
             cur = list(firsts)
             for t in range(loop_steps):
                 for i, e in enumerate(singles):
-                    cur[i], _, term, trunc, _ = e.step(np.clip(reference_action(cur[i]) + noise[t, i], -1, 1)
-                                                       .astype(np.float32))
+                    cur[i], _, term, trunc, _ = e.step(
+                        np.clip(reference_action(cur[i]) + noise[t, i], -1, 1).astype(np.float32)
+                    )
                     if term or trunc:
                         cur[i], _ = e.reset()
 
@@ -98,19 +110,25 @@ def main() -> None:
     for r in bench_driving():
         print(f"Driving, track {r['track']}, {r['cars']} cars (reference controller + noise), one core:")
         print(f"  vector env (vector_entry_point): {r['vector']:>10,.0f} car-steps/s (target >= 100,000)")
-        print(f"  {r['cars']} single envs in a loop:   {r['loop']:>10,.0f} car-steps/s; ratio {r['ratio']:.0f}x "
-              "(target >= 50x)")
+        print(
+            f"  {r['cars']} single envs in a loop:   {r['loop']:>10,.0f} car-steps/s; ratio {r['ratio']:.0f}x "
+            "(target >= 50x)"
+        )
     r = bench_lunar_lander()
     print(f"LunarLander, {r['landers']} landers, random actions, one core:")
     print(f"  vector env (vector_entry_point):          {r['vector']:>10,.0f} lander-steps/s")
-    print(f"  SyncVectorEnv of cskill/LunarLander-v0:   {r['sync']:>10,.0f} lander-steps/s"
-          f"  ratio {r['ratio']:.2f}x (target >= 3x)")
-    print(f"  SyncVectorEnv of Gymnasium's LunarLander-v3: {r['sync_v3']:>7,.0f} lander-steps/s"
-          f"  ratio {r['vector'] / r['sync_v3']:.2f}x")
-    print(f"  Box2D world.Step alone (same episodes):   {r['box2d_floor']:>10,.0f} lander-steps/s"
-          f"  -> no batched form can beat the first baseline by more than {r['ceiling']:.2f}x")
-
-
+    print(
+        f"  SyncVectorEnv of cskill/LunarLander-v0:   {r['sync']:>10,.0f} lander-steps/s"
+        f"  ratio {r['ratio']:.2f}x (target >= 3x)"
+    )
+    print(
+        f"  SyncVectorEnv of Gymnasium's LunarLander-v3: {r['sync_v3']:>7,.0f} lander-steps/s"
+        f"  ratio {r['vector'] / r['sync_v3']:.2f}x"
+    )
+    print(
+        f"  Box2D world.Step alone (same episodes):   {r['box2d_floor']:>10,.0f} lander-steps/s"
+        f"  -> no batched form can beat the first baseline by more than {r['ceiling']:.2f}x"
+    )
 
 
 LL = "cskill/LunarLander-v0"
@@ -157,9 +175,11 @@ def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
     from gymnasium.vector import SyncVectorEnv
 
     acts = np.random.default_rng(0).integers(0, 4, (steps, n))
-    envs_ = {"vector": gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point"),
-             "sync": SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)]),
-             "sync_v3": SyncVectorEnv([lambda: gymnasium.make("LunarLander-v3") for _ in range(n)])}
+    envs_ = {
+        "vector": gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point"),
+        "sync": SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)]),
+        "sync_v3": SyncVectorEnv([lambda: gymnasium.make("LunarLander-v3") for _ in range(n)]),
+    }
     rates = {}
     for name, env in envs_.items():
         env.reset(seed=0)
@@ -171,8 +191,13 @@ def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
         rates[name] = _rate(run, n * steps)
         env.close()
     floor = n * steps / _box2d_seconds(n, steps, acts)
-    return {"landers": n, **rates, "ratio": rates["vector"] / rates["sync"], "box2d_floor": floor,
-            "ceiling": floor / rates["sync"]}
+    return {
+        "landers": n,
+        **rates,
+        "ratio": rates["vector"] / rates["sync"],
+        "box2d_floor": floor,
+        "ceiling": floor / rates["sync"],
+    }
 
 
 if __name__ == "__main__":

@@ -88,8 +88,12 @@ def _env_alone(domain: Domain, genomes: np.ndarray, tasks) -> float:
     from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
 
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
-    schedule = EpisodeSchedule(tasks.names, np.tile(tasks.params, (P, 1, 1)), np.tile(tasks.seeds, (P, 1)),
-                               np.tile(np.arange(T)[:, None], (P, E)))
+    schedule = EpisodeSchedule(
+        tasks.names,
+        np.tile(tasks.params, (P, 1, 1)),
+        np.tile(tasks.seeds, (P, 1)),
+        np.tile(np.arange(T)[:, None], (P, E)),
+    )
     env = GroupEpisodesByTaskVector(engine.make_vector_env(domain, P * T), schedule)
     action = np.zeros((P * T, 2), dtype=bool)
     action[::3, 0] = True
@@ -135,30 +139,47 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
         start = time.perf_counter()
         steps = naive_rollouts(genomes, domain, tasks, naive_sample)
         slow = max(slow, steps / (time.perf_counter() - start))
-    print(f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers "
-          "(fastest of 3):")
+    print(
+        f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers "
+        "(fastest of 3):"
+    )
     for name, (seconds, n) in rows.items():
-        print(f"  {name:<30} {n / seconds:>12,.0f} rollout-steps/s, {seconds:.2f} s per generation, "
-              f"{n / seconds / slow:.0f}x the authors' loop (target >= 1000x)")
-    print(f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts, fastest of 3): "
-          f"{slow:>8,.0f} rollout-steps/s")
-    share = genomes[:96 // workers]
+        print(
+            f"  {name:<30} {n / seconds:>12,.0f} rollout-steps/s, {seconds:.2f} s per generation, "
+            f"{n / seconds / slow:.0f}x the authors' loop (target >= 1000x)"
+        )
+    print(
+        f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts, fastest of 3): "
+        f"{slow:>8,.0f} rollout-steps/s"
+    )
+    share = genomes[: 96 // workers]
     _share(domain, share[:2], tasks, "torch", 1)  # load the compiled kernels in this process too
     _share(domain, share[:2], tasks, "fused", 1)
     whole, whole_torch = _share(domain, share, tasks, "fused"), _share(domain, share, tasks, "torch")
     net_s, net_torch = _network_alone(share, tasks, 5 * 500), _network_alone(share, tasks, 5 * 500, "torch")
     env_s = _env_alone(domain, share, tasks)
-    print(f"  one worker's share of the paper generation ({len(share)} individuals x 4 tasks, 2500 steps, "
-          "in this process):")
-    print(f"    whole {whole:.2f} s = network math alone {net_s:.2f} s + env physics alone {env_s:.2f} s "
-          f"+ the rest {whole - net_s - env_s:.2f} s (engine bookkeeping, conversions, the table)")
-    print(f"    the floor of this engine's design is the sum of the parts, {net_s + env_s:.2f} s: "
-          f"the whole is {whole / (net_s + env_s):.2f}x it")
-    print(f"    with the torch network instead of the fused one (backend=torch): whole {whole_torch:.2f} s, "
-          f"network alone {net_torch:.2f} s ({net_torch / net_s:.1f}x the fused kernel's)")
+    print(
+        f"  one worker's share of the paper generation ({len(share)} individuals x 4 tasks, 2500 steps, "
+        "in this process):"
+    )
+    print(
+        f"    whole {whole:.2f} s = network math alone {net_s:.2f} s + env physics alone {env_s:.2f} s "
+        f"+ the rest {whole - net_s - env_s:.2f} s (engine bookkeeping, conversions, the table)"
+    )
+    print(
+        f"    the floor of this engine's design is the sum of the parts, {net_s + env_s:.2f} s: "
+        f"the whole is {whole / (net_s + env_s):.2f}x it"
+    )
+    print(
+        f"    with the torch network instead of the fused one (backend=torch): whole {whole_torch:.2f} s, "
+        f"network alone {net_torch:.2f} s ({net_torch / net_s:.1f}x the fused kernel's)"
+    )
     sizes = {P: 5 * 500 * 4 * P / _share(domain, genomes[:P], tasks, "fused", 2) for P in (48, 96, 192)}
-    print("  one process, more individuals per step (as several populations batched together would be): "
-          + ", ".join(f"{P}: {v:,.0f}" for P, v in sizes.items()) + " rollout-steps/s")
+    print(
+        "  one process, more individuals per step (as several populations batched together would be): "
+        + ", ".join(f"{P}: {v:,.0f}" for P, v in sizes.items())
+        + " rollout-steps/s"
+    )
 
 
 def bench_lunar_lander(population: int = 48) -> None:
@@ -200,30 +221,44 @@ def bench_lunar_lander(population: int = 48) -> None:
     plain = time.perf_counter()
     table = engine.rollout(domain, "cs", genomes, tasks)
     plain = time.perf_counter() - plain
-    LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = \
-        timed_reset, timed_gym_reset, timed_net
+    LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = (
+        timed_reset,
+        timed_gym_reset,
+        timed_net,
+    )
     try:
         start = time.perf_counter()
         engine.rollout(domain, "cs", genomes, tasks)
         timed = time.perf_counter() - start
     finally:
-        LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = \
-            original, original_reset, original_net
+        LunarLanderVectorEnv._reset_one, LunarLanderEnv.reset, FusedPopulationNet.act = (
+            original,
+            original_reset,
+            original_net,
+        )
     steps, episodes = int(table["length"].sum()), len(table["length"])
     scale = plain / timed  # the timers' own cost taken out proportionally
     box2d, reset, net = clock[0] * scale, resets[0] * scale, net_clock[0] * scale
     rest = plain - box2d - reset - net
-    print(f"LunarLander generation share, CS, {population} individuals x 3 tasks x 5 episodes, one worker: "
-          f"{steps:,} lander-steps ({episodes} episodes) in {plain:.2f} s")
-    print(f"  inside Box2D's world.Step: {box2d:.2f} s; policy, engine and bookkeeping on top: "
-          f"{plain - box2d:.2f} s = {100 * (plain - box2d) / box2d:.0f} % of it (target <= 30 %)")
-    print(f"  of which Gymnasium's reset (a new Box2D world per episode) {reset:.2f} s, the network alone "
-          f"{net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
-          f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step")
+    print(
+        f"LunarLander generation share, CS, {population} individuals x 3 tasks x 5 episodes, one worker: "
+        f"{steps:,} lander-steps ({episodes} episodes) in {plain:.2f} s"
+    )
+    print(
+        f"  inside Box2D's world.Step: {box2d:.2f} s; policy, engine and bookkeeping on top: "
+        f"{plain - box2d:.2f} s = {100 * (plain - box2d) / box2d:.0f} % of it (target <= 30 %)"
+    )
+    print(
+        f"  of which Gymnasium's reset (a new Box2D world per episode) {reset:.2f} s, the network alone "
+        f"{net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
+        f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step"
+    )
     calls = _box2d_calls_alone(steps)
-    print(f"  the per-lander Box2D calls alone (one impulse and the 10 state reads of a step, through pybox2d's "
-          f"SWIG proxies, {steps:,} times): {calls:.2f} s = {100 * calls / box2d:.0f} % of world.Step; with "
-          f"Gymnasium's resets that is a floor of {100 * (calls + reset) / box2d:.0f} % for any per-lander engine")
+    print(
+        f"  the per-lander Box2D calls alone (one impulse and the 10 state reads of a step, through pybox2d's "
+        f"SWIG proxies, {steps:,} times): {calls:.2f} s = {100 * calls / box2d:.0f} % of world.Step; with "
+        f"Gymnasium's resets that is a floor of {100 * (calls + reset) / box2d:.0f} % for any per-lander engine"
+    )
 
 
 def _box2d_calls_alone(steps: int, n: int = 144) -> float:
@@ -239,8 +274,20 @@ def _box2d_calls_alone(steps: int, n: int = 144) -> float:
         for _world, hull, leg0, leg1, lander in bodies:
             hull.ApplyLinearImpulse((0.0, 0.0), (0.0, 0.0), True)
             p, v = hull.position, hull.linearVelocity
-            rows.append((p.x, p.y, v.x, v.y, hull.angle, hull.angularVelocity, leg0.ground_contact,
-                         leg1.ground_contact, lander.game_over, hull.awake))
+            rows.append(
+                (
+                    p.x,
+                    p.y,
+                    v.x,
+                    v.y,
+                    hull.angle,
+                    hull.angularVelocity,
+                    leg0.ground_contact,
+                    leg1.ground_contact,
+                    lander.game_over,
+                    hull.awake,
+                )
+            )
     seconds = (time.perf_counter() - start) * steps / (-(-steps // n) * n)
     env.close()
     return seconds
@@ -258,15 +305,19 @@ def bench_driving() -> None:
         seconds, steps = _generation(evaluator, genomes, tasks)
     finally:
         evaluator.close()
-    print(f"Driving generation, CS, 96 individuals x 12 tasks x 2 tracks (random genomes), {workers} workers: "
-          f"{seconds:.2f} s, {steps:,} car-steps ({steps / seconds:,.0f}/s; target <= 10 s)")
+    print(
+        f"Driving generation, CS, 96 individuals x 12 tasks x 2 tracks (random genomes), {workers} workers: "
+        f"{seconds:.2f} s, {steps:,} car-steps ({steps / seconds:,.0f}/s; target <= 10 s)"
+    )
 
 
 def main() -> None:
     bench_driving()
     bench_flappy_ball()
-    peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
-               resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
+    peak = (
+        max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+        / 1024
+    )
     print(f"  peak RSS per process {peak:.0f} MB")
     bench_lunar_lander()
 

@@ -66,8 +66,9 @@ def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
         except OSError:
             pass
         kept = "the previous one is intact" if path.exists() else "there was none before"
-        raise CheckpointError(f"could not write the {what} {path} ({err.strerror or err}); {kept}. "
-                              f"{fix_for(err)}") from err
+        raise CheckpointError(
+            f"could not write the {what} {path} ({err.strerror or err}); {kept}. {fix_for(err)}"
+        ) from err
 
 
 def fix_for(err: OSError) -> str:
@@ -89,25 +90,33 @@ def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Read and verify a checkpoint: (its plain data, its arrays). Nothing in the file is executed."""
     data = Path(path).read_bytes()
     if data.startswith(_OLDER):
-        raise CheckpointError(f"{path} was written by an older cskill whose checkpoints this version cannot "
-                              "resume; it was left untouched. Finish that run with the older version, or move "
-                              "the file away to start afresh")
+        raise CheckpointError(
+            f"{path} was written by an older cskill whose checkpoints this version cannot "
+            "resume; it was left untouched. Finish that run with the older version, or move "
+            "the file away to start afresh"
+        )
     if data.startswith(_BEFORE_AUTHORS):
-        raise CheckpointError(f"{path} was written before the experiment changed: the default game of the first "
-                              "domain is now the authors' own (see its env's 'rules'), and SBX swaps each crossed "
-                              "gene's children as DEAP does, in every mating. A run cannot be "
-                              "continued across that change, so it was left untouched: finish it with the older "
-                              "cskill, or move the run directory away and start afresh")
+        raise CheckpointError(
+            f"{path} was written before the experiment changed: the default game of the first "
+            "domain is now the authors' own (see its env's 'rules'), and SBX swaps each crossed "
+            "gene's children as DEAP does, in every mating. A run cannot be "
+            "continued across that change, so it was left untouched: finish it with the older "
+            "cskill, or move the run directory away and start afresh"
+        )
     if data.startswith(_PICKLED):
-        raise CheckpointError(f"{path} holds a pickled state, which this cskill never unpickles (a pickle can run "
-                              "code); it was left untouched. Finish that run with the cskill that wrote it, or move "
-                              "the file away to start afresh")
+        raise CheckpointError(
+            f"{path} holds a pickled state, which this cskill never unpickles (a pickle can run "
+            "code); it was left untouched. Finish that run with the cskill that wrote it, or move "
+            "the file away to start afresh"
+        )
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")
-    digest, _, payload = data[len(MAGIC):].partition(b"\n")
+    digest, _, payload = data[len(MAGIC) :].partition(b"\n")
     if hashlib.sha256(payload).hexdigest().encode() != digest:
-        raise CheckpointError(f"{path} is corrupt (checksum mismatch); it was left untouched. "
-                              "Move it away to start afresh, or restore a copy")
+        raise CheckpointError(
+            f"{path} is corrupt (checksum mismatch); it was left untouched. "
+            "Move it away to start afresh, or restore a copy"
+        )
     try:
         with np.load(io.BytesIO(payload), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -115,8 +124,10 @@ def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         if not isinstance(meta, dict):
             raise ValueError("its data is not a mapping")
     except Exception as err:  # a checksum-valid file that is not ours (or from an incompatible version)
-        raise CheckpointError(f"{path} could not be read as a cskill checkpoint ({type(err).__name__}: {err}); "
-                              "it was left untouched. Move it away to start afresh") from None
+        raise CheckpointError(
+            f"{path} could not be read as a cskill checkpoint ({type(err).__name__}: {err}); "
+            "it was left untouched. Move it away to start afresh"
+        ) from None
     return meta, arrays
 
 
@@ -125,5 +136,7 @@ def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Calla
     diffs = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
     if diffs:
         detail = "; ".join(f"{k}: checkpoint {saved.get(k)!r} vs now {current.get(k)!r}" for k in diffs[:5])
-        raise CheckpointError(f"the checkpoint in this run directory was made with other settings ({detail}). "
-                              "Use another hydra.run.dir, or the checkpoint's settings")
+        raise CheckpointError(
+            f"the checkpoint in this run directory was made with other settings ({detail}). "
+            "Use another hydra.run.dir, or the checkpoint's settings"
+        )

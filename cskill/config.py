@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -19,7 +18,7 @@ from typing import Any, Dict, List, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+CONF_DIR = Path(__file__).resolve().parent / "conf"  # conf/ ships inside the package (a link in a checkout)
 
 
 class ConfigError(ValueError):
@@ -196,48 +195,48 @@ class DomainConfig:
 class EvolutionConfig:
     """NSGA-II settings (defaults: the authors' published settings)."""
 
-    population: int = 96
-    generations: int = 2500
-    crossover_prob: float = 0.9
-    crossover_eta: float = 20.0
-    crossover_prob_var: float = 0.5
-    mutation_eta: float = 20.0
-    gene_bound: float = 5.0
-    init_std: float = 1.0
+    population: int = 96  # mu, even and >= 4; each generation evaluates mu offspring (and mu parents with fair)
+    generations: int = 2500  # the limit; the domain's stopping rule usually ends a run earlier
+    crossover_prob: float = 0.9  # SBX on a mating's pair
+    crossover_eta: float = 20.0  # SBX distribution index
+    crossover_prob_var: float = 0.5  # SBX on each gene; its two children then swapped with prob 0.5 (DEAP's)
+    mutation_eta: float = 20.0  # polynomial mutation on every child, per-gene probability 1/n_params
+    gene_bound: float = 5.0  # genes live in [-bound, bound]
+    init_std: float = 1.0  # initial genes N(0, std), unclipped (the authors')
 
 
 @dataclass
 class TasksConfig:
     """How each generation's training tasks are drawn."""
 
-    sampling: Sampling = Sampling.per_episode
+    sampling: Sampling = Sampling.per_episode  # per_episode: a fresh value per episode (the paper); per_task: one
 
 
 @dataclass
 class LogConfig:
     """What is written and how often (in generations)."""
 
-    checkpoint_every: int = 5
-    pareto_image_every: int = 25
-    tables_every: int = 1
+    checkpoint_every: int = 5  # a checkpoint every this many generations (and on Ctrl-C / SIGTERM)
+    pareto_image_every: int = 25  # the population's Pareto plot in TensorBoard
+    tables_every: int = 1  # the per-episode table tables/gen_NNNNN.npz
     progress: bool = True  # a progress bar on a terminal; a plain line every print_every generations otherwise
-    print_every: int = 10
+    print_every: int = 10  # a progress line when the output is a file
 
 
 @dataclass
 class TrainConfig:
     """`python train.py +domain=NAME [arch=cs] [protocol=paper] [seed=0] [evolution.*=...]`."""
 
-    domain: DomainConfig = MISSING
-    arch: Arch = Arch.cs
-    protocol: Protocol = Protocol.paper
+    domain: DomainConfig = MISSING  # +domain=NAME: conf/domain/NAME.yaml (fb, ll, llc, drive)
+    arch: Arch = Arch.cs  # cs, c, s, or s_large (S with about as many parameters as CS)
+    protocol: Protocol = Protocol.paper  # paper: only offspring played, parents keep their scores; fair: replayed
     tasks: TasksConfig = field(default_factory=TasksConfig)
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     log: LogConfig = field(default_factory=LogConfig)
-    seed: int = 0
+    seed: int = 0  # every random draw of the run derives from it
     workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
     evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
-    stop_early: bool = True
+    stop_early: bool = True  # end the run when the domain's stopping rule is met
     validation_episodes: int = 100  # fresh training-range episodes scoring the final network
 
 
@@ -342,54 +341,6 @@ def typed(schema: type, data: Any) -> Any:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), data))
 
 
-def _interpolations(data: Any, where: str = "") -> list[str]:
-    if isinstance(data, dict):
-        return [w for k, v in data.items() for w in _interpolations(v, f"{where}.{k}" if where else str(k))]
-    if isinstance(data, (list, tuple)):
-        return [w for i, v in enumerate(data) for w in _interpolations(v, f"{where}[{i}]")]
-    return [where] if isinstance(data, str) and "${" in data else []
-
-
-def typed_from_file(schema: type, data: Any, source: str) -> Any:
-    """:func:`typed` for data read from a file: plain values only. A string holding an interpolation
-    (``${...}``) is refused, never resolved, so a file cannot read the environment or call a resolver."""
-    found = _interpolations(data)
-    if found:
-        raise ValueError(f"{source} holds interpolations ('${{...}}') at {', '.join(found[:5])}; a file's settings "
-                         "are plain data and are never resolved")
-    return typed(schema, data)
-
-
-# what decides how a network plays and is scored: a file that differs from the installed domain in these is refused
-PLAY_KEYS = ("env_id", "env_kwargs", "objectives", "metrics", "episode_variants", "memory_reset")
-
-
-def play_differences(embedded: DomainConfig, installed: DomainConfig) -> list[str]:
-    """``KEY: file VALUE vs installed VALUE`` for each setting that decides play and differs."""
-    a, b = plain(embedded), plain(installed)
-    return [f"domain.{k}: file {a.get(k)!r} vs installed {b.get(k)!r}" for k in PLAY_KEYS if a.get(k) != b.get(k)]
-
-
-def trusted_domain(embedded: DomainConfig, given: DomainConfig | None = None, source: str = "the file"
-                   ) -> DomainConfig:
-    """The domain a network or agent file is played in, from the installed domain files, never from the file.
-
-    ``given`` (e.g. the study's ``+domain=NAME`` with its overrides) or else the installed domain of the file's
-    name with the file's env kwargs (arguments to the installed env, such as a game variant). Refused, with the
-    differences named, when the file's domain differs from it in anything that decides play (``PLAY_KEYS``).
-    """
-    if given is None:
-        given = dataclasses.replace(load_domain(embedded.name), env_kwargs=dict(embedded.env_kwargs))
-    if given.name != embedded.name:
-        raise ValueError(f"{source} was trained on {embedded.name!r}, not {given.name!r}")
-    diffs = play_differences(embedded, given)
-    if diffs:
-        raise ValueError(f"{source} was made with other settings than the installed domain {given.name!r}: "
-                         + "; ".join(diffs) + ". Pass the file's settings on the command line (for example "
-                         "domain.env_kwargs.KEY=VALUE) if they are what you mean to play")
-    return given
-
-
 def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
     """A domain's YAML (conf/domain/NAME.yaml, with the domains it extends) as a typed config, without Hydra."""
     return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
@@ -438,18 +389,38 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
         key = f"{prefix}parameters.{name}"
         for part in ("train", "general"):
             r = getattr(p, part)
-            _need(e, len(r) == 2 and all(map(_finite, r)) and r[0] <= r[1], f"{key}.{part}", r,
-                  "must be [low, high] with finite low <= high")
+            _need(
+                e,
+                len(r) == 2 and all(map(_finite, r)) and r[0] <= r[1],
+                f"{key}.{part}",
+                r,
+                "must be [low, high] with finite low <= high",
+            )
         if len(p.train) == 2 and len(p.general) == 2:
-            _need(e, p.general[0] <= p.train[0] and p.train[1] <= p.general[1], f"{key}.general", p.general,
-                  f"must contain the training range {p.train}")
+            _need(
+                e,
+                p.general[0] <= p.train[0] and p.train[1] <= p.general[1],
+                f"{key}.general",
+                p.general,
+                f"must contain the training range {p.train}",
+            )
         _need(e, p.grid_steps >= 1, f"{key}.grid_steps", p.grid_steps, "must be >= 1")
-    _need(e, len(d.objectives) == 2, f"{prefix}objectives", [o.name for o in d.objectives],
-          "needs exactly 2 objectives (f0 safety, f1 performance)")
+    _need(
+        e,
+        len(d.objectives) == 2,
+        f"{prefix}objectives",
+        [o.name for o in d.objectives],
+        "needs exactly 2 objectives (f0 safety, f1 performance)",
+    )
     names = [o.name for o in d.objectives]
     for i, src in enumerate([o.source for o in d.objectives] + [m.source for m in d.metrics]):
-        _need(e, src in ("return", "length") or (src.startswith("info:") and len(src) > 5),
-              f"{prefix}objectives/metrics[{i}].source", src, "must be 'return', 'length' or 'info:KEY'")
+        _need(
+            e,
+            src in ("return", "length") or (src.startswith("info:") and len(src) > 5),
+            f"{prefix}objectives/metrics[{i}].source",
+            src,
+            "must be 'return', 'length' or 'info:KEY'",
+        )
     for o in d.objectives:
         _need(e, _finite(o.hv_ref), f"{prefix}objectives.{o.name}.hv_ref", o.hv_ref, "must be finite")
     for part in ("stop", "safety", "feasible"):
@@ -460,10 +431,20 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
     _need(e, d.general_episodes >= 1, f"{prefix}general_episodes", d.general_episodes, "must be >= 1")
     _need(e, d.tasks_per_parameter >= 1, f"{prefix}tasks_per_parameter", d.tasks_per_parameter, "must be >= 1")
     lengths = {len(v) for v in d.episode_variants.values()}
-    _need(e, len(lengths) <= 1 and 0 not in lengths, f"{prefix}episode_variants", d.episode_variants,
-          "must map option names to non-empty lists of equal length")
-    _need(e, len(d.selection_weights) == 2 and all(_finite(w) and w > 0 for w in d.selection_weights),
-          f"{prefix}selection_weights", d.selection_weights, "must be two positive numbers")
+    _need(
+        e,
+        len(lengths) <= 1 and 0 not in lengths,
+        f"{prefix}episode_variants",
+        d.episode_variants,
+        "must map option names to non-empty lists of equal length",
+    )
+    _need(
+        e,
+        len(d.selection_weights) == 2 and all(_finite(w) and w > 0 for w in d.selection_weights),
+        f"{prefix}selection_weights",
+        d.selection_weights,
+        "must be two positive numbers",
+    )
     for k, v in d.behaviour.task.items():
         _need(e, k in d.parameters, f"{prefix}behaviour.task.{k}", v, f"names no parameter of {list(d.parameters)}")
     return e
@@ -473,15 +454,31 @@ def evaluator_errors(ev: EvaluatorConfig) -> list[str]:
     """What is wrong with an evaluator's settings."""
     e: list[str] = []
     _need(e, ev.num_actors is None or ev.num_actors >= 1, "evaluator.num_actors", ev.num_actors, "must be >= 1")
-    _need(e, _finite(ev.cpus_per_actor) and ev.cpus_per_actor > 0, "evaluator.cpus_per_actor", ev.cpus_per_actor,
-          "must be > 0")
-    _need(e, ev.recycle_after >= 0, "evaluator.recycle_after", ev.recycle_after,
-          "must be >= 0 (evaluations between restarts of the worker processes; 0 = never)")
+    _need(
+        e,
+        _finite(ev.cpus_per_actor) and ev.cpus_per_actor > 0,
+        "evaluator.cpus_per_actor",
+        ev.cpus_per_actor,
+        "must be > 0",
+    )
+    _need(
+        e,
+        ev.recycle_after >= 0,
+        "evaluator.recycle_after",
+        ev.recycle_after,
+        "must be >= 0 (evaluations between restarts of the worker processes; 0 = never)",
+    )
     return e
 
 
-def _apply(overrides: dict, target: Any, key: str, fixed: tuple[str, ...] = (), given: frozenset[str] = frozenset(),
-           block: str = "") -> list[str]:
+def _apply(
+    overrides: dict,
+    target: Any,
+    key: str,
+    fixed: tuple[str, ...] = (),
+    given: frozenset[str] = frozenset(),
+    block: str = "",
+) -> list[str]:
     """Set ``overrides`` (a domain's own settings, ``domain.KEY``) on the dataclass ``target``, except those the
     command line set (``given``: its keys, e.g. ``evolution.population``): command line > domain file >
     defaults. Returns the keys applied."""
@@ -508,45 +505,6 @@ def apply_domain_evolution(cfg: TrainConfig, given: frozenset[str] = frozenset()
     return _apply(cfg.domain.evolution, cfg.evolution, "evolution", given=given, block="evolution")
 
 
-def memory_available() -> int:
-    """Bytes of memory this machine can still give (Linux's MemAvailable; else the physical memory)."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-
-
-STUDY_BYTES_PER_EPISODE = 64  # the task set's row (parameters, seed) and the bookkeeping of one episode
-STUDY_BYTES_PER_PLAY = 160  # one network's row of the per-episode table and its statistics
-
-
-def study_size(d: DomainConfig, steps: int | None = None, episodes: int | None = None, networks: int = 1
-               ) -> tuple[int, int]:
-    """(episodes, estimated bytes) of a study of ``networks`` networks on the domain's grid (``steps`` per axis
-    overrides the domain's; ``episodes`` per point too), in Python integers (no overflow)."""
-    points = 1
-    for p in d.parameters.values():
-        points *= int(steps or p.grid_steps)
-    n = points * int(episodes or d.general_episodes) * max(1, len(d.study_variants))
-    plays = n * max(1, len(next(iter(d.episode_variants.values()), [None])))
-    return n, n * (STUDY_BYTES_PER_EPISODE + 8 * len(d.parameters)) + plays * networks * STUDY_BYTES_PER_PLAY
-
-
-def study_size_errors(d: DomainConfig, steps: int | None, episodes: int | None, networks: int, key: str
-                      ) -> list[str]:
-    """A message when the study would not fit in this machine's available memory (checked before allocating)."""
-    n, need = study_size(d, steps, episodes, networks)
-    have = memory_available()
-    if need <= 0.8 * have:
-        return []
-    return [f"{key}: the study's grid would be {n:,} episodes for {networks} network(s), about {need / 2**30:,.1f} "
-            f"GB, more than this machine's {have / 2**30:,.1f} GB available; lower the grid steps or the episodes "
-            "per point"]
-
-
 def nonfinite_numbers(data: Any, where: str = "") -> list[str]:
     """The keys of every NaN or infinite number in a plain config (no setting may be one)."""
     if isinstance(data, dict):
@@ -567,14 +525,22 @@ def seed_errors(seed: Any, key: str = "seed") -> list[str]:
     return [] if ok else [f"{key}: {seed!r} must be an integer in [0, 2^63 - 1] (numpy seeds are non-negative)"]
 
 
+from cskill.limits import agent_size_errors, study_size_errors  # noqa: E402
+
+
 def check_train(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> None:
     """Refuse a training config with any value it may not have (all problems at once). The domain's own
     evolution settings apply where the command line (``given``) did not set them."""
     apply_domain_evolution(cfg, given)
     ev, log = cfg.evolution, cfg.log
     e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
-    _need(e, ev.population >= 4 and ev.population % 2 == 0, "evolution.population", ev.population,
-          "must be an even number >= 4 (offspring come in pairs)")
+    _need(
+        e,
+        ev.population >= 4 and ev.population % 2 == 0,
+        "evolution.population",
+        ev.population,
+        "must be an even number >= 4 (offspring come in pairs)",
+    )
     _need(e, ev.generations >= 1, "evolution.generations", ev.generations, "must be >= 1")
     for key in ("crossover_prob", "crossover_prob_var"):
         v = getattr(ev, key)
@@ -582,8 +548,13 @@ def check_train(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> None:
     for key in ("crossover_eta", "mutation_eta"):
         v = getattr(ev, key)
         _need(e, _finite(v) and v >= 0.0, f"evolution.{key}", v, "is a distribution index: must be >= 0")
-    _need(e, _finite(ev.gene_bound) and ev.gene_bound > 0, "evolution.gene_bound", ev.gene_bound,
-          "must be > 0 (genes live in [-bound, bound])")
+    _need(
+        e,
+        _finite(ev.gene_bound) and ev.gene_bound > 0,
+        "evolution.gene_bound",
+        ev.gene_bound,
+        "must be > 0 (genes live in [-bound, bound])",
+    )
     _need(e, _finite(ev.init_std) and ev.init_std > 0, "evolution.init_std", ev.init_std, "must be > 0")
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core, 1 = in-process)")
     e += evaluator_errors(cfg.evaluator)
@@ -616,25 +587,6 @@ def apply_domain_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset
     return _apply(cfg.domain.baseline, cfg.algo, "baseline", fixed=("name", "kind"), given=given, block="algo")
 
 
-MAX_AGENT_PARAMS = 50_000_000  # 200 MB of float32 weights: far beyond any policy here, well below a machine's memory
-
-
-def mlp_params(sizes: list[int]) -> int:
-    """Weights and biases of a dense network with these layer sizes (Python integers: no overflow)."""
-    return sum(int(a) * int(b) + int(b) for a, b in zip(sizes, sizes[1:]))
-
-
-def agent_size_errors(net_arch: list[int], n_obs: int, n_act: int, lstm: int = 0, key: str = "algo.net_arch"
-                      ) -> list[str]:
-    """A message when an agent's actor and critic would be too large to build (checked before building it)."""
-    sizes = [n_obs + lstm, *net_arch]
-    n = 2 * mlp_params(sizes) + int(net_arch[-1] if net_arch else n_obs) * (n_act + 1) + 8 * lstm * (n_obs + lstm)
-    if n <= MAX_AGENT_PARAMS:
-        return []
-    return [f"{key}: {list(net_arch)} makes an agent of about {n:,} parameters ({4 * n / 2**30:,.1f} GB), more than "
-            f"the {MAX_AGENT_PARAMS:,} this package builds; use smaller hidden sizes"]
-
-
 def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> list[str]:
     """Refuse a baseline config with any value it may not have (all problems at once). The domain's own
     baseline settings apply where the command line (``given``) did not set them; returns those applied."""
@@ -646,10 +598,20 @@ def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> 
         _need(e, getattr(cfg, key) >= 1, key, getattr(cfg, key), "must be >= 1")
     for key in ("n_stack", "n_steps", "n_epochs", "lstm_hidden_size"):
         _need(e, getattr(a, key) >= 1, f"algo.{key}", getattr(a, key), "must be >= 1")
-    _need(e, a.batch_size >= 2 and a.batch_size <= a.n_steps * cfg.n_envs, "algo.batch_size", a.batch_size,
-          f"must be in 2..n_steps x n_envs ({a.n_steps * cfg.n_envs})")
-    _need(e, a.kind is not Algo.recurrent_ppo or a.n_stack == 1, "algo.n_stack", a.n_stack,
-          "must be 1 for recurrent_ppo (its LSTM is the memory)")
+    _need(
+        e,
+        a.batch_size >= 2 and a.batch_size <= a.n_steps * cfg.n_envs,
+        "algo.batch_size",
+        a.batch_size,
+        f"must be in 2..n_steps x n_envs ({a.n_steps * cfg.n_envs})",
+    )
+    _need(
+        e,
+        a.kind is not Algo.recurrent_ppo or a.n_stack == 1,
+        "algo.n_stack",
+        a.n_stack,
+        "must be 1 for recurrent_ppo (its LSTM is the memory)",
+    )
     _need(e, all(h >= 1 for h in a.net_arch), "algo.net_arch", a.net_arch, "hidden sizes must be >= 1")
     if all(h >= 1 for h in a.net_arch):
         e += agent_size_errors(list(a.net_arch), 1, 1, int(a.lstm_hidden_size) if a.kind is Algo.recurrent_ppo else 0)
@@ -660,8 +622,13 @@ def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> 
         v = getattr(a, key)
         _need(e, _finite(v) and v > 0.0, f"algo.{key}", v, "must be > 0")
     _need(e, _finite(a.ent_coef) and a.ent_coef >= 0.0, "algo.ent_coef", a.ent_coef, "must be >= 0")
-    _need(e, not cfg.domain.episode_variants, "domain.episode_variants", dict(cfg.domain.episode_variants),
-          "is not supported by the baselines yet (each drawn episode would have to be played once per variant)")
+    _need(
+        e,
+        not cfg.domain.episode_variants,
+        "domain.episode_variants",
+        dict(cfg.domain.episode_variants),
+        "is not supported by the baselines yet (each drawn episode would have to be played once per variant)",
+    )
     e += domain_errors(cfg.domain)
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))

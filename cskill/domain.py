@@ -51,8 +51,12 @@ class TaskSet:
 
     def select(self, start: int, stop: int) -> TaskSet:
         """Tasks start..stop-1."""
-        return TaskSet(self.names, self.params[start:stop], self.seeds[start:stop],
-                       {k: v[start:stop] for k, v in self.options.items()})
+        return TaskSet(
+            self.names,
+            self.params[start:stop],
+            self.seeds[start:stop],
+            {k: v[start:stop] for k, v in self.options.items()},
+        )
 
     def take(self, idx: np.ndarray) -> TaskSet:
         """The tasks ``idx``, in that order."""
@@ -61,9 +65,12 @@ class TaskSet:
     @staticmethod
     def concat(parts: list[TaskSet]) -> TaskSet:
         """Task sets one after the other."""
-        return TaskSet(parts[0].names, np.concatenate([p.params for p in parts]),
-                       np.concatenate([p.seeds for p in parts]),
-                       {k: np.concatenate([p.options[k] for p in parts]) for k in parts[0].options})
+        return TaskSet(
+            parts[0].names,
+            np.concatenate([p.params for p in parts]),
+            np.concatenate([p.seeds for p in parts]),
+            {k: np.concatenate([p.options[k] for p in parts]) for k in parts[0].options},
+        )
 
 
 class Domain:
@@ -105,27 +112,31 @@ class Domain:
         elif isinstance(act, spaces.Box) and len(act.shape) == 1:
             self.action, self.n_act = ActionMap.tanh, int(act.shape[0])
         else:
-            raise ConfigError(f"{self.env_id}: cskill maps tanh outputs to MultiBinary(n), Discrete(n) or a "
-                              f"flat Box, not {act}")
+            raise ConfigError(
+                f"{self.env_id}: cskill maps tanh outputs to MultiBinary(n), Discrete(n) or a flat Box, not {act}"
+            )
         if not self.specs:
             raise ConfigError(f"{self.env_id} declares no parameter_specs; cskill varies physical parameters")
         if not spec.max_episode_steps:
-            raise ConfigError(f"{self.env_id} is registered without max_episode_steps; cskill needs the "
-                              "longest possible episode to bound its rollouts")
+            raise ConfigError(
+                f"{self.env_id} is registered without max_episode_steps; cskill needs the "
+                "longest possible episode to bound its rollouts"
+            )
         self.max_steps = int(spec.max_episode_steps)
 
     def _check_parameters(self) -> None:
         given, known = set(self.cfg.parameters), set(self.specs)
         if given != known:
-            raise ConfigError(f"domain {self.name!r}: parameters {sorted(given)} must be the env's "
-                              f"{sorted(known)}")
+            raise ConfigError(f"domain {self.name!r}: parameters {sorted(given)} must be the env's {sorted(known)}")
         bad = []  # every parameter's problem, at once
         for name, p in self.cfg.parameters.items():
             lo, hi = self.specs[name].bounds
             if not lo <= p.general[0] <= p.train[0] <= self.specs[name].nominal <= p.train[1] <= p.general[1] <= hi:
-                bad.append(f"parameter {name!r} needs physical low {lo} <= general low <= train low <= nominal "
-                           f"{self.specs[name].nominal} <= train high <= general high <= physical high {hi}; got "
-                           f"train {p.train}, general {p.general} (domain.parameters.{name})")
+                bad.append(
+                    f"parameter {name!r} needs physical low {lo} <= general low <= train low <= nominal "
+                    f"{self.specs[name].nominal} <= train high <= general high <= physical high {hi}; got "
+                    f"train {p.train}, general {p.general} (domain.parameters.{name})"
+                )
         if bad:
             raise ConfigError(f"domain {self.name!r}: " + "; ".join(bad))
 
@@ -156,8 +167,10 @@ class Domain:
         if not self.variants:
             return tasks
         v = self.n_variants
-        options = {name: np.tile(np.array(values, dtype=str), (tasks.n_tasks, tasks.seeds.shape[1]))
-                   for name, values in self.variants.items()}
+        options = {
+            name: np.tile(np.array(values, dtype=str), (tasks.n_tasks, tasks.seeds.shape[1]))
+            for name, values in self.variants.items()
+        }
         return TaskSet(self.names, np.repeat(tasks.params, v, axis=1), np.repeat(tasks.seeds, v, axis=1), options)
 
     def scores(self, table, n: int) -> np.ndarray:
@@ -172,8 +185,9 @@ class Domain:
         per_set = len(self.names) * self.cfg.tasks_per_parameter * self.cfg.episodes_per_task
         return TaskSet.concat([self.training_tasks(rng, sampling) for _ in range(-(-episodes // per_set))])
 
-    def fixed_tasks(self, points: np.ndarray, episodes: int, seed: int,
-                    options: dict[str, str] | None = None) -> TaskSet:
+    def fixed_tasks(
+        self, points: np.ndarray, episodes: int, seed: int, options: dict[str, str] | None = None
+    ) -> TaskSet:
         """Tasks at given parameter points (rows), ``episodes`` seeded episodes each, all with ``options``."""
         rng = np.random.default_rng(seed)
         params = np.repeat(np.asarray(points, dtype=np.float64)[:, None, :], episodes, axis=1)

@@ -12,11 +12,12 @@ import argparse
 
 import numpy as np
 
-from cskill.config import seed_errors, trusted_domain
+from cskill.config import seed_errors
 from cskill.domain import Domain
 from cskill.evaluation import make_evaluator
 from cskill.study.runs import load_networks
 from cskill.study.stats import evaluate_networks
+from cskill.trust import trusted_domain
 from envs.parameters import parse_assignments, positive_int
 
 

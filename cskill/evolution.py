@@ -80,8 +80,13 @@ class Evolution:
             sampling=init,  # N(0, std), unclipped, as in the authors' code
             # DEAP's cxSimulatedBinaryBounded: each gene crossed with prob_var, then its two children swapped
             # with probability 0.5, in every mating (pymoo: prob_exch=1 keeps the swap on, prob_bin its chance)
-            crossover=SBX(prob=cfg.crossover_prob, prob_var=cfg.crossover_prob_var, eta=cfg.crossover_eta,
-                          prob_exch=1.0, prob_bin=0.5),
+            crossover=SBX(
+                prob=cfg.crossover_prob,
+                prob_var=cfg.crossover_prob_var,
+                eta=cfg.crossover_eta,
+                prob_exch=1.0,
+                prob_bin=0.5,
+            ),
             mutation=PM(prob=1.0, prob_var=1.0 / n_params, eta=cfg.mutation_eta),
             eliminate_duplicates=False,
         )
@@ -105,8 +110,9 @@ class Evolution:
         self.told.append(np.asarray(F, dtype=np.float64).copy())
         self.digests.append(_digest(X))
 
-    def step(self, evaluator: Evaluator, domain: Domain, arch: str, protocol: Protocol,
-             sampling: Sampling) -> Generation:
+    def step(
+        self, evaluator: Evaluator, domain: Domain, arch: str, protocol: Protocol, sampling: Sampling
+    ) -> Generation:
         """Ask, evaluate (the offspring; with ``fair`` the parents too), tell."""
         off, parents, X = self._ask(protocol)
         tasks = domain.training_tasks(np.random.default_rng([self.seed, self.generation]), sampling)
@@ -127,20 +133,31 @@ class Evolution:
         return {"generation": self.generation, "digests": list(self.digests)}, {"told": told, "told_counts": counts}
 
     @classmethod
-    def restore(cls, cfg: EvolutionConfig, n_params: int, seed: int, protocol: Protocol, meta: dict,
-                arrays: dict[str, np.ndarray]) -> Evolution:
+    def restore(
+        cls,
+        cfg: EvolutionConfig,
+        n_params: int,
+        seed: int,
+        protocol: Protocol,
+        meta: dict,
+        arrays: dict[str, np.ndarray],
+    ) -> Evolution:
         """The evolution a checkpoint records, rebuilt by replaying its asks and tells (no episode is played)."""
         told, counts = np.asarray(arrays["told"], dtype=np.float64), np.asarray(arrays["told_counts"])
         digests, n = list(meta["digests"]), int(meta["generation"])
         if not (len(counts) == len(digests) == n) or counts.sum() != len(told) or told.ndim != 2:
-            raise ReplayError(f"the record holds {len(counts)} generations of scores, {len(digests)} digests and "
-                              f"{len(told)} rows for {n} generations")
+            raise ReplayError(
+                f"the record holds {len(counts)} generations of scores, {len(digests)} digests and "
+                f"{len(told)} rows for {n} generations"
+            )
         evo = cls(cfg, n_params, seed)
         for g, (lo, hi) in enumerate(zip(np.r_[0, np.cumsum(counts)[:-1]], np.cumsum(counts))):
             off, parents, X = evo._ask(protocol)
             if len(X) != hi - lo or _digest(X) != digests[g]:
-                raise ReplayError(f"generation {g} replays to other genomes than the run asked: the checkpoint was "
-                                  "written by another version of cskill or pymoo")
+                raise ReplayError(
+                    f"generation {g} replays to other genomes than the run asked: the checkpoint was "
+                    "written by another version of cskill or pymoo"
+                )
             evo._tell(off, parents, X, told[lo:hi])
             evo.generation += 1
         return evo

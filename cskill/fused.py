@@ -35,8 +35,15 @@ from cskill.networks import CONTEXT_SIZE, PopulationNet
 
 _F = np.float32
 # tanh(x) ~ x P(x^2) / Q(x^2): Eigen's float32 minimax coefficients (degree 13/6), evaluated here in float64
-_P = (4.89352455891786e-03, 6.37261928875436e-04, 1.48572235717979e-05, 5.12229709037114e-08,
-      -8.60467152213735e-11, 2.00018790482477e-13, -2.76076847742355e-16)
+_P = (
+    4.89352455891786e-03,
+    6.37261928875436e-04,
+    1.48572235717979e-05,
+    5.12229709037114e-08,
+    -8.60467152213735e-11,
+    2.00018790482477e-13,
+    -2.76076847742355e-16,
+)
 _Q = (4.89352518554385e-03, 2.26843463243900e-03, 1.18534705686654e-04, 1.19825839466702e-06)
 A1, A3, A5, A7, A9, A11, A13 = (float(_F(v)) for v in _P)
 B0, B2, B4, B6 = (float(_F(v)) for v in _Q)
@@ -186,9 +193,24 @@ class FusedPopulationNet:
     def act(self, obs: np.ndarray) -> np.ndarray:
         if obs.shape != (self.S, self.n_obs):
             raise ValueError(f"observations of shape {obs.shape}, expected {(self.S, self.n_obs)}")
-        step_kernel(np.ascontiguousarray(obs.T, dtype=_F), self.h, self.c, self.w_in, self.b_in, self.w_s2,
-                    self.b_s2, self.w_c0, self.b_c0, self.w_c2, self.b_c2, self.pre, self.x, self.hid, self.out,
-                    self.has_context)
+        step_kernel(
+            np.ascontiguousarray(obs.T, dtype=_F),
+            self.h,
+            self.c,
+            self.w_in,
+            self.b_in,
+            self.w_s2,
+            self.b_s2,
+            self.w_c0,
+            self.b_c0,
+            self.w_c2,
+            self.b_c2,
+            self.pre,
+            self.x,
+            self.hid,
+            self.out,
+            self.has_context,
+        )
         return self.out.T
 
     @property

@@ -18,8 +18,9 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import DomainConfig, plain, typed_from_file
+from cskill.config import DomainConfig, plain
 from cskill.networks import ContextSkillNet, count_params, genome_to_module
+from cskill.trust import typed_from_file
 
 FORMAT = "cskill-network/2"
 _V1_DROPPED = ("obs_size", "n_actions", "action", "max_steps")
@@ -53,14 +54,31 @@ class Network:
         return genome_to_module(self.genome, self.arch, self.n_obs, self.n_act)
 
 
-def save_network(path: Path, genome: np.ndarray, arch: str, n_obs: int, n_act: int, domain: DomainConfig,
-                 seed: int, generation: int, scores: dict[str, float]) -> None:
+def save_network(
+    path: Path,
+    genome: np.ndarray,
+    arch: str,
+    n_obs: int,
+    n_act: int,
+    domain: DomainConfig,
+    seed: int,
+    generation: int,
+    scores: dict[str, float],
+) -> None:
     """Write a network file atomically."""
     net = genome_to_module(genome, arch, n_obs, n_act)
-    blob = {"format": FORMAT, "genome": torch.as_tensor(genome, dtype=torch.float32).clone(),
-            "state_dict": net.state_dict(), "arch": arch, "n_obs": int(n_obs), "n_act": int(n_act),
-            "domain": plain(domain), "seed": int(seed), "generation": int(generation),
-            "scores": {k: float(v) for k, v in scores.items()}}
+    blob = {
+        "format": FORMAT,
+        "genome": torch.as_tensor(genome, dtype=torch.float32).clone(),
+        "state_dict": net.state_dict(),
+        "arch": arch,
+        "n_obs": int(n_obs),
+        "n_act": int(n_act),
+        "domain": plain(domain),
+        "seed": int(seed),
+        "generation": int(generation),
+        "scores": {k: float(v) for k, v in scores.items()},
+    }
     buf = io.BytesIO()
     torch.save(blob, buf)
     write_atomic(Path(path), buf.getvalue(), what="network file")
@@ -84,22 +102,34 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
     except FileNotFoundError:
         raise NetworkFileError(f"{path} does not exist: is {path.parent.parent} a finished training run?") from None
     except Exception as err:  # an unpickling error, a zip error, anything that is not our format
-        raise NetworkFileError(f"{path} is not a cskill network file (it cannot be read safely: "
-                               f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
+        raise NetworkFileError(
+            f"{path} is not a cskill network file (it cannot be read safely: "
+            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"
+        ) from None
     try:
         if not isinstance(blob, dict) or not isinstance(blob.get("genome"), torch.Tensor):
             raise KeyError("genome")
         domain = blob["domain"] if blob.get("format") == FORMAT else _upgrade_v1_domain(dict(blob["domain"]))
-        net = Network(str(run if run is not None else path.parent.parent), str(blob["arch"]), int(blob["seed"]),
-                      blob["genome"].numpy().astype(np.float32), typed_from_file(DomainConfig, domain, str(path)),
-                      int(blob["n_obs"]), int(blob["n_act"]), dict(blob.get("scores", {})),
-                      int(blob.get("generation", 0)), dict(summary or {}))
+        net = Network(
+            str(run if run is not None else path.parent.parent),
+            str(blob["arch"]),
+            int(blob["seed"]),
+            blob["genome"].numpy().astype(np.float32),
+            typed_from_file(DomainConfig, domain, str(path)),
+            int(blob["n_obs"]),
+            int(blob["n_act"]),
+            dict(blob.get("scores", {})),
+            int(blob.get("generation", 0)),
+            dict(summary or {}),
+        )
         need = count_params(net.arch, net.n_obs, net.n_act)
     except Exception as err:
         raise NetworkFileError(f"{path} is not a readable cskill network ({type(err).__name__}: {err})") from None
     if net.genome.shape != (need,) or not np.isfinite(net.genome).all():
-        raise NetworkFileError(f"{path}: its genome has shape {net.genome.shape} (architecture {net.arch!r} needs "
-                               f"{need}) or non-finite genes")
+        raise NetworkFileError(
+            f"{path}: its genome has shape {net.genome.shape} (architecture {net.arch!r} needs "
+            f"{need}) or non-finite genes"
+        )
     return net
 
 
@@ -136,8 +166,8 @@ def policy_from_run(path: str | Path):
     ``(env_id, env_kwargs, policy)`` where ``policy(obs, first)`` maps one observation
     to the env's action, zeroing the context memory when ``first`` is True.
     """
-    from cskill.config import trusted_domain
     from cskill.domain import Domain
+    from cskill.trust import trusted_domain
 
     p = Path(path)
     net = read_final(p) if p.is_dir() else read_network(p)

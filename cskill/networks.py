@@ -61,8 +61,9 @@ class ContextSkillNet(nn.Module):
         if self.has_skill:
             h = _skill_hidden(arch, n_obs, n_act)
             self.skill = nn.Sequential(nn.Linear(n_obs, h), nn.Tanh(), nn.Linear(h, SKILL_OUT), nn.Tanh())
-        self.controller = nn.Sequential(nn.Linear(k, CONTROLLER_HIDDEN), nn.Tanh(),
-                                        nn.Linear(CONTROLLER_HIDDEN, n_act), nn.Tanh())
+        self.controller = nn.Sequential(
+            nn.Linear(k, CONTROLLER_HIDDEN), nn.Tanh(), nn.Linear(CONTROLLER_HIDDEN, n_act), nn.Tanh()
+        )
         self.reset_memory()
 
     def reset_memory(self, batch: int = 1) -> None:
@@ -150,7 +151,7 @@ class PopulationNet:
         slots = layout(arch, n_obs, n_act)
         if genomes.shape[1] != sum(s.size for s in slots):
             raise ValueError(f"genomes have {genomes.shape[1]} genes, {arch!r} needs {sum(s.size for s in slots)}")
-        w = {s.name: genomes[:, s.offset:s.offset + s.size].reshape(self.P, *s.shape) for s in slots}
+        w = {s.name: genomes[:, s.offset : s.offset + s.size].reshape(self.P, *s.shape) for s in slots}
         self.has_context = arch in ("cs", "c")
         self.has_skill = arch != "c"
         self.h = self.c = None
@@ -195,8 +196,8 @@ class PopulationNet:
         if self.has_context:
             sig = torch.sigmoid(pre[..., :g4])  # i, f, (g), o
             k = CONTEXT_SIZE
-            self.c = sig[..., k:2 * k] * self.c + sig[..., :k] * torch.tanh(pre[..., 2 * k:3 * k])
-            self.h = sig[..., 3 * k:g4] * torch.tanh(self.c)
+            self.c = sig[..., k : 2 * k] * self.c + sig[..., :k] * torch.tanh(pre[..., 2 * k : 3 * k])
+            self.h = sig[..., 3 * k : g4] * torch.tanh(self.c)
             out["context"] = self.h
             parts.append(self.h)
         if self.has_skill:

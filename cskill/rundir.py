@@ -30,8 +30,10 @@ class RunLock:
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
             os.close(fd)
-            raise RunDirBusy(f"{self.path.parent} is in use by another running process (pid {holder}); wait for "
-                             f"it to finish, or choose another {self.choose}") from None
+            raise RunDirBusy(
+                f"{self.path.parent} is in use by another running process (pid {holder}); wait for "
+                f"it to finish, or choose another {self.choose}"
+            ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         self._fd = fd
@@ -66,8 +68,10 @@ def output_dir_problem(path: Path, key: str) -> str | None:
     path = Path(path)
     long = [p for p in path.parts if len(os.fsencode(p)) > 255]
     if long:
-        return (f"{key}={path}: the name {long[0][:40]}... has {len(os.fsencode(long[0]))} bytes, more than the "
-                "255 a file system allows; choose a shorter one")
+        return (
+            f"{key}={path}: the name {long[0][:40]}... has {len(os.fsencode(long[0]))} bytes, more than the "
+            "255 a file system allows; choose a shorter one"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / f".cskill-probe-{os.getpid()}"

@@ -27,8 +27,16 @@ from cskill.networks import count_params
 from cskill.rundir import RunLock, write_config
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
-FREE_KEYS = {"evolution.generations", "workers", "evaluator.kind", "evaluator.address", "evaluator.num_actors",
-             "evaluator.cpus_per_actor", "stop_early", "validation_episodes"}
+FREE_KEYS = {
+    "evolution.generations",
+    "workers",
+    "evaluator.kind",
+    "evaluator.address",
+    "evaluator.num_actors",
+    "evaluator.cpus_per_actor",
+    "stop_early",
+    "validation_episodes",
+}
 _VALIDATION_STREAM = 0x7A11D
 _RECHECK_STREAM = 0x2EC4EC  # the fresh episode sets on which the individual that met the rule is checked again
 RECHECK_SETS = 5
@@ -36,10 +44,11 @@ RECHECK_SETS = 5
 
 def study_only(key: str) -> bool:
     """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
-    return (key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps",
-                    "domain.feasible")
-            or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
-            or key.endswith((".general", ".grid_steps")))
+    return (
+        key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps", "domain.feasible")
+        or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
+        or key.endswith((".general", ".grid_steps"))
+    )
 
 
 def is_free(key: str) -> bool:
@@ -68,8 +77,13 @@ class Trainer:
     directory is then locked (one writer) for the whole run.
     """
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, hydra_files: dict[str, str] | None = None,
-                 given: frozenset[str] = frozenset()):
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: Path,
+        hydra_files: dict[str, str] | None = None,
+        given: frozenset[str] = frozenset(),
+    ):
         check_train(cfg, given)  # given: the keys the command line set (they win over the domain's own)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
@@ -99,20 +113,33 @@ class Trainer:
             raise checkpoint.CheckpointError(
                 f"{old} is a pickled checkpoint of an older cskill, which this one never loads (a pickle can run "
                 "code); it was left untouched. Finish that run with the cskill that wrote it, or use another "
-                "hydra.run.dir")
+                "hydra.run.dir"
+            )
         if not self.ckpt.exists():
             return None
         meta, arrays = checkpoint.load(self.ckpt)
         try:
             checkpoint.check_compatible(flatten(meta["config"]), flatten(self.plain), is_free)
-            evo = Evolution.restore(self.cfg.evolution, self.n_params, self.cfg.seed, self.cfg.protocol,
-                                    meta["evolution"], {k[4:]: v for k, v in arrays.items() if k.startswith("evo_")})
+            evo = Evolution.restore(
+                self.cfg.evolution,
+                self.n_params,
+                self.cfg.seed,
+                self.cfg.protocol,
+                meta["evolution"],
+                {k[4:]: v for k, v in arrays.items() if k.startswith("evo_")},
+            )
             genome = arrays.get("stop_genome")
-            return {"evolution": evo, "history": list(meta["history"]), "stop_generation": meta["stop_generation"],
-                    "stop_genome": None if genome is None else genome.astype(np.float32)}
+            return {
+                "evolution": evo,
+                "history": list(meta["history"]),
+                "stop_generation": meta["stop_generation"],
+                "stop_genome": None if genome is None else genome.astype(np.float32),
+            }
         except (KeyError, TypeError, ValueError, ReplayError) as err:
-            raise checkpoint.CheckpointError(f"{self.ckpt} cannot be resumed ({type(err).__name__}: {err}); it was "
-                                             "left untouched. Move it away to start afresh") from None
+            raise checkpoint.CheckpointError(
+                f"{self.ckpt} cannot be resumed ({type(err).__name__}: {err}); it was "
+                "left untouched. Move it away to start afresh"
+            ) from None
 
     def _write_config(self) -> None:
         (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
@@ -126,9 +153,12 @@ class Trainer:
         else:
             evo, history, stop_at = state["evolution"], state["history"], state["stop_generation"]
             self.stop_genome = state.get("stop_genome")
-        print(f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
-              f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
-              "run the same command again to resume)", flush=True)
+        print(
+            f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
+            f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
+            "run the same command again to resume)",
+            flush=True,
+        )
         board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if state else None)
         if state is None:
             board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
@@ -148,8 +178,12 @@ class Trainer:
                     met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
                     self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
                 snapshot, saved = self._state(evo, history, stop_at), False
-                if finished() or evo.generation % cfg.log.checkpoint_every == 0 or remote \
-                        or evo.generation == cfg.evolution.generations:
+                if (
+                    finished()
+                    or evo.generation % cfg.log.checkpoint_every == 0
+                    or remote
+                    or evo.generation == cfg.evolution.generations
+                ):
                     checkpoint.write_atomic(self.ckpt, snapshot)
                     saved = True
                 progress.update(stats)
@@ -158,8 +192,11 @@ class Trainer:
             if not saved:  # keep every finished generation; never a half-done one
                 checkpoint.write_atomic(self.ckpt, snapshot)
             what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
-            print(f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
-                  "run the same command again to resume", file=sys.stderr)
+            print(
+                f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
+                "run the same command again to resume",
+                file=sys.stderr,
+            )
             raise
         finally:
             signal.signal(signal.SIGTERM, previous)
@@ -196,41 +233,64 @@ class Trainer:
         arrays = {f"evo_{k}": v for k, v in arrays.items()}
         if self.stop_genome is not None:
             arrays["stop_genome"] = np.asarray(self.stop_genome, dtype=np.float32)
-        return checkpoint.dumps({"config": self.plain, "evolution": meta, "history": history,
-                                 "stop_generation": stop_at}, arrays)
+        return checkpoint.dumps(
+            {"config": self.plain, "evolution": meta, "history": history, "stop_generation": stop_at}, arrays
+        )
 
     # --------------------------------------------------------------- final
-    def _finish(self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard,
-                evaluator: Evaluator) -> dict[str, Any]:
+    def _finish(
+        self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard, evaluator: Evaluator
+    ) -> dict[str, Any]:
         cfg, d = self.cfg, self.domain
         X, scores = evo.genomes(), evo.scores(d)
         best = d.select_final(scores)
         final = self.run_dir / "final"
         final.mkdir(exist_ok=True)
         result = {name: float(scores[best, j]) for j, name in enumerate(d.obj_names)}
-        save_network(final / "network.pt", X[best], self.arch, d.n_obs, d.n_act, cfg.domain, cfg.seed,
-                     evo.generation, result)
+        save_network(
+            final / "network.pt", X[best], self.arch, d.n_obs, d.n_act, cfg.domain, cfg.seed, evo.generation, result
+        )
         front_X, front_scores = evo.pareto_front(d)
         names = np.array(d.obj_names)
         np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=names)
         np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=names)
         validation = self._validate(X[best], evaluator)
         recheck = self._recheck(evaluator) if self.stop_genome is not None else None
-        summary = {"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
-                   "sampling": cfg.tasks.sampling.value, "n_params": self.n_params, "generations": evo.generation,
-                   "rule_met": stop_at is not None, "rule_met_at": stop_at,
-                   "stopped_by_rule": stop_at is not None and cfg.stop_early,
-                   "final": result, "final_scores_are": _scores_are(cfg),
-                   "final_is_safe": bool(d.safe(scores[best:best + 1])[0]),
-                   "validation": validation, "rule_recheck": recheck,
-                   "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
-                   "env_steps": int(sum(h["time/env_steps"] for h in history)), "code": code_version()}
+        summary = {
+            "domain": d.name,
+            "arch": self.arch,
+            "seed": cfg.seed,
+            "protocol": cfg.protocol.value,
+            "sampling": cfg.tasks.sampling.value,
+            "n_params": self.n_params,
+            "generations": evo.generation,
+            "rule_met": stop_at is not None,
+            "rule_met_at": stop_at,
+            "stopped_by_rule": stop_at is not None and cfg.stop_early,
+            "final": result,
+            "final_scores_are": _scores_are(cfg),
+            "final_is_safe": bool(d.safe(scores[best : best + 1])[0]),
+            "validation": validation,
+            "rule_recheck": recheck,
+            "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
+            "env_steps": int(sum(h["time/env_steps"] for h in history)),
+            "code": code_version(),
+        }
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
         write_curve(final / "curve.csv", history)
-        board.hparams({"domain": d.name, "arch": self.arch, "seed": cfg.seed, "protocol": cfg.protocol.value,
-                       "sampling": cfg.tasks.sampling.value},
-                      {**{f"final/{k}": v for k, v in result.items()},
-                       **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()}})
+        board.hparams(
+            {
+                "domain": d.name,
+                "arch": self.arch,
+                "seed": cfg.seed,
+                "protocol": cfg.protocol.value,
+                "sampling": cfg.tasks.sampling.value,
+            },
+            {
+                **{f"final/{k}": v for k, v in result.items()},
+                **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
+            },
+        )
         return summary
 
     def _recheck(self, evaluator: Evaluator) -> dict[str, Any]:
@@ -242,15 +302,28 @@ class Trainer:
         for k in range(RECHECK_SETS):
             tasks = d.training_tasks(np.random.default_rng([cfg.seed, _RECHECK_STREAM, k]), cfg.tasks.sampling)
             means = d.scores(evaluator.evaluate(self.arch, self.stop_genome[None], tasks), 1)[0]
-            sets.append({"scores": dict(zip(d.obj_names, map(float, means))),
-                         "meets_stop": bool(d.meets_stop(means[None])[0])})
+            sets.append(
+                {"scores": dict(zip(d.obj_names, map(float, means))), "meets_stop": bool(d.meets_stop(means[None])[0])}
+            )
         met = sum(s["meets_stop"] for s in sets)
-        return {"sets": RECHECK_SETS, "met": met, "share": met / RECHECK_SETS, "seed_stream": [cfg.seed,
-                _RECHECK_STREAM], "per_set": sets}
+        return {
+            "sets": RECHECK_SETS,
+            "met": met,
+            "share": met / RECHECK_SETS,
+            "seed_stream": [cfg.seed, _RECHECK_STREAM],
+            "per_set": sets,
+        }
 
     def _validate(self, genome: np.ndarray, evaluator: Evaluator) -> dict[str, Any]:
-        return validate(self.domain, evaluator, self.arch, genome[None], self.cfg.seed, self.cfg.validation_episodes,
-                        self.cfg.tasks.sampling)
+        return validate(
+            self.domain,
+            evaluator,
+            self.arch,
+            genome[None],
+            self.cfg.seed,
+            self.cfg.validation_episodes,
+            self.cfg.tasks.sampling,
+        )
 
 
 def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:
@@ -259,8 +332,9 @@ def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) ->
     return d.validation_tasks(np.random.default_rng([seed, _VALIDATION_STREAM]), episodes, sampling)
 
 
-def validate(d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int,
-             sampling: Sampling) -> dict[str, Any]:
+def validate(
+    d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int, sampling: Sampling
+) -> dict[str, Any]:
     """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
     training (new seeds, the validation stream of the run's seed)."""
     tasks = validation_tasks(d, seed, episodes, sampling)
@@ -269,10 +343,14 @@ def validate(d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: i
     cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
     cols.update({m: table[m] for m in d.metric_names})
     cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
-    return {"episodes": int(len(table["f0"])), "seed_stream": [seed, _VALIDATION_STREAM],
-            "env_steps": int(table["length"].sum()),
-            "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
-            "is_safe": bool(d.safe(means[None])[0]), "meets_stop": bool(d.meets_stop(means[None])[0])}
+    return {
+        "episodes": int(len(table["f0"])),
+        "seed_stream": [seed, _VALIDATION_STREAM],
+        "env_steps": int(table["length"].sum()),
+        "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
+        "is_safe": bool(d.safe(means[None])[0]),
+        "meets_stop": bool(d.meets_stop(means[None])[0]),
+    }
 
 
 def code_version() -> dict[str, Any]:
@@ -287,8 +365,12 @@ def code_version() -> dict[str, Any]:
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         if head.returncode == 0:
             out.update(git=head.stdout.strip(), dirty=bool(dirty.stdout.strip()))
     except (OSError, subprocess.SubprocessError):
@@ -325,15 +407,19 @@ class _Progress:
             self.bar = tqdm(total=self.total, initial=start, desc=label, unit="gen", dynamic_ncols=True)
 
     def update(self, stats: dict) -> None:
-        best = {k.split("/")[1]: round(v, 3) for k, v in stats.items()
-                if k.startswith("train/") and k.endswith("_best")}
+        best = {
+            k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")
+        }
         if self.bar is not None:
             self.bar.set_postfix(best)
             self.bar.update(1)
         elif self.lines and (stats["generation"] % self.every == 0 or stats["generation"] + 1 == self.total):
             text = ", ".join(f"{k} {v}" for k, v in best.items())
-            print(f"{self.label} generation {stats['generation'] + 1}/{self.total}: {text} "
-                  f"({stats['time/generation_s']:.2f} s)", flush=True)
+            print(
+                f"{self.label} generation {stats['generation'] + 1}/{self.total}: {text} "
+                f"({stats['time/generation_s']:.2f} s)",
+                flush=True,
+            )
 
     def close(self) -> None:
         if self.bar is not None:

@@ -10,15 +10,24 @@ import numpy as np
 from envs.procs import pool
 
 
-def in_chunks(play: Callable[..., dict[str, np.ndarray]], columns: Mapping[str, np.ndarray], seeds: np.ndarray,
-              extra: tuple, chunk: int, workers: int | None, keys: Sequence[str]) -> dict[str, np.ndarray]:
+def in_chunks(
+    play: Callable[..., dict[str, np.ndarray]],
+    columns: Mapping[str, np.ndarray],
+    seeds: np.ndarray,
+    extra: tuple,
+    chunk: int,
+    workers: int | None,
+    keys: Sequence[str],
+) -> dict[str, np.ndarray]:
     """``play(columns chunk, seeds chunk, *extra)`` on chunks of ``chunk`` episodes over ``workers`` processes
     (default one per core; one: in this process); the per-episode ``keys`` of all chunks, joined in order.
 
     ``columns``: per-episode arrays (N,) (parameters, reset options), sliced like the seeds."""
     seeds = np.asarray(seeds, dtype=np.int64)
-    parts = [({k: np.asarray(v)[s:s + chunk] for k, v in columns.items()}, seeds[s:s + chunk], *extra)
-             for s in range(0, len(seeds), chunk)]
+    parts = [
+        ({k: np.asarray(v)[s : s + chunk] for k, v in columns.items()}, seeds[s : s + chunk], *extra)
+        for s in range(0, len(seeds), chunk)
+    ]
     workers = min(workers or os.cpu_count() or 1, len(parts))
     if workers <= 1:
         done = [play(*p) for p in parts]

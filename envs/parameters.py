@@ -19,8 +19,9 @@ class ParameterSpec:
     doc: str = ""
 
 
-def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any] | None,
-                   n: int) -> dict[str, np.ndarray]:
+def resolve_params(
+    specs: Mapping[str, ParameterSpec], params: Mapping[str, Any] | None, n: int
+) -> dict[str, np.ndarray]:
     """Check names and values and broadcast to arrays of length n (missing -> nominal).
 
     Raises:
@@ -46,8 +47,9 @@ def resolve_params(specs: Mapping[str, ParameterSpec], params: Mapping[str, Any]
         lo, hi = spec.bounds
         bad = ~np.isfinite(value) | (value < lo) | (value > hi)
         if bad.any():
-            raise ValueError(f"parameter {name!r} = {float(value[bad][0])} is outside its physical range "
-                             f"[{lo}, {hi}] ({spec.doc})")
+            raise ValueError(
+                f"parameter {name!r} = {float(value[bad][0])} is outside its physical range [{lo}, {hi}] ({spec.doc})"
+            )
         out[name] = value
     return out
 

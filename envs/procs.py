@@ -31,6 +31,7 @@ def die_with_parent(parent: int) -> None:
     if os.getppid() != parent:  # the parent died before the request took effect
         os._exit(1)
     if not armed:
+
         def watch() -> None:
             while os.getppid() == parent:
                 time.sleep(1.0)
@@ -48,5 +49,4 @@ def _start(parent: int, initializer: Callable[[], None] | None) -> None:
 def pool(workers: int, mp_context=None, initializer: Callable[[], None] | None = None) -> ProcessPoolExecutor:
     """A ``ProcessPoolExecutor`` whose workers end with this process. Create it (and submit to it) from the
     main thread: the kernel ties a worker to the thread that started it."""
-    return ProcessPoolExecutor(workers, mp_context=mp_context, initializer=_start,
-                               initargs=(os.getpid(), initializer))
+    return ProcessPoolExecutor(workers, mp_context=mp_context, initializer=_start, initargs=(os.getpid(), initializer))

@@ -48,8 +48,10 @@ def _policy(name: str, env_id: str, seed: int):
     kind, _, target = name.partition(":")
     loaders = {ep.name: ep for ep in entry_points(group="envs.policies")}
     if kind not in loaders or not target:
-        raise SystemExit(f"error: unknown policy {name!r}; use heuristic, reference, random or "
-                         f"{'/'.join(f'{k}:PATH' for k in loaders) or 'run:DIR (needs cskill installed)'}")
+        raise SystemExit(
+            f"error: unknown policy {name!r}; use heuristic, reference, random or "
+            f"{'/'.join(f'{k}:PATH' for k in loaders) or 'run:DIR (needs cskill installed)'}"
+        )
     try:
         return loaders[kind].load()(target)
     except (FileNotFoundError, ValueError) as err:
@@ -59,8 +61,10 @@ def _policy(name: str, env_id: str, seed: int):
 def _check_out(out: Path) -> None:
     """Refuse an --out that cannot be written as a .gif or .mp4, naming the fix."""
     if out.suffix.lower() not in (".gif", ".mp4"):
-        raise SystemExit(f"error: --out {out}: the recording is written as .gif or .mp4, not {out.suffix or 'no'} "
-                         "suffix; name the file NAME.gif or NAME.mp4")
+        raise SystemExit(
+            f"error: --out {out}: the recording is written as .gif or .mp4, not {out.suffix or 'no'} "
+            "suffix; name the file NAME.gif or NAME.mp4"
+        )
     if out.is_dir():
         raise SystemExit(f"error: --out {out} is a directory; name a file in it, e.g. {out / 'episode.gif'}")
     try:
@@ -69,8 +73,9 @@ def _check_out(out: Path) -> None:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as err:
-        raise SystemExit(f"error: --out {out} cannot be written ({err.strerror or err}); choose a writable "
-                         "directory") from None
+        raise SystemExit(
+            f"error: --out {out} cannot be written ({err.strerror or err}); choose a writable directory"
+        ) from None
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -104,11 +109,14 @@ def main(argv: list[str] | None = None) -> None:
         frames.append(env.render())
         if terminated or truncated:
             break
-    imageio.mimsave(args.out, frames, fps=args.fps) if args.out.endswith(".mp4") else \
-        imageio.mimsave(args.out, frames, duration=1000 / args.fps, loop=0)
+    imageio.mimsave(args.out, frames, fps=args.fps) if args.out.endswith(".mp4") else imageio.mimsave(
+        args.out, frames, duration=1000 / args.fps, loop=0
+    )
     shown = {k: v for k, v in info.items() if isinstance(v, (int, float, bool, np.integer, np.floating))}
-    print(f"saved {len(frames)} frames to {args.out}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float)
-                                                                     else f"{k} {v}" for k, v in shown.items()))
+    print(
+        f"saved {len(frames)} frames to {args.out}: "
+        + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items())
+    )
 
 
 if __name__ == "__main__":

@@ -73,8 +73,13 @@ class PerturbParameters(gym.Wrapper):
     The parameters used are reported in ``info["params"]`` by the env itself.
     """
 
-    def __init__(self, env: gym.Env, schedule: Sequence[Params] | None = None,
-                 sampler: Sampler | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        env: gym.Env,
+        schedule: Sequence[Params] | None = None,
+        sampler: Sampler | None = None,
+        seed: int | None = None,
+    ):
         super().__init__(env)
         self._source = _param_source(schedule, sampler)
         self._rng = np.random.default_rng(seed)
@@ -146,7 +151,7 @@ class MultiBinaryAsDiscrete(gym.ActionWrapper):
         if not isinstance(space, gym.spaces.MultiBinary) or np.ndim(space.n) != 0:
             raise ValueError(f"MultiBinaryAsDiscrete needs a flat MultiBinary action space, got {space}")
         self.n_bits = int(space.n)
-        self.action_space = gym.spaces.Discrete(2 ** self.n_bits)
+        self.action_space = gym.spaces.Discrete(2**self.n_bits)
 
     def action(self, action):
         return bits(np.asarray(action), self.n_bits)
@@ -155,8 +160,8 @@ class MultiBinaryAsDiscrete(gym.ActionWrapper):
 def bits(index: np.ndarray, n_bits: int) -> np.ndarray:
     """Discrete indices (any shape) -> their ``n_bits`` binary digits, lowest first, as int8 (shape + (n_bits,))."""
     index = np.asarray(index, dtype=np.int64)
-    if ((index < 0) | (index >= 2 ** n_bits)).any():
-        raise ValueError(f"actions must be in 0..{2 ** n_bits - 1}, got {index[(index < 0) | (index >= 2 ** n_bits)]}")
+    if ((index < 0) | (index >= 2**n_bits)).any():
+        raise ValueError(f"actions must be in 0..{2**n_bits - 1}, got {index[(index < 0) | (index >= 2**n_bits)]}")
     return ((index[..., None] >> np.arange(n_bits)) & 1).astype(np.int8)
 
 
@@ -209,8 +214,10 @@ class EpisodeSchedule:
     def __post_init__(self):
         s, e = self.seeds.shape
         if self.params.shape != (s, e, len(self.names)) or self.task.shape != (s, e):
-            raise ValueError(f"inconsistent schedule shapes: params {self.params.shape}, "
-                             f"seeds {self.seeds.shape}, task {self.task.shape}, names {self.names}")
+            raise ValueError(
+                f"inconsistent schedule shapes: params {self.params.shape}, "
+                f"seeds {self.seeds.shape}, task {self.task.shape}, names {self.names}"
+            )
         if self.n_episodes is None:
             self.n_episodes = np.full(s, e, dtype=np.int64)
         if self.given is None:
@@ -248,8 +255,10 @@ class _DriveEpisodes(VectorWrapper):
     def __init__(self, env: VectorEnv):
         super().__init__(env)
         if env.metadata.get("autoreset_mode") != AutoresetMode.DISABLED:
-            raise ValueError("this wrapper resets sub-envs itself: make the vector env with "
-                             "autoreset_mode=AutoresetMode.DISABLED (a make_vec keyword)")
+            raise ValueError(
+                "this wrapper resets sub-envs itself: make the vector env with "
+                "autoreset_mode=AutoresetMode.DISABLED (a make_vec keyword)"
+            )
         self.metadata = {**env.metadata, "autoreset_mode": AutoresetMode.SAME_STEP}
         n = self.num_envs
         self.active = np.ones(n, dtype=bool)
@@ -269,9 +278,10 @@ class _DriveEpisodes(VectorWrapper):
     def _start(self, mask: np.ndarray, seed=None, options=None):
         seeds, params, extra = self._next_episodes(mask)
         mask = mask & self.active  # a sub-env with nothing left to play stays finished (and costs nothing)
-        obs, info = self.env.reset(seed=seeds if seeds is not None else seed,
-                                   options={**(options or {}), **self._episode_options(), "params": params,
-                                            "reset_mask": mask})
+        obs, info = self.env.reset(
+            seed=seeds if seeds is not None else seed,
+            options={**(options or {}), **self._episode_options(), "params": params, "reset_mask": mask},
+        )
         return obs, {**info, **extra, "episode_start": mask}
 
     def _episode_options(self) -> dict:
@@ -283,8 +293,12 @@ class _DriveEpisodes(VectorWrapper):
         self._return += rewards
         self._length += self.active
         done = (terminated | truncated) & self.active
-        info = {**info, "episode_done": done, "episode_return": self._return.copy(),
-                "episode_length": self._length.copy()}
+        info = {
+            **info,
+            "episode_done": done,
+            "episode_return": self._return.copy(),
+            "episode_length": self._length.copy(),
+        }
         self._return[done] = 0.0
         self._length[done] = 0
         if done.any():
@@ -304,8 +318,13 @@ class _DriveEpisodes(VectorWrapper):
 class PerturbParametersVector(_DriveEpisodes):
     """Vector form of :class:`PerturbParameters`: every sub-env's new episode draws its own parameters."""
 
-    def __init__(self, env: VectorEnv, schedule: Sequence[Params] | None = None,
-                 sampler: Sampler | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        env: VectorEnv,
+        schedule: Sequence[Params] | None = None,
+        sampler: Sampler | None = None,
+        seed: int | None = None,
+    ):
         super().__init__(env)
         self._source = _param_source(schedule, sampler)
         self._rng = np.random.default_rng(seed)
@@ -360,8 +379,11 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         params = {n: sch.params[rows, e, j] for j, n in enumerate(sch.names)}
         given = {n: sch.given[rows, e, j] for j, n in enumerate(sch.names)}
         seeds = [int(s) for s in sch.seeds[rows, e]]
-        return seeds, _fill_nominal(self.env, params, given), {"task_start": start, "task": task, "episode": e.copy(),
-                                                        "active": self.active.copy()}
+        return (
+            seeds,
+            _fill_nominal(self.env, params, given),
+            {"task_start": start, "task": task, "episode": e.copy(), "active": self.active.copy()},
+        )
 
     def _episode_options(self) -> dict:
         rows, e = np.arange(self.num_envs), np.clip(self.cursor, 0, self.schedule.seeds.shape[1] - 1)
@@ -371,8 +393,7 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         return {"task_start": self._none, "active": self.active.copy(), "episode_start": self._none}
 
 
-def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray],
-                  given: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray], given: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Parameters not given take the env's nominal value; given ones pass unchanged (the env refuses a NaN)."""
     specs = getattr(env.unwrapped, "parameter_specs", None)
     if specs is None:

@@ -74,12 +74,16 @@ class Bird:
             if (d < closestPipeDistX) and (d >= 0.0):
                 closestPipe = pipes[i]
                 closestPipeDistX = d
-        return np.array([self.y / SCREENHEIGHT,
-                         (self.VelY - self.MinVelY) / (self.MaxVelY - self.MinVelY),
-                         (self.VelX - self.MinVelX) / (self.MaxVelX - self.MinVelX),
-                         closestPipeDistX / SCREENWIDTH,
-                         closestPipe.top / SCREENHEIGHT,
-                         closestPipe.bottom / SCREENHEIGHT])
+        return np.array(
+            [
+                self.y / SCREENHEIGHT,
+                (self.VelY - self.MinVelY) / (self.MaxVelY - self.MinVelY),
+                (self.VelX - self.MinVelX) / (self.MaxVelX - self.MinVelX),
+                closestPipeDistX / SCREENWIDTH,
+                closestPipe.top / SCREENHEIGHT,
+                closestPipe.bottom / SCREENHEIGHT,
+            ]
+        )
 
     def offScreen(self):
         return (self.y + self.rad) > SCREENHEIGHT or (self.y - self.rad < 0)
@@ -129,8 +133,14 @@ class Pipe:
         return self.x + self.width <= 0
 
 
-def game(policy: Callable[[np.ndarray, int], tuple[float, float]], rng: np.random.Generator, lift=-12.0,
-         gravity=1.0, fwd_flap=5.0, drag=1.0) -> dict:
+def game(
+    policy: Callable[[np.ndarray, int], tuple[float, float]],
+    rng: np.random.Generator,
+    lift=-12.0,
+    gravity=1.0,
+    fwd_flap=5.0,
+    drag=1.0,
+) -> dict:
     """One episode of their ``Game`` loop; ``policy(obs, t)`` returns the two outputs (> 0 fires).
 
     Returns the totals and, per step, the observation the policy saw and the state after the step.
@@ -174,5 +184,10 @@ def game(policy: Callable[[np.ndarray, int], tuple[float, float]], rng: np.rando
         states.append((agent.y, agent.VelY, agent.VelX, [p.x for p in pipes]))
         if timeCount >= GAME_PARAMS["MAX_TIME"]:
             done = True
-    return {"pipes": agent.pipeCount, "hits": agent.hitCount, "offscreen": agent.offScreenCount,
-            "obs": np.array(seen), "states": states}
+    return {
+        "pipes": agent.pipeCount,
+        "hits": agent.hitCount,
+        "offscreen": agent.offScreenCount,
+        "obs": np.array(seen),
+        "states": states,
+    }

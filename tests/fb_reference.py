@@ -36,8 +36,7 @@ class ReferenceBall:
         #    at its track position (the spec's recommended fix).
         if not self.pipes and self.made == 0 or self.pipes and 432 - (self.pipes[-1]["x"] + 60) >= 160:
             top = self.gaps[self.made] - 65
-            self.pipes.append({"x": 432 + 220 * self.made - self.travel, "top": top, "hit": False,
-                               "passed": False})
+            self.pipes.append({"x": 432 + 220 * self.made - self.travel, "top": top, "hit": False, "passed": False})
             self.made += 1
         # 2. off-screen
         if self.y + 14 > 432 or self.y - 14 < 0:
@@ -49,8 +48,17 @@ class ReferenceBall:
     def observe(self) -> np.ndarray:
         ahead = [p for p in self.pipes if p["x"] + 60 >= 86]
         p = min(ahead, key=lambda q: q["x"])
-        return np.array([self.y / 432, (self.vy + 12) / 24, (self.vx - 3) / 9, (p["x"] + 60 - 86) / 432,
-                         p["top"] / 432, (432 - p["top"] - 130) / 432], dtype=np.float32)
+        return np.array(
+            [
+                self.y / 432,
+                (self.vy + 12) / 24,
+                (self.vx - 3) / 9,
+                (p["x"] + 60 - 86) / 432,
+                p["top"] / 432,
+                (432 - p["top"] - 130) / 432,
+            ],
+            dtype=np.float32,
+        )
 
     def step(self, flap: bool, fwd: bool) -> None:
         # 3-4. act and physics

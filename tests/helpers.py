@@ -17,6 +17,7 @@ def sync_vector(env_id: str, n: int, params: dict[str, np.ndarray] | None = None
 
     That is what the batched envs do with per-sub-env params at ``reset`` and NEXT_STEP autoreset.
     """
+
     def make(i: int):
         def thunk():
             env = gymnasium.make(env_id)
@@ -24,7 +25,9 @@ def sync_vector(env_id: str, n: int, params: dict[str, np.ndarray] | None = None
                 first = {k: float(v[i]) for k, v in params.items()}
                 env = PerturbParameters(env, schedule=[first] + [{}] * 1000)
             return env
+
         return thunk
+
     return SyncVectorEnv([make(i) for i in range(n)])
 
 
@@ -43,8 +46,10 @@ def plain_episodes(domain, genome, arch: str, tasks, per_episode_memory: bool = 
         for e in range(tasks.seeds.shape[1]):
             if per_episode_memory:
                 net.reset_memory()
-            options = {"params": dict(zip(tasks.names, tasks.params[t, e])),
-                       **{k: str(v[t, e]) for k, v in tasks.options.items()}}
+            options = {
+                "params": dict(zip(tasks.names, tasks.params[t, e])),
+                **{k: str(v[t, e]) for k, v in tasks.options.items()},
+            }
             obs, _ = env.reset(seed=int(tasks.seeds[t, e]), options=options)
             done = False
             while not done:

@@ -70,7 +70,8 @@ def test_step_before_reset_is_refused(env_id):
         gymnasium.make(env_id).unwrapped.step(np.array([0, 0]) if env_id == FB else 0)
     with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
         vec(env_id, 2, autoreset_mode=AutoresetMode.DISABLED).step(
-            np.zeros((2, 2), np.int8) if env_id == FB else np.zeros(2, np.int64))
+            np.zeros((2, 2), np.int8) if env_id == FB else np.zeros(2, np.int64)
+        )
 
 
 @pytest.mark.parametrize("env_id", [FB, LL])

@@ -71,8 +71,10 @@ def _sb3_reference(domain: Domain, algo, policy, tasks: TaskSet) -> list[dict]:
     return out
 
 
-@pytest.mark.parametrize("domain_name,algo_name", [("fb", "ppo_stack"), ("fb", "recurrent_ppo"),
-                                                   ("ll", "recurrent_ppo"), ("ll", "ppo_stack")])
+@pytest.mark.parametrize(
+    "domain_name,algo_name",
+    [("fb", "ppo_stack"), ("fb", "recurrent_ppo"), ("ll", "recurrent_ppo"), ("ll", "ppo_stack")],
+)
 def test_engine_plays_an_agent_as_sb3_does(domain_name, algo_name):
     """The batched engine's agent player = SB3's frame stack / LSTM loop on single envs, episode for episode
     (the LSTM state carried across a task's episodes and zeroed at its start in both)."""
@@ -120,8 +122,16 @@ def test_training_envs_vary_one_parameter_per_task_with_a_fresh_value_per_episod
 def _cfg(domain: str = "fb", algo: str = "ppo_stack", **kw) -> BaselineConfig:
     algo_cfg = load_algo(algo)
     algo_cfg.n_steps, algo_cfg.batch_size = 64, 32
-    cfg = BaselineConfig(domain=load_domain(domain), algo=algo_cfg, n_envs=2, total_timesteps=256, check_every=128,
-                         checkpoint_every=128, validation_episodes=20, progress=False)
+    cfg = BaselineConfig(
+        domain=load_domain(domain),
+        algo=algo_cfg,
+        n_envs=2,
+        total_timesteps=256,
+        check_every=128,
+        checkpoint_every=128,
+        validation_episodes=20,
+        progress=False,
+    )
     for k, v in kw.items():
         setattr(cfg, k, v)
     return cfg
@@ -134,16 +144,19 @@ def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
     assert all(torch.equal(wa[k], wb[k]) for k in wa)  # same seed, same agent
     assert a["validation"] == b["validation"] and a["timesteps"] == 256
     assert a["env_steps"] == 256 and a["eval_env_steps"] > 0 and not a["rule_met"]
-    fresh = agents.new_model(Domain(load_domain("fb")), _cfg().algo, agents.make_vec_env(
-        Domain(load_domain("fb")), _cfg().algo, 2, 0), 0).policy.state_dict()
+    fresh = agents.new_model(
+        Domain(load_domain("fb")), _cfg().algo, agents.make_vec_env(Domain(load_domain("fb")), _cfg().algo, 2, 0), 0
+    ).policy.state_dict()
     assert not all(torch.equal(wa[k], fresh[k]) for k in wa)  # it learned something (weights moved)
     state = json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())
     assert state["timesteps"] == 256 and len(state["checks"]) == 2
     models = sorted(p.name for p in (tmp_path / "a" / "checkpoint").glob("model_*.zip"))
     assert models == [state["model"]] == ["model_256.zip"]  # the state names its model; older ones are gone
     more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # resume for one more round
-    assert more["timesteps"] == 384 and len(json.loads((tmp_path / "a" / "checkpoint" / "state.json")
-                                                      .read_text())["checks"]) == 3
+    assert (
+        more["timesteps"] == 384
+        and len(json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())["checks"]) == 3
+    )
     lines = (tmp_path / "a" / "final" / "curve.csv").read_text().splitlines()
     assert lines[0].startswith("timesteps,") and len(lines) == 4
     assert list((tmp_path / "a" / "tb").glob("events.out.tfevents.*"))
@@ -235,13 +248,30 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     from cskill.trainer import Trainer
 
     BaselineTrainer(_cfg(algo="recurrent_ppo"), tmp_path / "rppo").run()
-    Trainer(TrainConfig(domain=load_domain("fb"), evolution=EvolutionConfig(population=8, generations=1), workers=1,
-                        validation_episodes=20, log=LogConfig(progress=False)), tmp_path / "cs").run()
+    Trainer(
+        TrainConfig(
+            domain=load_domain("fb"),
+            evolution=EvolutionConfig(population=8, generations=1),
+            workers=1,
+            validation_episodes=20,
+            log=LogConfig(progress=False),
+        ),
+        tmp_path / "cs",
+    ).run()
     nets = load_networks([tmp_path / "cs", tmp_path / "rppo"], include_unfinished=True)
     assert [n.arch for n in nets] == ["cs", "recurrent_ppo"]
     domain = Domain(nets[0].domain)
-    cfg = StudyConfig(runs=[], out=str(tmp_path / "study"), grid_steps=2, episodes=1, bootstrap=200,
-                      references=False, animate=False, progress=False, episode_cache=str(tmp_path / "episodes"))
+    cfg = StudyConfig(
+        runs=[],
+        out=str(tmp_path / "study"),
+        grid_steps=2,
+        episodes=1,
+        bootstrap=200,
+        references=False,
+        animate=False,
+        progress=False,
+        episode_cache=str(tmp_path / "episodes"),
+    )
     tasks = study_tasks(domain, cfg.seed, cfg.grid_steps, cfg.episodes)
     st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
     table = np.load(tmp_path / "study" / "episodes.npz")
@@ -275,9 +305,19 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
 @pytest.mark.e2e
 def test_hydra_command_line_runs_and_resumes(tmp_path):
     run = tmp_path / "run"
-    base = [sys.executable, "baseline.py", "+domain=fb", "algo=ppo_stack", "n_envs=2", "algo.n_steps=64",
-            "algo.batch_size=32", "check_every=128", "checkpoint_every=128", "validation_episodes=20",
-            f"hydra.run.dir={run}"]
+    base = [
+        sys.executable,
+        "baseline.py",
+        "+domain=fb",
+        "algo=ppo_stack",
+        "n_envs=2",
+        "algo.n_steps=64",
+        "algo.batch_size=32",
+        "check_every=128",
+        "checkpoint_every=128",
+        "validation_episodes=20",
+        f"hydra.run.dir={run}",
+    ]
     first = subprocess.run(base + ["total_timesteps=128"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr
     assert "new run" in first.stdout and (run / "final" / "agent.pt").exists()
@@ -285,6 +325,11 @@ def test_hydra_command_line_runs_and_resumes(tmp_path):
     assert second.returncode == 0, second.stderr
     assert "resuming at env step 128" in second.stdout
     assert json.loads((run / "final" / "summary.json").read_text())["timesteps"] == 256
-    bad = subprocess.run([sys.executable, "baseline.py", "+domain=fb", "n_envs=0", f"hydra.run.dir={tmp_path / 'b'}"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "baseline.py", "+domain=fb", "n_envs=0", f"hydra.run.dir={tmp_path / 'b'}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode != 0 and "n_envs=0" in bad.stderr and not (tmp_path / "b").exists()

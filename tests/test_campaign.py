@@ -24,19 +24,24 @@ def test_the_plan_is_the_protocol_in_its_order(tmp_path, capsys, no_results):
     lines = status.plan()
     assert len(lines) == len(set(lines)) == 15 + 24 + 15 + 6
     folders = [ln.split()[0] if not ln.startswith("baseline") else "baseline" for ln in lines]
-    assert {ln for ln in lines if ln.startswith("fb ")} == {f"fb {a} {s}" for a in ("cs", "c", "s", "s_large")
-                                                             for s in range(6)}
-    assert {ln for ln in lines if ln.startswith("drive ")} == {f"drive {a} {s}" for a in ("cs", "c", "s")
-                                                                for s in range(5)}
+    assert {ln for ln in lines if ln.startswith("fb ")} == {
+        f"fb {a} {s}" for a in ("cs", "c", "s", "s_large") for s in range(6)
+    }
+    assert {ln for ln in lines if ln.startswith("drive ")} == {
+        f"drive {a} {s}" for a in ("cs", "c", "s") for s in range(5)
+    }
     long = [ln for ln in lines if ln.startswith("drive_long ")]
     assert len(long) == 15 and all(ln.endswith(" stop_early=false evolution.generations=500") for ln in long)
     assert folders[:15] == ["drive"] * 15 and folders[-6:] == ["baseline"] * 6  # the short runs first
-    assert {ln for ln in lines if ln.startswith("baseline")} == {f"baseline fb {a} {s}" for a in
-                                                                 ("ppo_stack", "recurrent_ppo") for s in range(3)}
+    assert {ln for ln in lines if ln.startswith("baseline")} == {
+        f"baseline fb {a} {s}" for a in ("ppo_stack", "recurrent_ppo") for s in range(3)
+    }
     run, result = status.where(long[0], tmp_path)
     assert run == tmp_path / "drive_long" / "drive_cs_seed0" and result == no_results / "drive_long" / "cs_seed0"
-    assert status.where("baseline fb ppo_stack 2", tmp_path) == (tmp_path / "baseline_fb" / "fb_ppo_stack_seed2",
-                                                                no_results / "fb" / "ppo_stack_seed2")
+    assert status.where("baseline fb ppo_stack 2", tmp_path) == (
+        tmp_path / "baseline_fb" / "fb_ppo_stack_seed2",
+        no_results / "fb" / "ppo_stack_seed2",
+    )
     status.main(["--campaign", str(tmp_path), "--remaining"])
     assert capsys.readouterr().out.split("\n")[:-1] == lines  # nothing committed: the whole plan, in order
     done = no_results / "fb" / "cs_seed0"
@@ -48,8 +53,7 @@ def test_the_plan_is_the_protocol_in_its_order(tmp_path, capsys, no_results):
         status.main([])
 
 
-def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys,
-                                                                                          no_results):
+def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_collected(tmp_path, capsys, no_results):
     tmp_path = tmp_path / "campaign"
     run = tmp_path / "fb" / "fb_cs_seed4"
     (run / "tables").mkdir(parents=True)
@@ -62,11 +66,12 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
     done = tmp_path / "fb" / "fb_s_seed4" / "final"
     done.mkdir(parents=True)
     (done / "summary.json").write_text("{}")
-    assert status.state("fb cs 4", tmp_path, {"fb cs 4"}) == (
-        "started", f"generation 7 ({run}), queued to resume")
+    assert status.state("fb cs 4", tmp_path, {"fb cs 4"}) == ("started", f"generation 7 ({run}), queued to resume")
     assert status.state("fb c 4", tmp_path, {"fb c 4"}) == ("queued", "")
     assert status.state("fb s 4", tmp_path, set()) == (
-        "finished", f"not yet in results/: python tools/collect_results.py {tmp_path / 'fb'} {no_results / 'fb'}")
+        "finished",
+        f"not yet in results/: python tools/collect_results.py {tmp_path / 'fb'} {no_results / 'fb'}",
+    )
     assert status.state("baseline fb ppo_stack 2", tmp_path, set())[1].startswith("123,456 env steps")
     assert status.state("baseline fb ppo_stack 1", tmp_path, set()) == ("not queued", "")
     (tmp_path / "queue.txt").write_text("fb c 4\n")
@@ -80,6 +85,7 @@ def test_a_run_in_progress_reports_its_generation_and_a_finished_one_asks_to_be_
 def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_does_not(tmp_path):
     import os
     import time
+
     run = tmp_path / "ll" / "ll_c_seed9"  # a seed the plan never commits: the test does not age with the campaign
     (run / "tables").mkdir(parents=True)
     (run / "config.yaml").write_text("arch: c\nevolution:\n  population: 96\n  generations: 100\n")
@@ -92,14 +98,19 @@ def test_a_running_evolved_run_reports_its_pace_and_time_left_and_a_stopped_one_
         os.utime(f, (t, t))
     # (100 - 10) generations x 4 s = 360 s
     assert status.state("ll c 9", tmp_path, {"ll c 9"}) == (  # a running run is not "queued to resume"
-        "running", f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100")
+        "running",
+        f"generation 10 ({run}), 4.0 s/generation, ~6 min to generation 100",
+    )
     assert status.time_left("ll c 9", tmp_path) == pytest.approx(360.0)
     (run / "config.yaml").write_text("arch: c\nworkers: 2\nevolution:\n  population: 96\n  generations: 100\n")
     assert status.time_left("ll c 9", tmp_path) == pytest.approx(720.0)  # core time: 360 s on two processes
     # a run not started: the median core time of the committed runs of its kind (CS seeds 0-2 ran on one
     # process, 3 and 4 with workers=2: LL CS seed 3's 7,689 s count twice); a baseline without any: unknown
-    cores = sorted(json.loads((d / "summary.json").read_text())["wall_time_s"] * status.processes(d)
-                   for d in (ROOT / "results" / "ll").glob("cs_seed*") if (d / "summary.json").exists())
+    cores = sorted(
+        json.loads((d / "summary.json").read_text())["wall_time_s"] * status.processes(d)
+        for d in (ROOT / "results" / "ll").glob("cs_seed*")
+        if (d / "summary.json").exists()
+    )
     assert status.processes(ROOT / "results" / "ll" / "cs_seed3") == 2
     assert status.processes(ROOT / "results" / "ll" / "cs_seed0") == 1
     assert cores and status.time_left("ll cs 9", tmp_path) == cores[len(cores) // 2]
@@ -118,11 +129,18 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     # the values typed into results/README.md's FB table before this tool existed
     assert collect_results.row(c1) == "| C seed 1 | met at generation 1178 | 0.00, 25.00 | 3.30, 23.48 | 26 min |"
     assert collect_results.row(cs5).startswith(
-        "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |")
+        "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |"
+    )
     fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb_superseded").glob("*_seed*/summary.json"))]
     table = collect_results.costs(fb)
-    assert [ln.split(" | ")[0] for ln in table[2:]] == ["| cs", "| c", "| s", "| s_large", "| ppo_stack",
-                                                        "| recurrent_ppo"]
+    assert [ln.split(" | ")[0] for ln in table[2:]] == [
+        "| cs",
+        "| c",
+        "| s",
+        "| s_large",
+        "| ppo_stack",
+        "| recurrent_ppo",
+    ]
     # a baseline's cost is its training and its rule checks: FB ppo_stack seeds 0-2 trained 1,146,880, 516,096
     # and 458,752 steps in 689, 330 and 253 s and played 250,000, 140,000 and 130,000 steps in checks and
     # validation (50,000 of each are the validation's: its summary's validation.env_steps), the checks taking
@@ -130,8 +148,7 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     assert table[6].startswith("| ppo_stack | 3 | 3 | 11,845 | 0.8 M; 0.5-1.3 M | 7 min; 4-12 min |")
     assert table[2].startswith("| cs | 6 | 0 | 1,207 | 2,400.0 M; 2,400.0-2,400.0 M |")  # 2500 generations each
     assert table[4].startswith("| s | 6 | 4 | 287 |")  # S met the rule in 4 of 6 runs
-    baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps",
-                "timesteps": 3000000}
+    baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps", "timesteps": 3000000}
     del baseline["generations"]
     assert collect_results.row(baseline).startswith("| `ppo_stack` seed 1 | met at env step 120,000 |")
     missed = {**baseline, "rule_met": False, "rule_met_at": None}  # a baseline that used its whole budget
@@ -142,7 +159,8 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     assert collect_results.costs([ll["cs_seed3"]])[2].endswith("| 128 min; 128-128 min | 256 min; 256-256 min |")
     assert collect_results.costs([ll["cs_seed0"], ll["cs_seed3"]])[2].endswith(
         f"| {(ll['cs_seed0']['wall_time_s'] + 7689.2) / 120:.0f} min; 128-219 min | "
-        f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |")
+        f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |"
+    )
     # the facts of LL CS seed 3 as results/README.md's paragraph gives them (typed before --facts existed)
     text = collect_results.facts(ROOT / "results" / "ll" / "cs_seed3")
     assert "65.5 (691), 129.1 (781), 138.9 (1445), 177.3 (1453)" in text
@@ -160,21 +178,26 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
         (tmp_path / d).mkdir()
     (tmp_path / "queue.lock").touch()
     fake = tmp_path / "fakepy"
-    fake.write_text('#!/bin/bash\nfor a in "$@"; do case $a in seed=*) s=${a#seed=};; esac; done\n'
-                    'echo "$(pwd) $*" >> "$CAMPAIGN/calls.txt"; exit $s\n')
+    fake.write_text(
+        '#!/bin/bash\nfor a in "$@"; do case $a in seed=*) s=${a#seed=};; esac; done\n'
+        'echo "$(pwd) $*" >> "$CAMPAIGN/calls.txt"; exit $s\n'
+    )
     fake.chmod(0o755)
     worker = ROOT / "tools" / "campaign" / "worker.sh"
     env = {"CAMPAIGN": str(tmp_path), "PY": str(fake), "PATH": "/usr/bin:/bin"}
     (tmp_path / "running_1.txt").write_text("fb s 0\n")  # what worker 1 was on when the last session ended
-    (tmp_path / "queue.txt").write_text("drive_long cs 0 stop_early=false evolution.generations=500\nfb c 1\n"
-                                        "baseline fb ppo_stack 130\nfb cs 0\n")
+    (tmp_path / "queue.txt").write_text(
+        "drive_long cs 0 stop_early=false evolution.generations=500\nfb c 1\nbaseline fb ppo_stack 130\nfb cs 0\n"
+    )
     subprocess.run(["bash", str(worker), "1"], env=env, check=True, timeout=60)
     calls = (tmp_path / "calls.txt").read_text().splitlines()
     assert [c.split()[0] for c in calls] == [str(tmp_path / "code")] * 4  # one frozen clone for every run
     assert "train.py -m +domain=fb arch=s seed=0 workers=1 " in calls[0]
     assert f"hydra.sweep.dir={tmp_path}/fb" in calls[0]
-    assert ("train.py -m +domain=drive arch=cs seed=0 workers=1 stop_early=false evolution.generations=500 "
-            f"hydra.sweep.dir={tmp_path}/drive_long") in calls[1]  # a folder's variant: its domain, its overrides
+    assert (
+        "train.py -m +domain=drive arch=cs seed=0 workers=1 stop_early=false evolution.generations=500 "
+        f"hydra.sweep.dir={tmp_path}/drive_long"
+    ) in calls[1]  # a folder's variant: its domain, its overrides
     assert f"baseline.py -m +domain=fb algo=ppo_stack seed=130 hydra.sweep.dir={tmp_path}/baseline_fb" in calls[3]
     assert (tmp_path / "failed.txt").read_text() == "fb c 1\n"  # exit 1: set aside, the worker went on
     assert (tmp_path / "running_1.txt").read_text() == "baseline fb ppo_stack 130\n"  # interrupted: kept, stopped
@@ -185,8 +208,9 @@ def test_a_worker_resumes_its_own_line_first_and_sets_a_failed_run_aside(tmp_pat
     subprocess.run(["bash", str(worker), "1"], env=dict(env, WORKERS="2"), check=True, timeout=60)
     last = (tmp_path / "calls.txt").read_text().splitlines()[-1]
     assert "arch=cs seed=0 workers=2 " in last and (tmp_path / "queue.txt").read_text() == ""
-    missing = subprocess.run(["bash", str(worker), "1"], env={"PATH": "/usr/bin:/bin"}, capture_output=True,
-                             text=True, timeout=60)
+    missing = subprocess.run(
+        ["bash", str(worker), "1"], env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=60
+    )
     assert missing.returncode != 0 and "set CAMPAIGN" in missing.stderr
 
 

@@ -158,21 +158,40 @@ def test_garbage_and_missing_files_name_the_file(tmp_path):
         read_network(junk)
     with pytest.raises(NetworkFileError, match="does not exist"):
         read_network(tmp_path / "none.pt")
-    torch.save({"genome": torch.zeros(5), "arch": "s", "seed": 0, "n_obs": 6, "n_act": 2,
-                "domain": plain(load_domain("fb"))}, tmp_path / "short.pt")
+    torch.save(
+        {"genome": torch.zeros(5), "arch": "s", "seed": 0, "n_obs": 6, "n_act": 2, "domain": plain(load_domain("fb"))},
+        tmp_path / "short.pt",
+    )
     with pytest.raises(NetworkFileError, match="needs 287"):
         read_network(tmp_path / "short.pt")
 
 
 def test_a_network_file_of_cskill_0_1_is_read_and_its_domain_upgraded(tmp_path):
     d = plain(load_domain("fb"))
-    old_domain = {**{k: v for k, v in d.items() if k not in ("behaviour", "metrics")}, "obs_size": 6,
-                  "n_actions": 2, "action": "threshold", "max_steps": 500,
-                  "parameters": {n: {**p, "nominal": 1.0} for n, p in d["parameters"].items()},
-                  "behaviour_task": {"flap": -7.0}}
+    old_domain = {
+        **{k: v for k, v in d.items() if k not in ("behaviour", "metrics")},
+        "obs_size": 6,
+        "n_actions": 2,
+        "action": "threshold",
+        "max_steps": 500,
+        "parameters": {n: {**p, "nominal": 1.0} for n, p in d["parameters"].items()},
+        "behaviour_task": {"flap": -7.0},
+    }
     g = torch.zeros(287)
-    torch.save({"state_dict": {}, "arch": "s", "n_obs": 6, "n_act": 2, "genome": g, "scores": {"hits": 0.0},
-                "domain": old_domain, "seed": 2, "generation": 9}, tmp_path / "network.pt")
+    torch.save(
+        {
+            "state_dict": {},
+            "arch": "s",
+            "n_obs": 6,
+            "n_act": 2,
+            "genome": g,
+            "scores": {"hits": 0.0},
+            "domain": old_domain,
+            "seed": 2,
+            "generation": 9,
+        },
+        tmp_path / "network.pt",
+    )
     net = read_network(tmp_path / "network.pt")
     assert net.seed == 2 and net.domain.behaviour.task == {"flap": -7.0} and net.domain.metrics == []
 
@@ -180,10 +199,24 @@ def test_a_network_file_of_cskill_0_1_is_read_and_its_domain_upgraded(tmp_path):
 def test_resume_compatibility_names_the_settings_that_changed():
     from cskill.trainer import flatten, is_free
 
-    saved = flatten({"seed": 0, "protocol": "paper", "evolution": {"generations": 10, "population": 96},
-                     "log": {"checkpoint_every": 5}, "workers": 0})
-    free = flatten({"seed": 0, "protocol": "paper", "evolution": {"generations": 99, "population": 96},
-                    "log": {"checkpoint_every": 1}, "workers": 2})
+    saved = flatten(
+        {
+            "seed": 0,
+            "protocol": "paper",
+            "evolution": {"generations": 10, "population": 96},
+            "log": {"checkpoint_every": 5},
+            "workers": 0,
+        }
+    )
+    free = flatten(
+        {
+            "seed": 0,
+            "protocol": "paper",
+            "evolution": {"generations": 99, "population": 96},
+            "log": {"checkpoint_every": 1},
+            "workers": 2,
+        }
+    )
     checkpoint.check_compatible(saved, free, is_free)  # run length, logging and workers may change
     changed = {**free, "protocol": "fair", "evolution.population": 48}
     with pytest.raises(CheckpointError, match="evolution.population: checkpoint 96 vs now 48; protocol"):

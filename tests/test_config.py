@@ -22,33 +22,40 @@ def cfg(**changes):
     evo = {k[4:]: v for k, v in changes.items() if k.startswith("evo_")}
     log = {k[4:]: v for k, v in changes.items() if k.startswith("log_")}
     top = {k: v for k, v in changes.items() if not k.startswith(("evo_", "log_"))}
-    return TrainConfig(domain=load_domain("fb"), evolution=dataclasses.replace(EvolutionConfig(), **evo),
-                       log=dataclasses.replace(LogConfig(), **log), **top)
+    return TrainConfig(
+        domain=load_domain("fb"),
+        evolution=dataclasses.replace(EvolutionConfig(), **evo),
+        log=dataclasses.replace(LogConfig(), **log),
+        **top,
+    )
 
 
 def test_the_defaults_pass():
     check_train(cfg())
 
 
-@pytest.mark.parametrize("change,key", [
-    ({"evo_generations": 0}, "evolution.generations=0"),
-    ({"evo_population": -4}, "evolution.population=-4"),
-    ({"evo_population": 1}, "evolution.population=1"),
-    ({"evo_population": 97}, "evolution.population=97"),
-    ({"evo_init_std": -1.0}, "evolution.init_std=-1.0"),
-    ({"evo_gene_bound": 0.0}, "evolution.gene_bound=0.0"),
-    ({"evo_crossover_prob": 2.0}, "evolution.crossover_prob=2.0"),
-    ({"evo_crossover_prob_var": -0.1}, "evolution.crossover_prob_var=-0.1"),
-    ({"evo_mutation_eta": -5.0}, "evolution.mutation_eta=-5.0"),
-    ({"evo_crossover_eta": float("nan")}, "evolution.crossover_eta=nan"),
-    ({"workers": -1}, "workers=-1"),
-    ({"evaluator": EvaluatorConfig(recycle_after=-1)}, "evaluator.recycle_after=-1"),
-    ({"evaluator": EvaluatorConfig(num_actors=0)}, "evaluator.num_actors=0"),
-    ({"validation_episodes": 0}, "validation_episodes=0"),
-    ({"log_checkpoint_every": 0}, "log.checkpoint_every=0"),
-    ({"log_pareto_image_every": 0}, "log.pareto_image_every=0"),
-    ({"log_tables_every": 0}, "log.tables_every=0"),
-])
+@pytest.mark.parametrize(
+    "change,key",
+    [
+        ({"evo_generations": 0}, "evolution.generations=0"),
+        ({"evo_population": -4}, "evolution.population=-4"),
+        ({"evo_population": 1}, "evolution.population=1"),
+        ({"evo_population": 97}, "evolution.population=97"),
+        ({"evo_init_std": -1.0}, "evolution.init_std=-1.0"),
+        ({"evo_gene_bound": 0.0}, "evolution.gene_bound=0.0"),
+        ({"evo_crossover_prob": 2.0}, "evolution.crossover_prob=2.0"),
+        ({"evo_crossover_prob_var": -0.1}, "evolution.crossover_prob_var=-0.1"),
+        ({"evo_mutation_eta": -5.0}, "evolution.mutation_eta=-5.0"),
+        ({"evo_crossover_eta": float("nan")}, "evolution.crossover_eta=nan"),
+        ({"workers": -1}, "workers=-1"),
+        ({"evaluator": EvaluatorConfig(recycle_after=-1)}, "evaluator.recycle_after=-1"),
+        ({"evaluator": EvaluatorConfig(num_actors=0)}, "evaluator.num_actors=0"),
+        ({"validation_episodes": 0}, "validation_episodes=0"),
+        ({"log_checkpoint_every": 0}, "log.checkpoint_every=0"),
+        ({"log_pareto_image_every": 0}, "log.pareto_image_every=0"),
+        ({"log_tables_every": 0}, "log.tables_every=0"),
+    ],
+)
 def test_each_bad_value_is_refused_by_name(change, key):
     with pytest.raises(ConfigError) as err:
         check_train(cfg(**change))

@@ -48,9 +48,10 @@ def test_unknown_domain_is_named():
 
 def test_ranges_outside_the_physics_or_inconsistent_are_refused():
     cfg = load_domain("fb")
-    bad = dataclasses.replace(cfg, parameters={**cfg.parameters,
-                                               "gravity": dataclasses.replace(cfg.parameters["gravity"],
-                                                                              general=[-1.0, 1.75])})
+    bad = dataclasses.replace(
+        cfg,
+        parameters={**cfg.parameters, "gravity": dataclasses.replace(cfg.parameters["gravity"], general=[-1.0, 1.75])},
+    )
     with pytest.raises(ConfigError, match="gravity"):
         Domain(bad)
     fwd = dataclasses.replace(cfg.parameters["fwd"], train=[6.0, 4.0])

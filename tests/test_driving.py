@@ -58,22 +58,26 @@ def test_track_pieces_follow_the_carla_centre_line(name):
     pieces, counts = tk.packed()
     first, last = tr.pieces[1], tr.pieces[-1]  # the file's own pieces start and end where the run-outs meet them
     mid = carla["mid"]
+
     def beyond(p, sign):  # on the run-out's side of a track end, within a lane width of its line
         rel = mid - p[:2]
         along = rel @ [math.cos(p[2]), math.sin(p[2])]
         return (sign * along > 0) & (np.abs(rel @ [-math.sin(p[2]), math.cos(p[2])]) < tr.width)
+
     before, after = beyond(first, -1), beyond(last, 1)
     inside = mid[~before & ~after]
     assert len(inside) > 0.95 * len(mid)  # (CARLA's list has a point or two beyond the track's ends)
     off = np.empty(len(inside))
-    tk.centre_offset(inside[:, 0].copy(), inside[:, 1].copy(), np.full(len(off), tk.TRACKS.index(name)), pieces,
-                     counts, off)
+    tk.centre_offset(
+        inside[:, 0].copy(), inside[:, 1].copy(), np.full(len(off), tk.TRACKS.index(name)), pieces, counts, off
+    )
     assert off.max() < 0.02
     for side in ("left", "right"):  # the CARLA boundaries lie half a lane width from the centre
         pts = carla[side][~before & ~after]
         edge = np.empty(len(pts))
-        tk.centre_offset(pts[:, 0].copy(), pts[:, 1].copy(), np.full(len(edge), tk.TRACKS.index(name)), pieces,
-                         counts, edge)
+        tk.centre_offset(
+            pts[:, 0].copy(), pts[:, 1].copy(), np.full(len(edge), tk.TRACKS.index(name)), pieces, counts, edge
+        )
         assert np.abs(edge - tr.width / 2).max() < 0.05
     lanes = tk.lanes(tr)
     for a, b in zip(lanes, lanes[1:]):
@@ -105,8 +109,18 @@ def test_rays_equal_brute_force_on_the_lanes_own_boundaries(name):
         x, y = lane.position(s, rng.uniform(-3.0, 3.0))
         psi = lane.heading_at(s) + rng.uniform(-0.6, 0.6)
         out = np.empty((1, 5))
-        tk.cast_rays(np.array([x]), np.array([y]), np.array([psi]), tk.track_index(name), pieces, counts,
-                     RAY_ANGLES, RAY_RANGE, tr.width / 2, out)
+        tk.cast_rays(
+            np.array([x]),
+            np.array([y]),
+            np.array([psi]),
+            tk.track_index(name),
+            pieces,
+            counts,
+            RAY_ANGLES,
+            RAY_RANGE,
+            tr.width / 2,
+            out,
+        )
         brute = _brute_rays(pts, x, y, psi)
         assert np.allclose(out[0], brute, atol=1e-3), (name, out[0], brute)
         checked += int((brute < RAY_RANGE).sum())
@@ -123,8 +137,18 @@ def test_rays_against_the_carla_boundary_points():
         d = mid[i + 1] - mid[i - 1]
         psi = math.atan2(d[1], d[0])
         out = np.empty((1, 5))
-        tk.cast_rays(mid[i:i + 1, 0].copy(), mid[i:i + 1, 1].copy(), np.array([psi]), tk.track_index("B"), pieces,
-                     counts, RAY_ANGLES, RAY_RANGE, 3.5, out)
+        tk.cast_rays(
+            mid[i : i + 1, 0].copy(),
+            mid[i : i + 1, 1].copy(),
+            np.array([psi]),
+            tk.track_index("B"),
+            pieces,
+            counts,
+            RAY_ANGLES,
+            RAY_RANGE,
+            3.5,
+            out,
+        )
         brute = _brute_rays(lines, mid[i, 0], mid[i, 1], psi)
         assert np.allclose(out[0], brute, atol=0.05), (i, out[0], brute)
 
@@ -160,12 +184,14 @@ def test_grip_limit_caps_lateral_acceleration_and_runs_wide():
 
 def test_powertrain_zero_to_hundred_and_beta():
     """Full throttle from rest: 0-100 km/h in about 10 s at nominal beta; less torque is slower."""
+
     def time_to_100(beta):
         v, t = np.array(0.0), 0
         while v < 100 / 3.6:
             _, a = ph.controls(0.0, 1.0, v, 1.0, beta)
             v, t = v + a * ph.DT, t + 1
         return t * ph.DT
+
     nominal = time_to_100(1.0)
     assert 8.0 < nominal < 12.0
     assert time_to_100(0.65) > nominal > time_to_100(1.35)
@@ -221,8 +247,9 @@ def test_vector_env_equals_sync_vector_env_step_for_step():
     """Mixed tracks and physics, grip on, NEXT_STEP autoreset: observations, rewards, flags, costs all equal."""
     tracks = ["A", "A_rev", "B", "A", "B"]
     alpha, beta = np.array([1.0, 0.7, 1.3, 1.1, 0.9]), np.array([1.0, 1.3, 0.7, 0.9, 1.2])
-    sync = SyncVectorEnv([lambda: gymnasium.make("cskill/Driving-v0") for _ in tracks],
-                         autoreset_mode=AutoresetMode.NEXT_STEP)
+    sync = SyncVectorEnv(
+        [lambda: gymnasium.make("cskill/Driving-v0") for _ in tracks], autoreset_mode=AutoresetMode.NEXT_STEP
+    )
     sync.reset()
     for i, e in enumerate(sync.envs):  # per-env options, as a SyncVectorEnv cannot take arrays
         e.reset(options={"track": tracks[i], "params": {"alpha": alpha[i], "beta": beta[i]}})
@@ -255,14 +282,17 @@ def test_reference_controller_fails_on_part_of_the_grid_and_on_b():
     assert no_grip["reached"].mean() > b["reached"].mean()  # the grip limit is what makes B hard
 
 
-@pytest.mark.parametrize("bad, match", [
-    ({"track": "C"}, "unknown track"),
-    ({"params": {"alpha": 2.0}}, "alpha"),
-    ({"params": {"beta": float("nan")}}, "beta"),
-    ({"params": {"gamma": 1.0}}, "unknown parameter"),
-    ({"colour": "red"}, "unknown reset options"),
-    ({"track": ["A", "B", "A"]}, "track"),  # neither one name nor one per car
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ({"track": "C"}, "unknown track"),
+        ({"params": {"alpha": 2.0}}, "alpha"),
+        ({"params": {"beta": float("nan")}}, "beta"),
+        ({"params": {"gamma": 1.0}}, "unknown parameter"),
+        ({"colour": "red"}, "unknown reset options"),
+        ({"track": ["A", "B", "A"]}, "track"),  # neither one name nor one per car
+    ],
+)
 def test_bad_reset_options_are_refused(bad, match):
     env = gymnasium.make("cskill/Driving-v0")
     with pytest.raises(ValueError, match=match):
@@ -304,8 +334,9 @@ def test_the_floor_hook_plays_each_episode_as_the_single_env_does():
     got = heuristic_reference(("alpha", "beta"), params, np.arange(4), {"track": tracks}, chunk=3)
     env = gymnasium.make("cskill/Driving-v0")
     for i in range(4):
-        obs, _ = env.reset(seed=i, options={"track": str(tracks[i]), "params": {"alpha": params[i, 0],
-                                                                                "beta": params[i, 1]}})
+        obs, _ = env.reset(
+            seed=i, options={"track": str(tracks[i]), "params": {"alpha": params[i, 0], "beta": params[i, 1]}}
+        )
         done = False
         while not done:
             obs, _, term, trunc, info = env.step(reference_action(obs))

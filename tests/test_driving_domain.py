@@ -43,8 +43,9 @@ def test_engine_equals_plain_loop_and_sums_the_two_tracks(drive, memory):
     cfg.memory_reset = memory
     dom = Domain(cfg)
     full = dom.training_tasks(np.random.default_rng(1))
-    tasks = TaskSet(full.names, full.params[[0, 7]], full.seeds[[0, 7]],
-                    {k: v[[0, 7]] for k, v in full.options.items()})
+    tasks = TaskSet(
+        full.names, full.params[[0, 7]], full.seeds[[0, 7]], {k: v[[0, 7]] for k, v in full.options.items()}
+    )
     torch.manual_seed(0)
     g = (0.5 * torch.randn(2, count_params("c", 5, 2))).numpy()
     table = rollout(dom, "c", g, tasks)
@@ -70,8 +71,9 @@ def test_memory_rule_matters_for_context_networks(drive):
     tasks = TaskSet(full.names, full.params[:1], full.seeds[:1], {k: v[:1] for k, v in full.options.items()})
     torch.manual_seed(3)
     gs = (0.5 * torch.randn(4, count_params("c", 5, 2))).numpy()
-    differs = [not np.allclose(_plain(drive, g, "c", tasks, True)[1], _plain(drive, g, "c", tasks, False)[1])
-               for g in gs]
+    differs = [
+        not np.allclose(_plain(drive, g, "c", tasks, True)[1], _plain(drive, g, "c", tasks, False)[1]) for g in gs
+    ]
     assert any(differs)  # the A_rev play sees the memory left by A unless it is zeroed
 
 
@@ -106,12 +108,30 @@ def test_a_tiny_driving_run_resumes_and_enters_a_two_track_study(tmp_path):
 
     root = Path(__file__).resolve().parent.parent
     sweep = tmp_path / "sweep"
-    common = ["log.progress=false", "workers=1", "validation_episodes=12",
-              "domain.stop=[{objective:path_cost,op:'<=',value:1e9}]"]  # met at once: finished runs
+    common = [
+        "log.progress=false",
+        "workers=1",
+        "validation_episodes=12",
+        "domain.stop=[{objective:path_cost,op:'<=',value:1e9}]",
+    ]  # met at once: finished runs
 
     def train(*extra):
-        return subprocess.run([sys.executable, "train.py", "-m", "+domain=drive", "arch=cs,s", "seed=0", *common,
-                               *extra, f"hydra.sweep.dir={sweep}"], cwd=root, capture_output=True, text=True)
+        return subprocess.run(
+            [
+                sys.executable,
+                "train.py",
+                "-m",
+                "+domain=drive",
+                "arch=cs,s",
+                "seed=0",
+                *common,
+                *extra,
+                f"hydra.sweep.dir={sweep}",
+            ],
+            cwd=root,
+            capture_output=True,
+            text=True,
+        )
 
     assert train("evolution.generations=1").returncode == 0
     done = train("evolution.generations=2", "stop_early=false")  # resumes both runs from generation 1
@@ -125,10 +145,23 @@ def test_a_tiny_driving_run_resumes_and_enters_a_two_track_study(tmp_path):
 
     assert yaml.safe_load((sweep / "drive_cs_seed0" / "config.yaml").read_text())["evolution"]["population"] == 48
     out = tmp_path / "study"
-    proc = subprocess.run([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={out}", "grid_steps=3",
-                           "workers=1", "animate=false", "progress=false", "bootstrap=200",
-                           f"episode_cache={tmp_path / 'episodes'}"], cwd=root,
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "generalize.py",
+            f"runs={sweep}/*",
+            f"out={out}",
+            "grid_steps=3",
+            "workers=1",
+            "animate=false",
+            "progress=false",
+            "bootstrap=200",
+            f"episode_cache={tmp_path / 'episodes'}",
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     for track in ("A", "B"):
         st = json.loads((out / track / "stats.json").read_text())

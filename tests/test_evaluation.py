@@ -18,8 +18,10 @@ def small_tasks(domain, episodes=2, seed=0):
 
 def plain_loop(domain, genome, arch, tasks, reset_between_episodes=False):
     """(task, episode, hits, pipes, pipe_hits, offscreen_steps) of each episode played by plain loops."""
-    return [(r["task"], r["episode"], r["hits"], r["pipes"], r["pipe_hits"], r["offscreen_steps"])
-            for r in plain_episodes(domain, genome, arch, tasks, reset_between_episodes)]
+    return [
+        (r["task"], r["episode"], r["hits"], r["pipes"], r["pipe_hits"], r["offscreen_steps"])
+        for r in plain_episodes(domain, genome, arch, tasks, reset_between_episodes)
+    ]
 
 
 @pytest.mark.parametrize("arch", ["cs", "c"])
@@ -32,20 +34,33 @@ def test_engine_equals_plain_loop_and_carries_memory_within_a_task(arch, fb_doma
     for p in range(3):
         rows = plain_loop(fb_domain, g[p], arch, tasks)
         m = table["individual"] == p
-        mine = list(zip(*(table[k][m].tolist() for k in ("task", "episode", "f0", "f1", "pipe_hits",
-                                                          "offscreen_steps"))))
+        mine = list(
+            zip(*(table[k][m].tolist() for k in ("task", "episode", "f0", "f1", "pipe_hits", "offscreen_steps")))
+        )
         assert mine == rows
     # with memory zeroed every episode instead, some result changes: the memory is really carried
-    assert any(plain_loop(fb_domain, g[p], arch, tasks, True) != plain_loop(fb_domain, g[p], arch, tasks)
-               for p in range(3))
+    assert any(
+        plain_loop(fb_domain, g[p], arch, tasks, True) != plain_loop(fb_domain, g[p], arch, tasks) for p in range(3)
+    )
 
 
 def test_table_columns_and_means(fb_domain):
     g = np.random.default_rng(1).normal(size=(4, count_params("s", 6, 2))).astype(np.float32)
     tasks = small_tasks(fb_domain)
     table = rollout(fb_domain, "s", g, tasks)
-    assert set(table) >= {"individual", "task", "episode", "f0", "f1", "seed", "length", "flap", "gravity",
-                          "pipe_hits", "offscreen_steps"}
+    assert set(table) >= {
+        "individual",
+        "task",
+        "episode",
+        "f0",
+        "f1",
+        "seed",
+        "length",
+        "flap",
+        "gravity",
+        "pipe_hits",
+        "offscreen_steps",
+    }
     assert (table["length"] == 500).all()
     np.testing.assert_array_equal(table["f0"], table["pipe_hits"] + 5 * table["offscreen_steps"])
     np.testing.assert_array_equal(table["seed"], np.tile(tasks.seeds.reshape(-1), 4))

@@ -40,9 +40,14 @@ class ToyEvaluator:
         F = objectives(genomes) + (3.0 * self.calls if self.shift else 0.0)
         self.calls += 1
         T = tasks.n_tasks
-        return {"individual": np.repeat(np.arange(len(genomes)), T), "task": np.tile(np.arange(T), len(genomes)),
-                "episode": np.zeros(len(genomes) * T, dtype=np.int64), "f0": np.repeat(F[:, 0], T),
-                "f1": np.repeat(-F[:, 1], T), "length": np.ones(len(genomes) * T, dtype=np.int64)}
+        return {
+            "individual": np.repeat(np.arange(len(genomes)), T),
+            "task": np.tile(np.arange(T), len(genomes)),
+            "episode": np.zeros(len(genomes) * T, dtype=np.int64),
+            "f0": np.repeat(F[:, 0], T),
+            "f1": np.repeat(-F[:, 1], T),
+            "length": np.ones(len(genomes) * T, dtype=np.int64),
+        }
 
 
 class ToyProblem(Problem):
@@ -59,9 +64,13 @@ def test_paper_protocol_is_pymoos_own_loop(fb_domain):
     for _ in range(6):
         evo.step(ToyEvaluator(), fb_domain, "s", Protocol.paper, Sampling.per_episode)
     init = np.random.default_rng([3, 0x1A17]).normal(0.0, 1.0, (16, N))
-    ref = NSGA2(pop_size=16, sampling=init, eliminate_duplicates=False,
-                crossover=SBX(prob=0.9, prob_var=0.5, eta=20.0, prob_exch=1.0, prob_bin=0.5),
-                mutation=PM(prob=1.0, prob_var=1 / N, eta=20.0))
+    ref = NSGA2(
+        pop_size=16,
+        sampling=init,
+        eliminate_duplicates=False,
+        crossover=SBX(prob=0.9, prob_var=0.5, eta=20.0, prob_exch=1.0, prob_bin=0.5),
+        mutation=PM(prob=1.0, prob_var=1 / N, eta=20.0),
+    )
     ref.setup(ToyProblem(), termination=NoTermination(), seed=3, verbose=False)
     for _ in range(6):
         ref.next()
@@ -78,7 +87,7 @@ def test_fair_protocol_gives_survivors_this_generations_scores(fb_domain):
         now = fb_domain.to_min(gen.evaluated)  # this generation's scores of everything evaluated
         current = evo.algorithm.pop.get("F")
         matches = [any(np.array_equal(f, e) for e in now) for f in current]
-        assert (all(matches) if fresh else not any(matches)), protocol  # paper: the old, easier scores survive
+        assert all(matches) if fresh else not any(matches), protocol  # paper: the old, easier scores survive
         assert len(gen.table["f0"]) == (32 if protocol is Protocol.fair else 16) * 4
 
 

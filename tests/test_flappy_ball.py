@@ -39,18 +39,21 @@ def test_reset_state_and_first_pipe(rules):
     np.testing.assert_array_equal(obstacles[0], [432, 0, 492, top])
     if rules == "authors":  # only the pipe spawned so far: the next one's place depends on the ball's speed
         np.testing.assert_array_equal(obstacles[[0, fb.MAX_PIPES]], [[432, 0, 492, top], [432, top + 130, 492, 432]])
-        assert obstacles.shape == (2 * fb.MAX_PIPES, 4) and np.isnan(obstacles[1:fb.MAX_PIPES, [0, 2, 3]]).all()
+        assert obstacles.shape == (2 * fb.MAX_PIPES, 4) and np.isnan(obstacles[1 : fb.MAX_PIPES, [0, 2, 3]]).all()
         return
     # the corrected game: pipe k's two rectangles at track x 432 + 220 k
     np.testing.assert_array_equal(obstacles[fb.MAX_PIPES + 1], [652, gaps[1] - 65 + 130, 712, 432])
 
 
-@pytest.mark.parametrize("params,action,vy,vx", [
-    ({"flap": -3.0, "gravity": 0.9}, (1, 0), -5 - 3 + 0.9, 5 - 1.0),
-    ({"fwd": 4.5, "drag": 1.2}, (0, 1), -5 + 1.0, 5 + 4.5 - 1.2),
-    ({"flap": -7.0, "fwd": 8.75, "gravity": 0.58, "drag": 0.58}, (1, 1), -5 - 7 + 0.58, 5 + 8.75 - 0.58),
-    ({}, (0, 0), -4.0, 4.0),
-])
+@pytest.mark.parametrize(
+    "params,action,vy,vx",
+    [
+        ({"flap": -3.0, "gravity": 0.9}, (1, 0), -5 - 3 + 0.9, 5 - 1.0),
+        ({"fwd": 4.5, "drag": 1.2}, (0, 1), -5 + 1.0, 5 + 4.5 - 1.2),
+        ({"flap": -7.0, "fwd": 8.75, "gravity": 0.58, "drag": 0.58}, (1, 1), -5 - 7 + 0.58, 5 + 8.75 - 0.58),
+        ({}, (0, 0), -4.0, 4.0),
+    ],
+)
 def test_one_physics_step(params, action, vy, vx):
     env = make()
     env.reset(seed=0, options={"params": params})
@@ -79,7 +82,7 @@ def test_off_screen_costs_five_and_undoes_the_move():
     env = make()
     env.reset(seed=0)
     set_state(env, y=20.0, vy=-11.0)  # flap: vy -> -12 after gravity? -11-12+1 = -22 -> clamp -12
-    _, reward, *_ , info = env.step(np.array([1, 0]))
+    _, reward, *_, info = env.step(np.array([1, 0]))
     # after the move y = 8 (y - 14 < 0); the next step's check fires inside this call
     assert info["hits"] == 5 and reward == -5
     assert env.sim.y[0] == pytest.approx(20.0)  # the -12 move undone
@@ -119,9 +122,17 @@ def test_pipe_hit_then_passed_scores_nothing():
     assert expected == 6 and info["hits"] == info["pipe_hits"] == expected
 
 
-@pytest.mark.parametrize("rules,gap_offset,expect_hit", [
-    ("corrected", -65 + 14, False), ("corrected", -65 + 13.9, True), ("corrected", -65 + 14.1, False),
-    ("authors", -65 + 13.9991, False), ("authors", -65 + 13.9989, True), ("authors", -65 + 14.1, False)])
+@pytest.mark.parametrize(
+    "rules,gap_offset,expect_hit",
+    [
+        ("corrected", -65 + 14, False),
+        ("corrected", -65 + 13.9, True),
+        ("corrected", -65 + 14.1, False),
+        ("authors", -65 + 13.9991, False),
+        ("authors", -65 + 13.9989, True),
+        ("authors", -65 + 14.1, False),
+    ],
+)
 def test_collision_is_strict_at_the_radius(rules, gap_offset, expect_hit):
     """Corrected: the ball's top exactly on the top pipe's lower edge is no hit (distance 14 is not < 14).
     The authors' game: a hit is a distance below 14 - 1e-3."""
@@ -139,10 +150,15 @@ def test_overlap_helper_is_closest_point():
     assert overlaps(0, 0, 14, 9, 9, 20, 20)  # corner at sqrt(162) < 14
 
 
-@pytest.mark.parametrize("seed,params", [
-    (0, {}), (1, {"flap": -7.0, "fwd": 8.75, "gravity": 0.58, "drag": 0.58}),
-    (2, {"flap": -21.0, "fwd": 1.25, "gravity": 1.75, "drag": 0.25}), (3, {"gravity": 0.8, "drag": 1.2}),
-])
+@pytest.mark.parametrize(
+    "seed,params",
+    [
+        (0, {}),
+        (1, {"flap": -7.0, "fwd": 8.75, "gravity": 0.58, "drag": 0.58}),
+        (2, {"flap": -21.0, "fwd": 1.25, "gravity": 1.75, "drag": 0.25}),
+        (3, {"gravity": 0.8, "drag": 1.2}),
+    ],
+)
 def test_matches_plain_python_reference(seed, params):
     """The corrected game against the plain-Python reference of its rules (the authors' game has its own port)."""
     env = make(rules="corrected")
@@ -192,6 +208,7 @@ def test_determinism():
         for _ in range(200):
             out.append(env.step(rng.integers(0, 2, 2))[0])
         return np.array(out)
+
     np.testing.assert_array_equal(play(4), play(4))
     assert not np.array_equal(play(4), play(5))
 

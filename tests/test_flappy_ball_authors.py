@@ -44,8 +44,14 @@ def played():
             taken[t] = base ^ flips[t]
             return tuple(np.where(taken[t] > 0, 1.0, -1.0))
 
-        ref = game(policy, seeding.np_random(i)[0], lift=params["flap"], gravity=params["gravity"],
-                   fwd_flap=params["fwd"], drag=params["drag"])
+        ref = game(
+            policy,
+            seeding.np_random(i)[0],
+            lift=params["flap"],
+            gravity=params["gravity"],
+            fwd_flap=params["fwd"],
+            drag=params["drag"],
+        )
         out.append({"params": params, "actions": taken, **ref})
     return out
 
@@ -72,14 +78,15 @@ def test_the_single_env_is_the_authors_game(played):
         y, vy, vx, xs = e["states"][-1]
         sim = env.unwrapped.sim
         assert (sim.y[0], sim.vy[0], sim.vx[0]) == (y, vy, vx)
-        np.testing.assert_array_equal(sim.px[0, sim.n_removed[0]:sim.n_spawned[0]], xs)  # every pipe's x
+        np.testing.assert_array_equal(sim.px[0, sim.n_removed[0] : sim.n_spawned[0]], xs)  # every pipe's x
 
 
 @pytest.mark.parametrize("engine", ["fused", "pymunk"])
 def test_both_vector_engines_are_the_authors_game(played, engine):
     n = len(played)
-    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", engine=engine,
-                             autoreset_mode=AutoresetMode.DISABLED)
+    vec = gymnasium.make_vec(
+        ID, num_envs=n, vectorization_mode="vector_entry_point", engine=engine, autoreset_mode=AutoresetMode.DISABLED
+    )
     params = {k: np.array([e["params"][k] for e in played]) for k in NOMINAL}
     obs, _ = vec.reset(seed=list(range(n)), options={"params": params})
     seen = np.stack([e["obs"] for e in played], 1).astype(np.float32)  # (500, n, 6)
@@ -95,8 +102,13 @@ def test_both_vector_engines_are_the_authors_game(played, engine):
 def test_the_corrected_game_is_another_game(played):
     """The control: pipes at fixed track positions give other observations and totals on the same episodes."""
     n = len(played)
-    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", rules="corrected",
-                             autoreset_mode=AutoresetMode.DISABLED)
+    vec = gymnasium.make_vec(
+        ID,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        rules="corrected",
+        autoreset_mode=AutoresetMode.DISABLED,
+    )
     params = {k: np.array([e["params"][k] for e in played]) for k in NOMINAL}
     obs, _ = vec.reset(seed=list(range(n)), options={"params": params})
     seen = np.stack([e["obs"] for e in played], 1).astype(np.float32)

@@ -40,8 +40,9 @@ def test_vector_equals_single_envs_with_autoreset():
 
 
 def test_disabled_autoreset_partial_reset():
-    vec = gymnasium.make_vec(ID, num_envs=3, vectorization_mode="vector_entry_point",
-                             autoreset_mode=AutoresetMode.DISABLED)
+    vec = gymnasium.make_vec(
+        ID, num_envs=3, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.DISABLED
+    )
     vec.reset(seed=0)
     for _ in range(500):
         obs, r, te, tr, info = vec.step(np.zeros((3, 2), np.int8))
@@ -69,8 +70,14 @@ def test_bad_reset_options_are_refused():
 def _both_engines(n, seed, params, rules="authors"):
     out = []
     for engine in ("fused", "pymunk"):
-        env = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point", engine=engine,
-                                 autoreset_mode=AutoresetMode.DISABLED, rules=rules)
+        env = gymnasium.make_vec(
+            ID,
+            num_envs=n,
+            vectorization_mode="vector_entry_point",
+            engine=engine,
+            autoreset_mode=AutoresetMode.DISABLED,
+            rules=rules,
+        )
         out.append((env, env.reset(seed=seed, options={"params": params})[0]))
     return out
 
@@ -79,8 +86,12 @@ def _both_engines(n, seed, params, rules="authors"):
 def test_fused_engine_equals_the_pymunk_engine_ball_for_ball(rules):
     """The closed-form collision test is bound to pymunk's over many contacts in the generalization box."""
     n, rng = 512, np.random.default_rng(5)
-    params = {"flap": rng.uniform(-21, -3, n), "fwd": rng.uniform(1.25, 8.75, n),
-              "gravity": rng.uniform(0.25, 1.75, n), "drag": rng.uniform(0.25, 1.75, n)}
+    params = {
+        "flap": rng.uniform(-21, -3, n),
+        "fwd": rng.uniform(1.25, 8.75, n),
+        "gravity": rng.uniform(0.25, 1.75, n),
+        "drag": rng.uniform(0.25, 1.75, n),
+    }
     (fused, of), (pym, op) = _both_engines(n, 3, params, rules)
     np.testing.assert_array_equal(of, op)
     for t in range(500):
@@ -100,11 +111,20 @@ def test_fused_engine_equals_the_pymunk_engine_ball_for_ball(rules):
         assert sf.n_removed.sum() > 5 * n
 
 
-@pytest.mark.parametrize("rules,gap_offset,expect_hit", [
-    ("corrected", -65 + 14, False), ("corrected", -65 + 13.9, True), ("corrected", -65 + 14.1, False),
-    ("corrected", 65 - 14, False), ("corrected", 65 - 13.9, True),
-    ("authors", -65 + 13.9991, False), ("authors", -65 + 13.9989, True), ("authors", 65 - 13.9991, False),
-    ("authors", 65 - 13.9989, True)])
+@pytest.mark.parametrize(
+    "rules,gap_offset,expect_hit",
+    [
+        ("corrected", -65 + 14, False),
+        ("corrected", -65 + 13.9, True),
+        ("corrected", -65 + 14.1, False),
+        ("corrected", 65 - 14, False),
+        ("corrected", 65 - 13.9, True),
+        ("authors", -65 + 13.9991, False),
+        ("authors", -65 + 13.9989, True),
+        ("authors", 65 - 13.9991, False),
+        ("authors", 65 - 13.9989, True),
+    ],
+)
 def test_fused_engine_is_strict_at_the_radius_as_pymunk(rules, gap_offset, expect_hit):
     """Ball held at a fixed distance from a pipe edge (top, then bottom pipe) through the pipe, both engines."""
     hits = []

@@ -25,7 +25,8 @@ def _probe(tmp_path: Path) -> Path:
     (tmp_path / f"{PROBE}.py").write_text(
         "from pathlib import Path\n"
         f"Path({str(tmp_path / 'imported')!r}).write_text('yes')\n"
-        "def fn(*a, **k):\n    raise SystemExit('called')\n")
+        "def fn(*a, **k):\n    raise SystemExit('called')\n"
+    )
     return tmp_path / "imported"
 
 
@@ -36,8 +37,9 @@ def _network(path: Path, domain) -> Path:
     n = count_params("s", 6, 2)
     path.parent.mkdir(parents=True, exist_ok=True)
     save_network(path, np.zeros(n, np.float32), "s", 6, 2, domain, 0, 1, {"hits": 0.0, "pipes": 0.0})
-    (path.parent / "summary.json").write_text(json.dumps({"domain": d.name, "arch": "s", "seed": 0,
-                                                         "rule_met": True, "rule_met_at": 0}))
+    (path.parent / "summary.json").write_text(
+        json.dumps({"domain": d.name, "arch": "s", "seed": 0, "rule_met": True, "rule_met_at": 0})
+    )
     return path
 
 
@@ -61,10 +63,27 @@ def unwritable_dir(tmp_path: Path) -> Path:
 def _study(tmp_path: Path, *args: str, out: Path | None = None) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}:{ROOT}"}
     out = out or tmp_path / "study"
-    return subprocess.run([sys.executable, "generalize.py", *args, f"out={out}", "grid_steps=2",
-                           "episodes=1", "workers=1", "progress=false", "animate=false", "behaviour=false",
-                           f"reference_cache={tmp_path / 'cache'}", "episode_cache=null"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [
+            sys.executable,
+            "generalize.py",
+            *args,
+            f"out={out}",
+            "grid_steps=2",
+            "episodes=1",
+            "workers=1",
+            "progress=false",
+            "animate=false",
+            "behaviour=false",
+            f"reference_cache={tmp_path / 'cache'}",
+            "episode_cache=null",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_a_network_file_cannot_choose_what_the_study_imports(tmp_path):
@@ -98,17 +117,28 @@ def test_a_second_study_on_the_same_out_is_refused_at_once(tmp_path):
     net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = tmp_path / "study"
-    args = [sys.executable, "generalize.py", f"runs=[{net.parent.parent}]", f"out={out}", "episodes=1", "workers=1",
-            "progress=false", "animate=false", "behaviour=false", "references=false", "episode_cache=null"]
-    first = subprocess.Popen([*args, "grid_steps=8"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+    args = [
+        sys.executable,
+        "generalize.py",
+        f"runs=[{net.parent.parent}]",
+        f"out={out}",
+        "episodes=1",
+        "workers=1",
+        "progress=false",
+        "animate=false",
+        "behaviour=false",
+        "references=false",
+        "episode_cache=null",
+    ]
+    first = subprocess.Popen(
+        [*args, "grid_steps=8"], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         deadline = time.monotonic() + 120
         while not (out / ".lock").exists():  # the event: the first study holds the directory
             assert first.poll() is None and time.monotonic() < deadline, "the first study never took its lock"
             time.sleep(0.05)
-        second = subprocess.run([*args, "grid_steps=2"], cwd=ROOT, env=env, capture_output=True, text=True,
-                                timeout=300)
+        second = subprocess.run([*args, "grid_steps=2"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
         assert second.returncode != 0 and "in use by another running process" in second.stderr
         assert "out=" in second.stderr
         assert first.poll() is None  # refused while the first was still at work
@@ -160,21 +190,42 @@ def test_workers_end_when_their_parent_is_killed(tmp_path, program):
 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     if program == "train":
-        cmd = [sys.executable, "train.py", "+domain=fb", "arch=s", "workers=2", "evolution.population=8",
-               "evolution.generations=2500", f"hydra.run.dir={tmp_path / 'run'}"]
+        cmd = [
+            sys.executable,
+            "train.py",
+            "+domain=fb",
+            "arch=s",
+            "workers=2",
+            "evolution.population=8",
+            "evolution.generations=2500",
+            f"hydra.run.dir={tmp_path / 'run'}",
+        ]
     else:
         net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
-        cmd = [sys.executable, "generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}",
-               "workers=2", "grid_steps=10", "episodes=3", "references=false", "progress=false",
-               "episode_cache=null"]
-    parent = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True)
+        cmd = [
+            sys.executable,
+            "generalize.py",
+            f"runs=[{net.parent.parent}]",
+            f"out={tmp_path / 'study'}",
+            "workers=2",
+            "grid_steps=10",
+            "episodes=3",
+            "references=false",
+            "progress=false",
+            "episode_cache=null",
+        ]
+    parent = subprocess.Popen(
+        cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     try:
         deadline, workers = time.monotonic() + 180, set()
         while len(workers) < 2:  # the event: its two workers are up
             assert parent.poll() is None and time.monotonic() < deadline, "the workers never started"
-            workers = {k for k in _children(parent.pid)
-                       if "multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")}
+            workers = {
+                k
+                for k in _children(parent.pid)
+                if "multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes().decode(errors="replace")
+            }
             time.sleep(0.1)
         everyone = workers | _children(parent.pid)
         os.kill(parent.pid, signal.SIGKILL)
@@ -196,8 +247,14 @@ def _run(*args: str, cwd: Path = ROOT, timeout: int = 300) -> subprocess.Complet
 
 def test_a_study_too_large_for_memory_is_refused_with_its_estimate_before_allocating(tmp_path):
     net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
-    res = _run("generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}", "grid_steps=2000",
-               "references=false", timeout=120)
+    res = _run(
+        "generalize.py",
+        f"runs=[{net.parent.parent}]",
+        f"out={tmp_path / 'study'}",
+        "grid_steps=2000",
+        "references=false",
+        timeout=120,
+    )
     assert res.returncode != 0 and "Traceback" not in res.stderr and "MemoryError" not in res.stderr
     assert "48,000,000,000,000 episodes" in res.stderr  # 2000^4 points x 3 episodes, by hand
     assert "GB" in res.stderr and "grid_steps" in res.stderr
@@ -219,8 +276,14 @@ def _agent_blob(**algo_changes) -> dict:
 
     algo = plain(load_algo("ppo_stack"))
     algo.update(algo_changes)
-    return {"format": FORMAT, "state_dict": {}, "algo": algo, "domain": plain(load_domain("fb")), "seed": 0,
-            "timesteps": 0}
+    return {
+        "format": FORMAT,
+        "state_dict": {},
+        "algo": algo,
+        "domain": plain(load_domain("fb")),
+        "seed": 0,
+        "timesteps": 0,
+    }
 
 
 def test_an_agent_file_too_large_to_build_is_refused_before_building(tmp_path):
@@ -285,8 +348,16 @@ def test_the_command_line_wins_over_the_domain_file_and_every_number_is_checked(
         check_baseline(b, command_line_keys(["algo.gamma=nan", "algo.ent_coef=inf"]))
     assert "algo.gamma" in str(err.value) and "algo.ent_coef" in str(err.value)
     run = tmp_path / "run"
-    res = _run("train.py", "+domain=drive", "arch=s", "evolution.population=8", "evolution.generations=1",
-               "validation_episodes=1", "workers=1", f"hydra.run.dir={run}")
+    res = _run(
+        "train.py",
+        "+domain=drive",
+        "arch=s",
+        "evolution.population=8",
+        "evolution.generations=1",
+        "validation_episodes=1",
+        "workers=1",
+        f"hydra.run.dir={run}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     import yaml
 
@@ -309,8 +380,7 @@ def test_study_and_evaluate_name_a_bad_seed(tmp_path, capsys):
     from cskill import evaluate
 
     net = _network(tmp_path / "a" / "final" / "network.pt", load_domain("fb"))
-    res = _run("generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}", "seed=-1",
-               timeout=120)
+    res = _run("generalize.py", f"runs=[{net.parent.parent}]", f"out={tmp_path / 'study'}", "seed=-1", timeout=120)
     assert res.returncode != 0 and "seed: -1 must be an integer" in res.stderr
     with pytest.raises(SystemExit):
         evaluate.main([str(net.parent.parent), "--seed", "-1"])
@@ -330,8 +400,10 @@ def test_run_paths_are_taken_literally(tmp_path, capsys):
         find_runs([str(tmp_path / "nothing[2]")])
 
 
-@pytest.mark.parametrize("env_id,bad", [("cskill/FlappyBall-v0", {"gravity": float("nan")}),
-                                        ("cskill/LunarLander-v0", {"gravity": float("nan")})])
+@pytest.mark.parametrize(
+    "env_id,bad",
+    [("cskill/FlappyBall-v0", {"gravity": float("nan")}), ("cskill/LunarLander-v0", {"gravity": float("nan")})],
+)
 def test_a_refused_first_reset_leaves_the_env_usable(env_id, bad):
     import gymnasium
     import numpy as np

@@ -8,7 +8,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV_INTERNALS = ("pymunk", "Box2D", "pygame", "gymnasium.envs")
-ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters"}  # what cskill may import of envs/
+ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters", "envs.procs"}  # what cskill may import of envs/
 
 
 def modules(package: str):
@@ -51,8 +51,9 @@ def test_cskill_imports_no_env_internals():
 def test_envs_know_no_torch_pymoo_or_cskill():
     for path, tree in modules("envs"):
         for name in imports(tree):
-            assert not name.startswith(("torch", "pymoo", "cskill", "hydra", "tensorboard")), \
+            assert not name.startswith(("torch", "pymoo", "cskill", "hydra", "tensorboard")), (
                 f"{path.relative_to(ROOT)} imports {name}"
+            )
 
 
 def test_cskill_names_no_domain():
@@ -62,8 +63,9 @@ def test_cskill_names_no_domain():
         for node in ast.walk(tree):
             if isinstance(node, ast.Constant) and isinstance(node.value, str):
                 assert node.value not in vocab, f"{path.relative_to(ROOT)}:{node.lineno} names {node.value!r}"
-                assert "cskill/" not in node.value or "conf/" in node.value, \
+                assert "cskill/" not in node.value or "conf/" in node.value, (
                     f"{path.relative_to(ROOT)}:{node.lineno} names an env id"
+                )
         text = path.read_text().lower()
         for word in ("lunar", "flappy", "box2d", "pymunk", "pipes?", "lander"):
             assert not re.search(rf"\b{word}\b", text), f"{path.relative_to(ROOT)} mentions {word!r}"

@@ -23,7 +23,7 @@ def test_nominal_equals_gymnasium_step_for_step(continuous):
         np.testing.assert_array_equal(a, b)
         done = False
         while not done:
-            act = rng.uniform(-1, 1, 2).astype(np.float32) if continuous else int(rng.choice(4, p=[.3, .2, .3, .2]))
+            act = rng.uniform(-1, 1, 2).astype(np.float32) if continuous else int(rng.choice(4, p=[0.3, 0.2, 0.3, 0.2]))
             a, ra, ta, ua, _ = mine.step(act)
             b, rb, tb, ub, _ = ref.step(act)
             np.testing.assert_array_equal(a, b)
@@ -40,6 +40,7 @@ def test_instances_keep_their_own_physics_when_stepped_in_turn():
             for out, (e, _) in zip(outs, envs_):
                 out.append(e.step(2)[0])
         return [np.array(o) for o in outs]
+
     weak, strong = {"main": 10.0, "mass": 12.0}, {"main": 30.0, "mass": 4.0}
     together = play([(gymnasium.make(ID), weak), (gymnasium.make(ID), strong)])
     alone_weak = play([(gymnasium.make(ID), weak)])[0]
@@ -48,6 +49,7 @@ def test_instances_keep_their_own_physics_when_stepped_in_turn():
     np.testing.assert_array_equal(together[1], alone_strong)
     assert not np.array_equal(alone_weak, alone_strong)
     import gymnasium.envs.box2d.lunar_lander as gll
+
     assert gll.MAIN_ENGINE_POWER == 13.0 and gll.SIDE_ENGINE_POWER == 0.6  # nothing global was touched
 
 
@@ -118,8 +120,12 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
     """Step the batched env and a SyncVectorEnv of single envs side by side; return the episode ends."""
     n, id_ = 5, (CID if continuous else ID)
     params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
-    vec = gymnasium.make_vec(id_, num_envs=n, vectorization_mode="vector_entry_point",
-                             **({} if draw_block is None else {"draw_block": draw_block}))
+    vec = gymnasium.make_vec(
+        id_,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        **({} if draw_block is None else {"draw_block": draw_block}),
+    )
     ref = sync_vector(id_, n, params)
     ov, _ = vec.reset(seed=7, options={"params": params})
     np.testing.assert_array_equal(ov, ref.reset(seed=7)[0])
@@ -129,7 +135,7 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
         if continuous:
             a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
         else:
-            a = rng.choice(4, size=n, p=[.25, .2, .35, .2])
+            a = rng.choice(4, size=n, p=[0.25, 0.2, 0.35, 0.2])
         ov, rv, tv, uv, _ = vec.step(a)
         orf, rr, tr, ur, _ = ref.step(a)
         np.testing.assert_array_equal(ov, orf, err_msg=f"step {t}")

@@ -90,8 +90,9 @@ def test_polynomial_mutation_is_deaps(evo):
     x[:2] = [-4.999, 4.98]
     draws = 20_000
     random.seed(2)
-    theirs = np.array([tools.mutPolynomialBounded(list(x), eta=20.0, low=-5.0, up=5.0, indpb=1.0 / N)[0]
-                       for _ in range(draws)])
+    theirs = np.array(
+        [tools.mutPolynomialBounded(list(x), eta=20.0, low=-5.0, up=5.0, indpb=1.0 / N)[0] for _ in range(draws)]
+    )
     pop = Population.new(X=np.tile(x, (draws, 1)))
     ours = evo.algorithm.mating.mutation.do(evo.problem, pop, random_state=np.random.default_rng(2)).get("X")
     for i in range(N):
@@ -131,14 +132,16 @@ def test_tournament_selection_picks_the_winners_deap_picks(evo):
             theirs[int(ind[0])] += 1
     pymoo_pop = Population.new(X=np.column_stack([np.arange(len(F)), np.zeros((len(F), N - 1))]), F=F)
     alg = evo.algorithm
-    pymoo_pop = alg.survival.do(evo.problem, pymoo_pop, n_survive=len(F), algorithm=alg,
-                                random_state=np.random.default_rng(0))
+    pymoo_pop = alg.survival.do(
+        evo.problem, pymoo_pop, n_survive=len(F), algorithm=alg, random_state=np.random.default_rng(0)
+    )
     index = pymoo_pop.get("X")[:, 0].astype(int)
     ours = np.zeros(len(F), dtype=np.int64)
     sel_rng = np.random.default_rng(5)
     for _ in range(repeats):
-        picked = alg.mating.selection.do(evo.problem, pymoo_pop, len(F) // 2, 2, to_pop=False, algorithm=alg,
-                                         random_state=sel_rng)
+        picked = alg.mating.selection.do(
+            evo.problem, pymoo_pop, len(F) // 2, 2, to_pop=False, algorithm=alg, random_state=sel_rng
+        )
         np.add.at(ours, index[np.asarray(picked).reshape(-1)], 1)
     assert ours.sum() == theirs.sum() == repeats * len(F)
     assert theirs.max() > 4 * theirs.min()  # far from uniform: dominance and crowding decide

@@ -38,7 +38,8 @@ def test_batched_envs_refuse_same_step_autoreset(env_id):
     import envs  # noqa: F401
 
     with pytest.raises(ValueError, match="NEXT_STEP or DISABLED"):
-        gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
-                           autoreset_mode=AutoresetMode.SAME_STEP)
+        gymnasium.make_vec(
+            env_id, num_envs=2, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP
+        )
     vec = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", autoreset_mode="Disabled")
     assert vec.metadata["autoreset_mode"] == AutoresetMode.DISABLED

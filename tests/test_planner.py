@@ -87,8 +87,13 @@ def test_with_a_floor_alone_the_study_reports_where_each_group_beats_it(fb_domai
     nets = [SimpleNamespace(arch="cs", seed=s, summary={"rule_met": True}, label=f"cs/seed{s}") for s in (0, 1)]
     hits = np.array([0.0, 5.0, 9.0, 1.0, 3.0, 3.0, 3.0, 3.0])  # net 0 then net 1, tasks 0..3
     pipes = np.array([20.0, 10.0, 5.0, 30.0, 8.0, 8.0, 8.0, 8.0])
-    table = {"network": np.repeat([0, 1], 4), "task": np.tile(np.arange(4), 2), "episode": np.zeros(8, int),
-             "f0": hits, "f1": pipes}
+    table = {
+        "network": np.repeat([0, 1], 4),
+        "task": np.tile(np.arange(4), 2),
+        "episode": np.zeros(8, int),
+        "f0": hits,
+        "f1": pipes,
+    }
     refs = {"heuristic": {"f0": np.array([[2.0], [2.0], [2.0], [2.0]]), "f1": np.array([[10.0], [10.0], [9.0], [9.0]])}}
     st, arrays = analyse(table, nets, fb_domain, refs, seed=0, n_boot=100)
     # hits below 2: net 0 on tasks 0 and 3 (2 of 4), net 1 never -> 25 %; pipes above the floor: net 0 on 0 and 3
@@ -103,13 +108,24 @@ def test_the_feasible_part_is_tested_in_both_groupings_on_the_planners_points_on
 
     from cskill.study.references import analyse
 
-    nets = [SimpleNamespace(arch=a, seed=s, summary={"rule_met": met}, label=f"{a}/seed{s}", module=None)  # evolved
-            for a, s, met in (("cs", 0, True), ("cs", 1, False), ("s", 0, True), ("s", 1, False))]
+    nets = [
+        SimpleNamespace(arch=a, seed=s, summary={"rule_met": met}, label=f"{a}/seed{s}", module=None)  # evolved
+        for a, s, met in (("cs", 0, True), ("cs", 1, False), ("s", 0, True), ("s", 1, False))
+    ]
     hits = np.array([[1.0, 50, 3, 50], [5, 50, 7, 50], [2, 0, 2, 0], [4, 0, 8, 0]])  # networks x tasks
-    table = {"network": np.repeat(np.arange(4), 4), "task": np.tile(np.arange(4), 4), "episode": np.zeros(16, int),
-             "f0": hits.ravel(), "f1": np.full(16, 20.0), "pipe_hits": hits.ravel(), "offscreen_steps": np.zeros(16)}
-    refs = {"heuristic": {"f0": np.full((4, 1), 30.0), "f1": np.full((4, 1), 10.0)},
-            "planner": {"f0": np.array([[0.0], [4.0], [0.0], [4.0]]), "f1": np.full((4, 1), 22.0)}}
+    table = {
+        "network": np.repeat(np.arange(4), 4),
+        "task": np.tile(np.arange(4), 4),
+        "episode": np.zeros(16, int),
+        "f0": hits.ravel(),
+        "f1": np.full(16, 20.0),
+        "pipe_hits": hits.ravel(),
+        "offscreen_steps": np.zeros(16),
+    }
+    refs = {
+        "heuristic": {"f0": np.full((4, 1), 30.0), "f1": np.full((4, 1), 10.0)},
+        "planner": {"f0": np.array([[0.0], [4.0], [0.0], [4.0]]), "f1": np.full((4, 1), 22.0)},
+    }
     st, _ = analyse(table, nets, fb_domain, refs, seed=0, n_boot=100)
     assert st["feasible"]["points"] == 2  # hits <= 0.01 on tasks 0 and 2
     # the paper's grouping: the unfinished runs apart; one seed a side, so no test
@@ -169,8 +185,9 @@ def test_ll_planner_reports_a_crash_it_cannot_avoid():
     """No main engine: no controller can stop the fall, and the planner's episode ends in the crash."""
     from envs.lunar_lander.planner import Budget, planner_reference
 
-    res = planner_reference(("main", "side", "mass"), np.array([[0.0, 1.0, 8.0]]), np.array([3]),
-                            budget=Budget(4, 60, 20), workers=1)
+    res = planner_reference(
+        ("main", "side", "mass"), np.array([[0.0, 1.0, 8.0]]), np.array([3]), budget=Budget(4, 60, 20), workers=1
+    )
     assert res["return"][0] < 0 and res["length"][0] < 1000
 
 
@@ -292,8 +309,9 @@ def test_a_reference_modules_version_is_part_of_its_cache_key(monkeypatch):
     before = _key(domain, "planner", target, tasks)
     monkeypatch.setattr(planner, "VERSION", planner.VERSION + 1)
     assert _key(domain, "planner", target, tasks) != before  # a changed planner is not read from an old cache
-    assert _key(domain, "planner", target, study_tasks(domain, 0, steps=3, options={"track": "A"})) != \
-        _key(domain, "planner", target, tasks)
+    assert _key(domain, "planner", target, study_tasks(domain, 0, steps=3, options={"track": "A"})) != _key(
+        domain, "planner", target, tasks
+    )
 
 
 @pytest.mark.parametrize("module", ["envs.flappy_ball.planner", "envs.lunar_lander.planner", "envs.driving.planner"])

@@ -13,7 +13,7 @@ from cskill.evaluation import EvaluatorError, LocalEvaluator
 from cskill.networks import count_params
 
 ray = pytest.importorskip("ray")
-pytestmark = pytest.mark.e2e
+pytestmark = pytest.mark.cluster  # the cluster tier: Ray clusters and Hydra launchers
 
 
 @pytest.fixture(scope="module")
@@ -83,8 +83,11 @@ def test_a_killed_actor_is_replaced_and_the_result_unchanged(cluster, fb_domain)
 
     g, small = _work(fb_domain, P=24, episodes=5, seed=1)
     reps = 20  # seconds of work per actor, so the kill lands inside its job on any machine
-    tasks = TaskSet(small.names, np.tile(small.params, (1, reps, 1)),
-                    np.concatenate([small.seeds + 1000 * r for r in range(reps)], axis=1))
+    tasks = TaskSet(
+        small.names,
+        np.tile(small.params, (1, reps, 1)),
+        np.concatenate([small.seeds + 1000 * r for r in range(reps)], axis=1),
+    )
     want = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
     ev = RayEvaluator(fb_domain, num_actors=2)
     try:
@@ -113,12 +116,16 @@ def test_the_study_evaluates_through_the_same_ray_evaluator(cluster, fb_domain):
     from cskill.study.stats import evaluate_networks
 
     rng = np.random.default_rng(4)
-    nets = [Network(f"r{i}", arch, i, rng.normal(size=count_params(arch, 6, 2)).astype(np.float32), fb_domain.cfg,
-                    6, 2) for i, arch in enumerate(["cs", "s", "c"])]
+    nets = [
+        Network(f"r{i}", arch, i, rng.normal(size=count_params(arch, 6, 2)).astype(np.float32), fb_domain.cfg, 6, 2)
+        for i, arch in enumerate(["cs", "s", "c"])
+    ]
     tasks = study_tasks(fb_domain, seed=1, steps=2, episodes=1)
     ev = RayEvaluator(fb_domain, num_actors=2)
     try:
-        _assert_same(evaluate_networks(nets, fb_domain, tasks, ev),
-                     evaluate_networks(nets, fb_domain, tasks, LocalEvaluator(fb_domain)))
+        _assert_same(
+            evaluate_networks(nets, fb_domain, tasks, ev),
+            evaluate_networks(nets, fb_domain, tasks, LocalEvaluator(fb_domain)),
+        )
     finally:
         ev.close()

@@ -11,16 +11,29 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("ray")
-pytestmark = pytest.mark.e2e
+pytestmark = pytest.mark.cluster  # the cluster tier: Ray clusters and Hydra launchers
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_training_on_ray_stops_with_a_message_and_a_checkpoint_when_the_cluster_goes(tmp_path):
     env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_ADDRESS": ""}  # loopback only
     ray_bin = os.path.join(os.path.dirname(sys.executable), "ray")
-    head = subprocess.Popen([ray_bin, "start", "--head", "--block", "--port=6399", "--num-cpus=2",
-                             "--include-dashboard=false", "--disable-usage-stats"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    head = subprocess.Popen(
+        [
+            ray_bin,
+            "start",
+            "--head",
+            "--block",
+            "--port=6399",
+            "--num-cpus=2",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     run = tmp_path / "run"
     proc = None
     try:
@@ -32,11 +45,26 @@ def test_training_on_ray_stops_with_a_message_and_a_checkpoint_when_the_cluster_
             except OSError:
                 time.sleep(0.5)
         time.sleep(2)  # the raylet registers just after the GCS
-        proc = subprocess.Popen([sys.executable, "train.py", "+domain=fb", "arch=s", "evolution.population=8",
-                                 "domain.episodes_per_task=1", "evolution.generations=100000", "evaluator=ray",
-                                 "evaluator.address=127.0.0.1:6399", "log.checkpoint_every=1000",
-                                 f"hydra.run.dir={run}"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, env=env)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "train.py",
+                "+domain=fb",
+                "arch=s",
+                "evolution.population=8",
+                "domain.episodes_per_task=1",
+                "evolution.generations=100000",
+                "evaluator=ray",
+                "evaluator.address=127.0.0.1:6399",
+                "log.checkpoint_every=1000",
+                f"hydra.run.dir={run}",
+            ],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         deadline = time.time() + 240
         while not (run / "tables" / "gen_00002.npz").exists() and time.time() < deadline and proc.poll() is None:
             time.sleep(0.1)

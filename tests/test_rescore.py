@@ -16,9 +16,25 @@ import rescore_population  # noqa: E402
 @pytest.mark.e2e
 def test_the_final_network_row_reproduces_the_run_s_validation_and_every_row_keeps_its_recorded_score(tmp_path):
     run = tmp_path / "run"
-    subprocess.run([sys.executable, "train.py", "+domain=fb", "arch=cs", "seed=3", "evolution.population=8",
-                    "evolution.generations=3", "domain.episodes_per_task=1", "workers=1", "log.progress=false",
-                    "validation_episodes=4", f"hydra.run.dir={run}"], cwd=ROOT, check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "+domain=fb",
+            "arch=cs",
+            "seed=3",
+            "evolution.population=8",
+            "evolution.generations=3",
+            "domain.episodes_per_task=1",
+            "workers=1",
+            "log.progress=false",
+            "validation_episodes=4",
+            f"hydra.run.dir={run}",
+        ],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+    )
     out = tmp_path / "rescored.json"
     rescore_population.main([str(run), "--json", str(out)])
     (r,) = json.loads(out.read_text())

@@ -10,8 +10,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import make_results  # noqa: E402
 
-COMMITTED = sorted({p.relative_to(ROOT / "results").parts[0]
-                    for p in (ROOT / "results").glob("*/study_small/**/stats.json")})
+COMMITTED = sorted(
+    {p.relative_to(ROOT / "results").parts[0] for p in (ROOT / "results").glob("*/study_small/**/stats.json")}
+)
 
 
 @pytest.mark.e2e
@@ -29,10 +30,12 @@ def test_committed_small_study_is_reproduced(domain, tmp_path):
         # driving's S episode costs differed by 1e-14 relative (float64 sums in another order) and Table 3's
         # projections, float32 PCA, by up to 2.5e-3 on driving's ill-conditioned context PCs (1e-7 on FB).
         # Table 3 is descriptive and compared to 1 %; every other float to 1e-9, integers and text exactly.
-        assert same(ours.pop("behaviour", None), theirs.pop("behaviour", None), rel=1e-2), \
+        assert same(ours.pop("behaviour", None), theirs.pop("behaviour", None), rel=1e-2), (
             f"{path}: Table 3 (behaviour) is not what make results computes from the committed networks"
-        assert same(ours, theirs, rel=1e-9), \
+        )
+        assert same(ours, theirs, rel=1e-9), (
             f"{path} is not what make results computes from the committed networks; run make results"
+        )
 
 
 def same(a, b, rel: float) -> bool:
@@ -69,6 +72,7 @@ RESCORED = sorted(p.parent.name for p in (ROOT / "results").glob("*/rescored.jso
 @pytest.mark.parametrize("domain", [d for d in RESCORED if d.startswith("fb")])
 def test_a_committed_rescored_population_is_reproduced(domain):
     import rescore_population
+
     first = json.loads((ROOT / "results" / domain / "rescored.json").read_text())[0]
     mine = rescore_population.rescore(ROOT / first["run"])
     assert json.loads(json.dumps(mine)) == first, "run make results: rescored.json is not what the tool computes"

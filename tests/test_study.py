@@ -63,17 +63,24 @@ def test_distance_from_the_training_ranges_by_hand():
     from cskill.study.stats import SHELLS, by_distance, shell_of, train_distance
 
     domain = Domain(load_domain("ll"))
-    points = {"main": [20.0, 22.0, 14.0, 30.0, 22.0 + 8 / 3, 20.0, 19.0],
-              "side": [1.0, 1.0, 1.0, 1.0, 1.0, 1.5, 0.8],
-              "mass": [8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 5.6]}
+    points = {
+        "main": [20.0, 22.0, 14.0, 30.0, 22.0 + 8 / 3, 20.0, 19.0],
+        "side": [1.0, 1.0, 1.0, 1.0, 1.0, 1.5, 0.8],
+        "mass": [8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 5.6],
+    }
     # nominal; on a training bound; halfway out below; on the edge; a third out; side on its edge;
     # side a quarter out and mass half out (the larger counts)
     d = train_distance(points, domain)
     np.testing.assert_allclose(d, [0, 0, 0.5, 1, 1 / 3, 1, 0.5])
     np.testing.assert_array_equal(shell_of(d), [0, 0, 2, 3, 1, 3, 2])
     n = len(d)
-    table = {**{k: np.tile(v, 2) for k, v in points.items()}, "task": np.tile(np.arange(n), 2),
-             "network": np.repeat([0, 1], n), "f0": np.arange(2 * n, dtype=float), "f1": np.zeros(2 * n)}
+    table = {
+        **{k: np.tile(v, 2) for k, v in points.items()},
+        "task": np.tile(np.arange(n), 2),
+        "network": np.repeat([0, 1], n),
+        "f0": np.arange(2 * n, dtype=float),
+        "f1": np.zeros(2 * n),
+    }
     nets = [SimpleNamespace(arch="cs", seed=0), SimpleNamespace(arch="cs", seed=1)]
     bd = by_distance(table, nets, domain)
     assert bd["points"] == dict(zip(SHELLS, [2, 1, 2, 2]))
@@ -92,12 +99,16 @@ def test_distance_from_the_training_ranges_by_hand():
 
 def test_every_network_meets_exactly_the_same_episodes(fb_domain):
     rng = np.random.default_rng(0)
-    nets = [net(f"r{i}", arch, 0, fb_domain, genome=rng.normal(size=count_params(arch, 6, 2)).astype(np.float32))
-            for i, arch in enumerate(["cs", "s", "cs"])]
+    nets = [
+        net(f"r{i}", arch, 0, fb_domain, genome=rng.normal(size=count_params(arch, 6, 2)).astype(np.float32))
+        for i, arch in enumerate(["cs", "s", "cs"])
+    ]
     tasks = study_tasks(fb_domain, seed=3, steps=2, episodes=2)
     table = evaluate_networks(nets, fb_domain, tasks, LocalEvaluator(fb_domain))
-    cols = [np.stack([table[k][table["network"] == i] for k in ("task", "episode", "seed", "flap", "drag")])
-            for i in range(3)]
+    cols = [
+        np.stack([table[k][table["network"] == i] for k in ("task", "episode", "seed", "flap", "drag")])
+        for i in range(3)
+    ]
     np.testing.assert_array_equal(cols[0], cols[1])
     np.testing.assert_array_equal(cols[0], cols[2])
     assert len(table["f0"]) == 3 * 16 * 2
@@ -117,15 +128,21 @@ class _Counting:
 
 
 @pytest.mark.parametrize("name", ["fb", "ll"])
-def test_the_episode_cache_resumes_an_interrupted_study_and_misses_on_any_change(name, request, tmp_path,
-                                                                                 monkeypatch):
+def test_the_episode_cache_resumes_an_interrupted_study_and_misses_on_any_change(name, request, tmp_path, monkeypatch):
     from cskill.study import episode_cache
 
     domain = request.getfixturevalue(f"{name}_domain")
     rng = np.random.default_rng(1)
-    nets = [net(f"r{i}", arch, i, domain,
-                genome=rng.normal(size=count_params(arch, domain.n_obs, domain.n_act)).astype(np.float32))
-            for i, arch in enumerate(["cs", "s", "cs"])]
+    nets = [
+        net(
+            f"r{i}",
+            arch,
+            i,
+            domain,
+            genome=rng.normal(size=count_params(arch, domain.n_obs, domain.n_act)).astype(np.float32),
+        )
+        for i, arch in enumerate(["cs", "s", "cs"])
+    ]
     tasks = study_tasks(domain, seed=3, steps=2, episodes=2)
     plain = evaluate_networks(nets, domain, tasks, LocalEvaluator(domain))  # batched per architecture
     cache = tmp_path / "episodes"
@@ -213,13 +230,19 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
 
     # 4 CS seeds with hits 1..4 and 10 pipes; 4 C seeds with hits 5..8 and 20 pipes; S: one seed met the rule
     # (hits 2.5), one missed it (hits 3.5), both 10 pipes
-    rows = [("cs", i, True, 1.0 + i, 10) for i in range(4)] + [("c", i, True, 5.0 + i, 20) for i in range(4)] \
+    rows = (
+        [("cs", i, True, 1.0 + i, 10) for i in range(4)]
+        + [("c", i, True, 5.0 + i, 20) for i in range(4)]
         + [("s", 0, True, 2.5, 10), ("s", 1, False, 3.5, 10)]
+    )
     table = _table([([h - 1, h + 1], [p, p]) for _, _, _, h, p in rows])
     nets = [net(f"{a}{i}", a, i, fb_domain, met=met) for a, i, met, _, _ in rows]
     summary, every = (seed_summary(table, nets, fb_domain, 0, 1000, by_arch=b) for b in (False, True))
-    st = {"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
-          "all_runs": {"groups": every, "seed_tests": seed_tests(every, fb_domain, 0, 1000)}}
+    st = {
+        "groups": summary,
+        "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
+        "all_runs": {"groups": every, "seed_tests": seed_tests(every, fb_domain, 0, 1000)},
+    }
     c = claim(st, fb_domain)
     assert set(c) == {"primary", "all_runs"}  # no references in this study: no feasible-part analyses
     got = {(r["pair"], r["objective"]): r for r in c["primary"]["rows"]}
@@ -240,8 +263,9 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
     nets_c = [net(n.run, n.arch, n.seed, fb_domain, met=n.arch != "c") for n in nets]
     summary = seed_summary(table, nets_c, fb_domain, 0, 1000)
     none = claim({"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000)}, fb_domain)
-    assert [(r["verdict"], r["seeds"]) for r in none["primary"]["rows"] if r["pair"] == "cs-c"] == \
-        [("not testable", [4, 0])] * 2
+    assert [(r["verdict"], r["seeds"]) for r in none["primary"]["rows"] if r["pair"] == "cs-c"] == [
+        ("not testable", [4, 0])
+    ] * 2
     md = "\n".join(_claim({"claim": c}))
     assert "`primary`: runs that met their rule (the paper's grouping); 2 tests." in md
     assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md
@@ -274,32 +298,45 @@ def test_unfinished_runs_form_their_own_group_and_are_never_pooled(fb_domain):
 
 def test_a_report_without_comparable_groups_says_which_runs_it_lacks(fb_domain):
     from cskill.study.report import _episodes, _paper_view, _seed_tests
+
     # every run missed its rule (LL's seed 0 of CS and C): the paper's sections have nothing, and say why
     table = _table([([0, 1], [20, 20]), ([5, 5], [10, 10])])
     nets = [net("a", "cs", 0, fb_domain, met=False), net("b", "c", 0, fb_domain, met=False)]
     summary = seed_summary(table, nets, fb_domain, 0, 1000)
-    st = {"groups": summary, "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
-          "paper_view": paper_view(table, nets, fb_domain), "episode_tests": compare_episodes(table, nets, fb_domain)}
+    st = {
+        "groups": summary,
+        "seed_tests": seed_tests(summary, fb_domain, 0, 1000),
+        "paper_view": paper_view(table, nets, fb_domain),
+        "episode_tests": compare_episodes(table, nets, fb_domain),
+    }
     assert st["seed_tests"] == {} and st["paper_view"]["pairs"] == {} and st["episode_tests"] == {}
     for section in (_seed_tests(st), _paper_view(st), _episodes(st)):
-        assert section[-1].endswith("and no run here did (c-unfinished, cs-unfinished); the secondary analysis "
-                                    "compares all runs.")
+        assert section[-1].endswith(
+            "and no run here did (c-unfinished, cs-unfinished); the secondary analysis compares all runs."
+        )
     # one architecture met it: the report names it and the others
     nets[0] = net("a", "cs", 0, fb_domain)
     summary = seed_summary(table, nets, fb_domain, 0, 1000)
     assert _seed_tests({"groups": summary, "seed_tests": {}})[-1].endswith(
-        "of two architectures; here only cs did (the others: c-unfinished).")
+        "of two architectures; here only cs did (the others: c-unfinished)."
+    )
     # all met, one architecture (or the secondary analysis's groups): two architectures are needed
     every = seed_summary(table, nets, fb_domain, 0, 1000, by_arch=True)
     assert _seed_tests({"groups": {"cs": every["cs"]}, "seed_tests": {}})[-1] == (
-        "None: a comparison needs two architectures; this study has cs.")
+        "None: a comparison needs two architectures; this study has cs."
+    )
 
 
 def test_the_seed_figure_draws_every_seed_of_every_group_with_its_mean(fb_domain):
     from cskill.study.report import seed_plot
+
     table = _table([([1, 3], [20, 20]), ([5, 5], [10, 12]), ([9, 9], [1, 1]), ([0, 2], [24, 22])])
-    nets = [net("a", "cs", 0, fb_domain), net("b", "s", 0, fb_domain), net("c", "s", 1, fb_domain, met=False),
-            net("d", "cs", 1, fb_domain)]
+    nets = [
+        net("a", "cs", 0, fb_domain),
+        net("b", "s", 0, fb_domain),
+        net("c", "s", 1, fb_domain, met=False),
+        net("d", "cs", 1, fb_domain),
+    ]
     fig = seed_plot({"groups": seed_summary(table, nets, fb_domain, 0, 1000)}, fb_domain)
     hits = fig.axes[0]
     assert [t.get_text() for t in hits.get_xticklabels()] == ["cs\nmet", "s\nmet", "s\nmissed"]  # cs first
@@ -313,9 +350,11 @@ def test_the_seed_figure_draws_every_seed_of_every_group_with_its_mean(fb_domain
 def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
     # seed 1 of cs is better on the test table, but seed 0 validated safe with more pipes: seed 0 is chosen
     table = _table([([3, 3], [20, 20]), ([0, 0], [25, 25]), ([5, 5], [10, 10])])
-    nets = [net("a", "cs", 0, fb_domain, {"hits": 0.0, "pipes": 24.0}),
-            net("b", "cs", 1, fb_domain, {"hits": 0.0, "pipes": 22.0}),
-            net("c", "s", 0, fb_domain, {"hits": 0.0, "pipes": 23.0})]
+    nets = [
+        net("a", "cs", 0, fb_domain, {"hits": 0.0, "pipes": 24.0}),
+        net("b", "cs", 1, fb_domain, {"hits": 0.0, "pipes": 22.0}),
+        net("c", "s", 0, fb_domain, {"hits": 0.0, "pipes": 23.0}),
+    ]
     assert validation_choice(nets, fb_domain) == {"cs": 0, "s": 2}
     # seed 0 of cs missed its rule: the paper's grouping chooses seed 1, all runs still seed 0
     nets[0].summary["rule_met"] = False
@@ -334,27 +373,46 @@ def test_pca_and_msd_against_a_hand_worked_example():
     pg, pn = pca_project(general, nominal, k=1)
     np.testing.assert_allclose(np.abs(pg[:, 0]), 2.0)
     np.testing.assert_allclose(np.abs(pn[:, 0]), 1.0)
-    (m, s, sd), = msd(general, nominal, k=1)
+    ((m, s, sd),) = msd(general, nominal, k=1)
     assert m == pytest.approx(1.0) and s == pytest.approx(0.0, abs=1e-12)  # (2 - 1)^2 at every step
     assert sd == pytest.approx(1.0)  # signed differences +1 -1 +1 -1
     th = np.deg2rad(30)  # rotating both runs changes nothing: the measure lives in the principal components
     rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-    (m2, _, _), = msd(general @ rot.T, nominal @ rot.T, k=1)
+    ((m2, _, _),) = msd(general @ rot.T, nominal @ rot.T, k=1)
     assert m2 == pytest.approx(1.0)
     # differences +1 -1 +3 -3: MSD 5, std of squared differences 4, std of signed differences sqrt(5)
     g2 = np.array([[2.0, 0], [-2.0, 0], [4.0, 0], [-4.0, 0]])
-    (m3, s3, sd3), = msd(g2, nominal, k=1)
+    ((m3, s3, sd3),) = msd(g2, nominal, k=1)
     assert m3 == pytest.approx(5.0) and s3 == pytest.approx(4.0) and sd3 == pytest.approx(np.sqrt(5.0))
-    assert sd3 ** 2 <= m3 + 1e-12  # std^2 = MSD - mean^2 <= MSD, as every row of the paper's Table 3
+    assert sd3**2 <= m3 + 1e-12  # std^2 = MSD - mean^2 <= MSD, as every row of the paper's Table 3
 
 
-COMMON = ["evolution.population=8", "domain.episodes_per_task=1", "workers=1", "log.progress=false",
-          "validation_episodes=4"]
+COMMON = [
+    "evolution.population=8",
+    "domain.episodes_per_task=1",
+    "workers=1",
+    "log.progress=false",
+    "validation_episodes=4",
+]
 
 
 def _sweep(path: Path, *extra):
-    subprocess.run([sys.executable, "train.py", "-m", "+domain=fb", "arch=cs,c,s", "seed=0,1", *COMMON, *extra,
-                    f"hydra.sweep.dir={path}"], cwd=ROOT, check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "-m",
+            "+domain=fb",
+            "arch=cs,c,s",
+            "seed=0,1",
+            *COMMON,
+            *extra,
+            f"hydra.sweep.dir={path}",
+        ],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+    )
 
 
 def _study(*args):
@@ -366,13 +424,33 @@ def test_a_small_study_end_to_end(tmp_path):
     sweep = tmp_path / "sweep"
     _sweep(sweep, "evolution.generations=1", "domain.stop=[{objective:hits,op:'<=',value:1e9}]")  # rule met at 0
     out = tmp_path / "study"
-    proc = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
-                  "progress=false", "bootstrap=500", f"reference_cache={tmp_path / 'cache'}",
-                  f"episode_cache={tmp_path / 'episodes'}")
+    proc = _study(
+        f"runs={sweep}/*",
+        f"out={out}",
+        "grid_steps=2",
+        "episodes=1",
+        "workers=1",
+        "animate=false",
+        "progress=false",
+        "bootstrap=500",
+        f"reference_cache={tmp_path / 'cache'}",
+        f"episode_cache={tmp_path / 'episodes'}",
+    )
     assert proc.returncode == 0, proc.stderr
-    for name in ("episodes.npz", "report.md", "stats.json", "seeds.png", "distance.png", "differences.png",
-                 "map_hits.png", "map_pipes.png", "map_pipe_hits.png", "map_offscreen_steps.png", "trajectories.png",
-                 "references.png"):
+    for name in (
+        "episodes.npz",
+        "report.md",
+        "stats.json",
+        "seeds.png",
+        "distance.png",
+        "differences.png",
+        "map_hits.png",
+        "map_pipes.png",
+        "map_pipe_hits.png",
+        "map_offscreen_steps.png",
+        "trajectories.png",
+        "references.png",
+    ):
         assert (out / name).exists(), name
     assert not (out / "INCOMPLETE").exists()
     st = json.loads((out / "stats.json").read_text())
@@ -388,7 +466,8 @@ def test_a_small_study_end_to_end(tmp_path):
     first_cs = list(table["network_arch"]).index("cs")
     seed = int(table["network_seed"][first_cs])
     assert st["groups"]["cs"]["hits"]["per_seed"][str(seed)] == pytest.approx(
-        table["f0"][table["network"] == first_cs].mean())
+        table["f0"][table["network"] == first_cs].mean()
+    )
     report = (out / "report.md").read_text()
     assert "Context-PC1" in report and "Skill-PC2" in report and "the paper's +-" in report
     assert "Seed-level comparisons" in report and "pipe_hits" in report
@@ -396,7 +475,8 @@ def test_a_small_study_end_to_end(tmp_path):
     assert st["by_distance"]["points"] == {"inside": 0, "0-1/3 out": 0, "1/3-2/3 out": 0, "2/3-1 out": 16}
     assert "all_runs" not in st  # every run met its rule: the groups are the architectures
     assert st["by_distance"]["groups"]["cs"]["hits"]["2/3-1 out"]["mean"] == pytest.approx(
-        np.mean(list(st["groups"]["cs"]["hits"]["per_seed"].values())))
+        np.mean(list(st["groups"]["cs"]["hits"]["per_seed"].values()))
+    )
     assert "## Outside the training ranges (descriptive)" in report and "2/3-1 out (16 points)" in report
     share = st["by_distance"]["groups"]["cs"]["safe_share"]["all"]["per_seed"][str(seed)]
     assert share == pytest.approx(np.mean(table["f0"][table["network"] == first_cs] <= 0.01))  # FB: hits <= 0.01
@@ -428,8 +508,18 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     refused = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "episode_cache=null")
     assert refused.returncode != 0 and "did not meet their stopping rule" in refused.stderr
     assert "fb_cs_seed0" in refused.stderr and "include_unfinished=true" in refused.stderr and not out.exists()
-    ok = _study(f"runs={sweep}/*", f"out={out}", "grid_steps=2", "episodes=1", "workers=1", "animate=false",
-                "include_unfinished=true", "bootstrap=500", "progress=false", "episode_cache=null")
+    ok = _study(
+        f"runs={sweep}/*",
+        f"out={out}",
+        "grid_steps=2",
+        "episodes=1",
+        "workers=1",
+        "animate=false",
+        "include_unfinished=true",
+        "bootstrap=500",
+        "progress=false",
+        "episode_cache=null",
+    )
     assert ok.returncode == 0, ok.stderr
     st = json.loads((out / "stats.json").read_text())
     assert set(st["groups"]) == {"cs-unfinished", "c-unfinished", "s-unfinished"} and st["seed_tests"] == {}
@@ -446,10 +536,22 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
     slow = tmp_path / "slow"
     # SIGINT restored to its default in the child: a suite started in the background by a non-interactive shell
     # (nohup make test &) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler
-    proc = subprocess.Popen([sys.executable, "generalize.py", f"runs={sweep}/*", f"out={slow}", "workers=1",
-                             "include_unfinished=true", f"episode_cache={tmp_path / 'episodes'}"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "generalize.py",
+            f"runs={sweep}/*",
+            f"out={slow}",
+            "workers=1",
+            "include_unfinished=true",
+            f"episode_cache={tmp_path / 'episodes'}",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 120
     while not (slow / "INCOMPLETE").exists() and time.time() < deadline:
         time.sleep(0.05)
@@ -476,8 +578,18 @@ def test_references_on_a_sub_grid_are_compared_on_those_points_only(ll_domain, t
     domain = Domain(cfg_d)
     genome = np.random.default_rng(0).normal(size=count_params("s", domain.n_obs, domain.n_act)).astype(np.float32)
     nets = [net("a", "s", 0, domain, genome=genome)]
-    cfg = StudyConfig(runs=[], out=str(tmp_path), grid_steps=3, episodes=1, bootstrap=200, animate=False,
-                      behaviour=False, progress=False, reference_cache=str(tmp_path / "cache"), episode_cache=None)
+    cfg = StudyConfig(
+        runs=[],
+        out=str(tmp_path),
+        grid_steps=3,
+        episodes=1,
+        bootstrap=200,
+        animate=False,
+        behaviour=False,
+        progress=False,
+        reference_cache=str(tmp_path / "cache"),
+        episode_cache=None,
+    )
     tasks = study_tasks(domain, cfg.seed, 3, 1)
     st = pipeline.run(nets, domain, tasks, LocalEvaluator(domain), tmp_path / "study", cfg)
     assert st["references"]["grid_points"] == {"played": 8, "of": 27, "steps_per_axis": 2}

@@ -16,14 +16,21 @@ from cskill.network_file import load_network
 
 pytestmark = pytest.mark.e2e
 ROOT = Path(__file__).resolve().parent.parent
-TINY = ["evolution.population=8", "domain.episodes_per_task=1", "workers=1", "log.pareto_image_every=1",
-        "log.checkpoint_every=1", "validation_episodes=4"]
+TINY = [
+    "evolution.population=8",
+    "domain.episodes_per_task=1",
+    "workers=1",
+    "log.pareto_image_every=1",
+    "log.checkpoint_every=1",
+    "validation_episodes=4",
+]
 
 
 def train(*args, check=True, **kw):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "train.py", *args], cwd=ROOT, capture_output=True, text=True,
-                          env=env, timeout=600, **kw)
+    proc = subprocess.run(
+        [sys.executable, "train.py", *args], cwd=ROOT, capture_output=True, text=True, env=env, timeout=600, **kw
+    )
     if check and proc.returncode != 0:
         raise AssertionError(f"train.py failed:\n{proc.stdout}\n{proc.stderr}")
     return proc
@@ -37,15 +44,28 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
     run = tmp_path / "run"
     out = train("+domain=fb", "arch=s", "seed=3", "evolution.generations=3", *TINY, f"hydra.run.dir={run}")
     assert f"run directory: {run}" in out.stdout and "\r" not in out.stdout + out.stderr  # plain lines in a file
-    for name in ("config.yaml", ".hydra/config.yaml", ".hydra/overrides.yaml", "checkpoint.npz", "final/network.pt",
-                 "final/population.npz", "final/pareto.npz", "final/summary.json", "final/curve.csv",
-                 "tables/gen_00002.npz"):
+    for name in (
+        "config.yaml",
+        ".hydra/config.yaml",
+        ".hydra/overrides.yaml",
+        "checkpoint.npz",
+        "final/network.pt",
+        "final/population.npz",
+        "final/pareto.npz",
+        "final/summary.json",
+        "final/curve.csv",
+        "tables/gen_00002.npz",
+    ):
         assert (run / name).exists(), name
     summary = json.loads((run / "final/summary.json").read_text())
     assert (summary["arch"], summary["seed"], summary["generations"], summary["protocol"]) == ("s", 3, 3, "paper")
     assert summary["rule_met"] is False and summary["rule_met_at"] is None and summary["rule_recheck"] is None
     assert summary["validation"]["episodes"] == 4 and set(summary["validation"]["scores"]) == {
-        "hits", "pipes", "pipe_hits", "offscreen_steps"}
+        "hits",
+        "pipes",
+        "pipe_hits",
+        "offscreen_steps",
+    }
     pop = np.load(run / "final/population.npz")
     assert pop["X"].shape == (8, 287)
     table = np.load(run / "tables/gen_00001.npz")
@@ -54,8 +74,16 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
     ea = EventAccumulator(str(run / "tb"), size_guidance={"images": 0, "scalars": 0})
     ea.Reload()
     tags = set(ea.Tags()["scalars"])
-    assert {"train/hits_best", "train/hits_median", "train/pipes_best", "eval/hits_best", "train/hypervolume",
-            "train/n_safe", "time/generation_s", "time/rollout_steps_per_s"} <= tags
+    assert {
+        "train/hits_best",
+        "train/hits_median",
+        "train/pipes_best",
+        "eval/hits_best",
+        "train/hypervolume",
+        "train/n_safe",
+        "time/generation_s",
+        "time/rollout_steps_per_s",
+    } <= tags
     hits_best = [e.value for e in ea.Scalars("train/hits_best")]
     assert len(hits_best) == 3 and [e.step for e in ea.Scalars("train/hits_best")] == [0, 1, 2]
     assert hits_best[-1] == pytest.approx(pop["scores"][:, 0].min())  # the population's best, as saved
@@ -73,8 +101,9 @@ def test_fair_protocol_replays_parents(tmp_path):
     table = np.load(run / "tables/gen_00001.npz")
     assert len(table["f0"]) == 16 * 4 and set(table["role"].tolist()) == {0, 1}
     assert json.loads((run / "final/summary.json").read_text())["protocol"] == "fair"
-    other = train("+domain=fb", "arch=s", "protocol=paper", "evolution.generations=3", *TINY,
-                  f"hydra.run.dir={run}", check=False)
+    other = train(
+        "+domain=fb", "arch=s", "protocol=paper", "evolution.generations=3", *TINY, f"hydra.run.dir={run}", check=False
+    )
     assert other.returncode != 0 and "protocol" in other.stderr  # a resumed run refuses a changed protocol
 
 
@@ -88,9 +117,11 @@ def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
     bad = train("+domain=nope", check=False)
     assert bad.returncode != 0 and "Available options in 'domain':\n\tdrive\n\tfb\n\tll\n\tllc\nConfig" in bad.stderr
     run = tmp_path / "never"
-    for arg, key in [("evolution.generations=0", "evolution.generations=0"),
-                     ("log.checkpoint_every=0", "log.checkpoint_every=0"),
-                     ("evolution.population=7", "evolution.population=7")]:
+    for arg, key in [
+        ("evolution.generations=0", "evolution.generations=0"),
+        ("log.checkpoint_every=0", "log.checkpoint_every=0"),
+        ("evolution.population=7", "evolution.population=7"),
+    ]:
         out = train("+domain=fb", arg, f"hydra.run.dir={run}", check=False)
         assert out.returncode != 0 and key in out.stderr and "Traceback" not in out.stderr
         assert not run.exists()
@@ -116,8 +147,12 @@ def _wait_for(path: Path, proc, deadline: float) -> None:
 def test_one_writer_per_run_directory_and_the_lock_dies_with_its_holder(tmp_path):
     run = tmp_path / "run"
     args = ["+domain=fb", "arch=s", *TINY, f"hydra.run.dir={run}"]
-    proc = subprocess.Popen([sys.executable, "train.py", *args, "evolution.generations=100000"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "train.py", *args, "evolution.generations=100000"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         _wait_for(run / "tables" / "gen_00001.npz", proc, time.time() + 300)
         second = train(*args, "evolution.generations=100000", check=False)  # while the first is alive
@@ -134,8 +169,12 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     args = ["+domain=fb", "arch=c", "seed=5", "evolution.generations=5", *TINY]
     train(*args, f"hydra.run.dir={tmp_path / 'whole'}")
     cut = tmp_path / "cut"
-    proc = subprocess.Popen([sys.executable, "train.py", *args, f"hydra.run.dir={cut}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "train.py", *args, f"hydra.run.dir={cut}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 300
     _wait_for(cut / "tables" / "gen_00002.npz", proc, deadline)
     proc.send_signal(signal.SIGKILL)
@@ -150,8 +189,9 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     # SIGTERM: the finished generations are checkpointed (even between checkpoint_every), then resumed
     term = tmp_path / "term"
     slow = [*args[:-1], "log.checkpoint_every=100", "validation_episodes=4", f"hydra.run.dir={term}"]
-    proc = subprocess.Popen([sys.executable, "train.py", *slow], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "train.py", *slow], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     _wait_for(term / "tables" / "gen_00001.npz", proc, deadline)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
@@ -166,8 +206,9 @@ def test_corrupt_or_mismatched_checkpoint_is_refused_and_the_directory_left_as_i
     args = ["+domain=fb", "arch=s", "evolution.generations=1", *TINY, f"hydra.run.dir={run}"]
     train(*args)
     before = snapshot(run)
-    other = train("+domain=fb", "arch=s", "seed=9", "evolution.generations=1", *TINY, f"hydra.run.dir={run}",
-                  check=False)
+    other = train(
+        "+domain=fb", "arch=s", "seed=9", "evolution.generations=1", *TINY, f"hydra.run.dir={run}", check=False
+    )
     assert other.returncode != 0 and "other settings" in other.stderr and "seed" in other.stderr
     assert snapshot(run) == before  # .hydra/ and config.yaml untouched by the refused resume
     ckpt = run / "checkpoint.npz"
@@ -191,8 +232,14 @@ def test_lunar_lander_trains_through_the_same_core(tmp_path):
 
 def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(tmp_path):
     run = tmp_path / "run"
-    args = ["+domain=fb", "arch=s", "evolution.generations=6", *TINY, f"hydra.run.dir={run}",
-            "domain.stop=[{objective:hits,op:'<=',value:1e9}]"]  # met by anyone in generation 0
+    args = [
+        "+domain=fb",
+        "arch=s",
+        "evolution.generations=6",
+        *TINY,
+        f"hydra.run.dir={run}",
+        "domain.stop=[{objective:hits,op:'<=',value:1e9}]",
+    ]  # met by anyone in generation 0
     out = train(*args)
     assert "stopping rule met at generation 0" in out.stdout
     summary = json.loads((run / "final/summary.json").read_text())
@@ -209,8 +256,15 @@ def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(t
 
 def test_a_real_generation_plays_the_papers_tasks(tmp_path):
     run = tmp_path / "paper"
-    train("+domain=fb", "arch=s", "evolution.generations=1", "evolution.population=8", "workers=1",
-          "validation_episodes=4", f"hydra.run.dir={run}")
+    train(
+        "+domain=fb",
+        "arch=s",
+        "evolution.generations=1",
+        "evolution.population=8",
+        "workers=1",
+        "validation_episodes=4",
+        f"hydra.run.dir={run}",
+    )
     t = np.load(run / "tables/gen_00000.npz")
     names, nominal = ["flap", "fwd", "gravity", "drag"], {"flap": -12.0, "fwd": 5.0, "gravity": 1.0, "drag": 1.0}
     train_range = {"flap": (-14.4, -9.6), "fwd": (4.0, 6.0), "gravity": (0.8, 1.2), "drag": (0.8, 1.2)}

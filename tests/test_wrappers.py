@@ -25,8 +25,9 @@ NAMES = ("flap", "fwd", "gravity", "drag")
 
 
 def vec(n):
-    return gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point",
-                              autoreset_mode=AutoresetMode.DISABLED)
+    return gymnasium.make_vec(
+        ID, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.DISABLED
+    )
 
 
 def test_perturb_schedule_is_cycled_and_reported():
@@ -64,8 +65,10 @@ def test_group_single_env_marks_task_starts_and_uses_seeds():
 
 def test_group_vector_plays_each_slot_with_task_boundaries():
     # slot 0 plays two tasks of 2 episodes; slot 1 one task of 1 episode
-    slots = [[[Episode({"gravity": 0.8}, 1), Episode({"gravity": 0.8}, 2)], [Episode({"drag": 1.2}, 3)] * 2],
-             [[Episode({"flap": -10.0}, 4)]]]
+    slots = [
+        [[Episode({"gravity": 0.8}, 1), Episode({"gravity": 0.8}, 2)], [Episode({"drag": 1.2}, 3)] * 2],
+        [[Episode({"flap": -10.0}, 4)]],
+    ]
     sch = EpisodeSchedule.from_tasks(slots, NAMES)
     env = GroupEpisodesByTaskVector(vec(2), sch)
     obs, info = env.reset()
@@ -146,7 +149,7 @@ def test_task_sampler_keeps_one_parameter_for_a_task_and_draws_each_episode():
     sample, rng = task_sampler(ranges, 3), np.random.default_rng(0)
     draws = [sample(rng) for _ in range(30)]
     for t in range(10):
-        task = draws[3 * t:3 * t + 3]
+        task = draws[3 * t : 3 * t + 3]
         assert len({next(iter(d)) for d in task}) == 1 and all(len(d) == 1 for d in task)
         (name,) = task[0]
         values = [d[name] for d in task]

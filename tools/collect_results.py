@@ -54,22 +54,29 @@ def costs(summaries: list[dict]) -> list[str]:
     by: dict[str, list[dict]] = {}
     for s in summaries:
         by.setdefault(s["arch"], []).append(s)
-    out = ["| approach | runs | met the rule | parameters | env steps per run, training and rule checks "
-           "(mean; min-max) | wall time per run, the same work (mean; min-max) | core time per run: wall time x "
-           "processes (mean; min-max) |",
-           "|---|---|---|---|---|---|---|"]
+    out = [
+        "| approach | runs | met the rule | parameters | env steps per run, training and rule checks "
+        "(mean; min-max) | wall time per run, the same work (mean; min-max) | core time per run: wall time x "
+        "processes (mean; min-max) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     order = ["cs", "c", "s", "s_large"]
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
         cost = [training_cost(r) for r in runs]  # a baseline's rule checks are extra steps and seconds
         steps = [c[0] for c in cost]
         mins = [c[1] / 60 for c in cost]
         cores = [c[1] / 60 * r.get("workers", 1) for c, r in zip(cost, runs)]  # workers 0: one per core, not recorded
-        core_cell = (f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
-                     if all(r.get("workers", 1) for r in runs) else "n/a (a run with workers=0: one per core)")
-        out.append(f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "
-                   f"{sum(steps) / len(steps) / 1e6:,.1f} M; {min(steps) / 1e6:,.1f}-{max(steps) / 1e6:,.1f} M | "
-                   f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min | "
-                   f"{core_cell} |")
+        core_cell = (
+            f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
+            if all(r.get("workers", 1) for r in runs)
+            else "n/a (a run with workers=0: one per core)"
+        )
+        out.append(
+            f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "
+            f"{sum(steps) / len(steps) / 1e6:,.1f} M; {min(steps) / 1e6:,.1f}-{max(steps) / 1e6:,.1f} M | "
+            f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min | "
+            f"{core_cell} |"
+        )
     return out
 
 
@@ -85,8 +92,10 @@ def workers(run: Path) -> int:
 
 def load(folder: Path) -> list[dict]:
     """The committed runs of results/FOLDER, in run-name order: each summary.json with ``workers`` added."""
-    return [{**json.loads(p.read_text()), "workers": workers(p.parent)}
-            for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name)]
+    return [
+        {**json.loads(p.read_text()), "workers": workers(p.parent)}
+        for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name)
+    ]
 
 
 def facts(run: Path) -> str:
@@ -107,13 +116,16 @@ def facts(run: Path) -> str:
     end = rows[-1]
     val = s.get("validation", {}).get("scores", {}).get(f0, {})
     rule = f"met at generation {s['rule_met_at']}" if s["rule_met"] else f"not met in {s['generations']} generations"
-    return "\n".join([
-        f"{s['arch'].upper()} seed {s['seed']}: rule {rule}",
-        f"best recorded {f0} (generation first seen): " + ", ".join(steps),
-        f"generation {end['generation']}: best offspring {float(end[f'eval_{f0}_best']):.1f}, "
-        f"median offspring {float(end[f'eval_{f0}_median']):.1f}",
-        f"validation {f0}: mean {val.get('mean', float('nan')):.2f}, median {val.get('median', float('nan')):.2f}",
-        f"{s['env_steps'] / 1e6:.0f} M env steps, {s['wall_time_s'] / 60:.0f} min"])
+    return "\n".join(
+        [
+            f"{s['arch'].upper()} seed {s['seed']}: rule {rule}",
+            f"best recorded {f0} (generation first seen): " + ", ".join(steps),
+            f"generation {end['generation']}: best offspring {float(end[f'eval_{f0}_best']):.1f}, "
+            f"median offspring {float(end[f'eval_{f0}_median']):.1f}",
+            f"validation {f0}: mean {val.get('mean', float('nan')):.2f}, median {val.get('median', float('nan')):.2f}",
+            f"{s['env_steps'] / 1e6:.0f} M env steps, {s['wall_time_s'] / 60:.0f} min",
+        ]
+    )
 
 
 def collect(campaign: Path, out: Path) -> None:

@@ -30,8 +30,11 @@ VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not res
 
 
 def domains() -> list[str]:
-    return sorted(p.name for p in RESULTS.iterdir()
-                  if p.is_dir() and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt"))))
+    return sorted(
+        p.name
+        for p in RESULTS.iterdir()
+        if p.is_dir() and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt")))
+    )
 
 
 def domain_of(folder: str) -> str:
@@ -45,11 +48,14 @@ def game_of(folder: str) -> list[str]:
     the study plays the game they played whatever the domain file's default is now."""
     import yaml
 
-    seen = {json.dumps(yaml.safe_load(p.read_text())["domain"].get("env_kwargs") or {}, sort_keys=True)
-            for p in sorted((RESULTS / folder).glob("*_seed*/config.yaml"))}
+    seen = {
+        json.dumps(yaml.safe_load(p.read_text())["domain"].get("env_kwargs") or {}, sort_keys=True)
+        for p in sorted((RESULTS / folder).glob("*_seed*/config.yaml"))
+    }
     if len(seen) != 1:
-        raise SystemExit(f"results/{folder}: its runs were trained with different env kwargs {sorted(seen)}; "
-                         "a study plays one game")
+        raise SystemExit(
+            f"results/{folder}: its runs were trained with different env kwargs {sorted(seen)}; a study plays one game"
+        )
     return [f"domain.env_kwargs.{k}={v}" for k, v in json.loads(seen.pop()).items()]
 
 
@@ -57,10 +63,20 @@ def study(folder: str, out: Path, extra: list[str], cache: Path, episode_cache: 
     """One study of results/FOLDER into ``out``; ``episode_cache`` None plays every episode again."""
     tmp = out.with_name(out.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
-    cmd = [sys.executable, "generalize.py", f"runs={RESULTS / folder}/*_seed*", f"+domain={domain_of(folder)}",
-           *game_of(folder), f"out={tmp}",
-           "include_unfinished=true", "progress=false", "animate=false", f"reference_cache={cache}",
-           f"episode_cache={episode_cache if episode_cache is not None else 'null'}", *extra]
+    cmd = [
+        sys.executable,
+        "generalize.py",
+        f"runs={RESULTS / folder}/*_seed*",
+        f"+domain={domain_of(folder)}",
+        *game_of(folder),
+        f"out={tmp}",
+        "include_unfinished=true",
+        "progress=false",
+        "animate=false",
+        f"reference_cache={cache}",
+        f"episode_cache={episode_cache if episode_cache is not None else 'null'}",
+        *extra,
+    ]
     subprocess.run(cmd, cwd=ROOT, check=True)
     for p in tmp.rglob("*"):  # keep what is small and readable; the per-episode tables and TensorBoard stay out
         if p.is_file() and (p.suffix in (".npz", ".gif") or "tb" in p.relative_to(tmp).parts):
@@ -82,11 +98,17 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("domains", nargs="*", help="default: every domain with runs in results/")
     ap.add_argument("--small-only", action="store_true", help="only the 3-step grid (a few minutes)")
-    ap.add_argument("--cache", default=str(ROOT / "runs" / "cache" / "references"),
-                    help="where the reference controllers' results are kept")
-    ap.add_argument("--episode-cache", default=str(ROOT / "runs" / "cache" / "episodes"),
-                    help="where each network's study episodes are kept once played, so an interrupted rebuild "
-                         "resumes ('none': play everything again)")
+    ap.add_argument(
+        "--cache",
+        default=str(ROOT / "runs" / "cache" / "references"),
+        help="where the reference controllers' results are kept",
+    )
+    ap.add_argument(
+        "--episode-cache",
+        default=str(ROOT / "runs" / "cache" / "episodes"),
+        help="where each network's study episodes are kept once played, so an interrupted rebuild "
+        "resumes ('none': play everything again)",
+    )
     args = ap.parse_args(argv)
     episodes = None if args.episode_cache.lower() == "none" else Path(args.episode_cache)
     for domain in args.domains or domains():
@@ -103,9 +125,20 @@ def rescore(folder: str) -> bool:
     runs = sorted(p.parent for p in (RESULTS / folder).glob("*_seed*/population.npz"))
     if runs:
         out = RESULTS / folder
-        subprocess.run([sys.executable, str(ROOT / "tools" / "rescore_population.py"), *map(str, runs),
-                        "--md", str(out / "rescored.md"), "--json", str(out / "rescored.json")],
-                       cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(
+            [
+                sys.executable,
+                str(ROOT / "tools" / "rescore_population.py"),
+                *map(str, runs),
+                "--md",
+                str(out / "rescored.md"),
+                "--json",
+                str(out / "rescored.json"),
+            ],
+            cwd=ROOT,
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
     return bool(runs)
 
 

@@ -20,8 +20,15 @@ from cskill.domain import Domain
 from cskill.study.grid import study_tasks
 from envs.flappy_ball import planner as pl
 
-BUDGETS = [pl.Budget(8, 15, 5), pl.Budget(16, 25, 5), pl.Budget(32, 25, 5), pl.Budget(32, 50, 5), pl.Budget(32, 100, 5),
-           pl.Budget(64, 50, 5), pl.Budget(128, 50, 5)]
+BUDGETS = [
+    pl.Budget(8, 15, 5),
+    pl.Budget(16, 25, 5),
+    pl.Budget(32, 25, 5),
+    pl.Budget(32, 50, 5),
+    pl.Budget(32, 100, 5),
+    pl.Budget(64, 50, 5),
+    pl.Budget(128, 50, 5),
+]
 
 
 def main(argv=None) -> None:
@@ -39,17 +46,23 @@ def main(argv=None) -> None:
     seeds = tasks.seeds[pick].ravel()
     floor = pl.heuristic_episodes(params, seeds)
     print(f"{len(seeds)} episodes ({args.points} grid points x 3)")
-    print("| budget (candidates, horizon, replan) | simulated ball-steps per step | mean hits | mean pipes | "
-          "episodes with 0 hits | seconds |")
+    print(
+        "| budget (candidates, horizon, replan) | simulated ball-steps per step | mean hits | mean pipes | "
+        "episodes with 0 hits | seconds |"
+    )
     print("|---|---|---|---|---|---|")
-    print(f"| heuristic floor | 1 | {floor['hits'].mean():.2f} | {floor['pipes'].mean():.2f} | "
-          f"{(floor['hits'] == 0).mean():.0%} | |")
+    print(
+        f"| heuristic floor | 1 | {floor['hits'].mean():.2f} | {floor['pipes'].mean():.2f} | "
+        f"{(floor['hits'] == 0).mean():.0%} | |"
+    )
     for b in BUDGETS:
         start = time.perf_counter()
         r = pl.plan_episodes(params, seeds, b)
-        print(f"| {b.candidates}, {b.horizon}, {b.replan} | {b.ball_steps_per_step:.0f} | {r['hits'].mean():.2f} | "
-              f"{r['pipes'].mean():.2f} | {(r['hits'] == 0).mean():.0%} | {time.perf_counter() - start:.0f} |",
-              flush=True)
+        print(
+            f"| {b.candidates}, {b.horizon}, {b.replan} | {b.ball_steps_per_step:.0f} | {r['hits'].mean():.2f} | "
+            f"{r['pipes'].mean():.2f} | {(r['hits'] == 0).mean():.0%} | {time.perf_counter() - start:.0f} |",
+            flush=True,
+        )
 
 
 def driving(points: int, seed: int) -> None:
@@ -69,14 +82,18 @@ def driving(points: int, seed: int) -> None:
     for track in ("A", "B"):
         opts = {"track": np.array([track] * points)}
         floor = heuristic_reference(names, params, seeds, opts)
-        print(f"| heuristic floor | {track} | {floor['f0'].mean():.0f} | {np.median(floor['f0']):.0f} | "
-              f"{floor['reached'].mean():.0%} | |")
+        print(
+            f"| heuristic floor | {track} | {floor['f0'].mean():.0f} | {np.median(floor['f0']):.0f} | "
+            f"{floor['reached'].mean():.0%} | |"
+        )
         for b in budgets:
             start = time.perf_counter()
             r = dp.planner_reference(names, params, seeds, opts, budget=b)
-            print(f"| {b.candidates}, {b.horizon}, {b.replan} | {track} | {r['f0'].mean():.0f} | "
-                  f"{np.median(r['f0']):.0f} | {r['reached'].mean():.0%} | {time.perf_counter() - start:.0f} |",
-                  flush=True)
+            print(
+                f"| {b.candidates}, {b.horizon}, {b.replan} | {track} | {r['f0'].mean():.0f} | "
+                f"{np.median(r['f0']):.0f} | {r['reached'].mean():.0%} | {time.perf_counter() - start:.0f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -23,8 +23,10 @@ def _curve(run: Path) -> tuple[dict[str, list[float]], dict]:
     """A run's curve columns and config; a missing or malformed one ends the program with a message."""
     path = run / "final" / "curve.csv" if (run / "final" / "curve.csv").exists() else run / "curve.csv"
     if not path.exists():
-        raise SystemExit(f"error: {run} has no curve ({run / 'final' / 'curve.csv'} or {run / 'curve.csv'}): is it "
-                         "a finished run or a results entry?")
+        raise SystemExit(
+            f"error: {run} has no curve ({run / 'final' / 'curve.csv'} or {run / 'curve.csv'}): is it "
+            "a finished run or a results entry?"
+        )
     try:
         with path.open() as f:
             rows = list(csv.DictReader(f))
@@ -36,8 +38,9 @@ def _curve(run: Path) -> tuple[dict[str, list[float]], dict]:
         cfg = yaml.safe_load((run / "config.yaml").read_text())
         cfg["domain"]["objectives"]  # noqa: B018
     except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError) as err:
-        raise SystemExit(f"error: {path} (or its config.yaml) is not a readable learning curve "
-                         f"({type(err).__name__}: {err})") from None
+        raise SystemExit(
+            f"error: {path} (or its config.yaml) is not a readable learning curve ({type(err).__name__}: {err})"
+        ) from None
     return cols, cfg
 
 
@@ -57,14 +60,21 @@ def main(argv=None) -> None:
         if missing:
             raise SystemExit(f"error: {run}'s curve has no column {missing[0]!r} (another domain's run?)")
         for ax, name in zip(axes[0], objectives):
-            line, = ax.plot(cols["generation"], cols[f"train_{name}_best"], label=f"{label} best")
-            ax.plot(cols["generation"], cols[f"train_{name}_median"], color=line.get_color(), alpha=0.4,
-                    linestyle="--", label=f"{label} median")
+            (line,) = ax.plot(cols["generation"], cols[f"train_{name}_best"], label=f"{label} best")
+            ax.plot(
+                cols["generation"],
+                cols[f"train_{name}_median"],
+                color=line.get_color(),
+                alpha=0.4,
+                linestyle="--",
+                label=f"{label} median",
+            )
     for ax, name in zip(axes[0], objectives):
         for rule in first.get("stop", []):
             if rule["objective"] == name:
-                ax.axhline(rule["value"], color="k", linewidth=0.8, linestyle=":", label=f"rule {rule['op']} "
-                           f"{rule['value']:g}")
+                ax.axhline(
+                    rule["value"], color="k", linewidth=0.8, linestyle=":", label=f"rule {rule['op']} {rule['value']:g}"
+                )
         ax.set_xlabel("generation")
         ax.set_ylabel(name)
         if args.log:

@@ -27,11 +27,12 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cskill.config import Sampling, trusted_domain  # noqa: E402
+from cskill.config import Sampling  # noqa: E402
 from cskill.domain import Domain  # noqa: E402
 from cskill.evaluation import make_evaluator  # noqa: E402
 from cskill.study.runs import load_networks  # noqa: E402
 from cskill.trainer import validation_tasks  # noqa: E402
+from cskill.trust import trusted_domain  # noqa: E402
 
 
 def final_row(X: np.ndarray, recorded: np.ndarray, genome: np.ndarray, final_scores: list[float]) -> tuple[int, int]:
@@ -45,9 +46,11 @@ def final_row(X: np.ndarray, recorded: np.ndarray, genome: np.ndarray, final_sco
         raise ValueError("the final network's genome is not in the final population")
     exact = [r for r in rows if np.allclose(recorded[r], final_scores, rtol=0, atol=1e-6)]
     if not exact:
-        raise ValueError(f"no copy of the final network in the final population has its recorded scores "
-                         f"{list(final_scores)} (copies: {recorded[rows].tolist()}): do summary.json and "
-                         f"final/population.npz come from the same run?")
+        raise ValueError(
+            f"no copy of the final network in the final population has its recorded scores "
+            f"{list(final_scores)} (copies: {recorded[rows].tolist()}): do summary.json and "
+            f"final/population.npz come from the same run?"
+        )
     return int(exact[0]), len(rows)
 
 
@@ -70,9 +73,17 @@ def rescore(run: Path, workers: int = 1) -> dict:
     row, copies = final_row(X, recorded, net.genome, [summary["final"][ob.name] for ob in domain.objectives])
     where = run.resolve()
     where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # results/... in a checkout
-    out = {"run": str(where), "arch": net.arch, "seed": net.seed, "episodes": int(tasks.n_episodes),
-           "population": len(X), "final_row": row, "final_copies": copies,
-           "distinct_genomes": len(np.unique(X, axis=0)), "objectives": {}}
+    out = {
+        "run": str(where),
+        "arch": net.arch,
+        "seed": net.seed,
+        "episodes": int(tasks.n_episodes),
+        "population": len(X),
+        "final_row": row,
+        "final_copies": copies,
+        "distinct_genomes": len(np.unique(X, axis=0)),
+        "objectives": {},
+    }
     for j, ob in enumerate(domain.objectives):
         sign = 1 if ob.sense.value == "max" else -1
         best_rec = int(np.argmax(sign * recorded[:, j]))
@@ -80,14 +91,21 @@ def rescore(run: Path, workers: int = 1) -> dict:
         rho = stats.spearmanr(recorded[:, j], fresh[:, j]).statistic
         out["objectives"][ob.name] = {
             "sense": ob.sense.value,
-            "recorded_median": float(np.median(recorded[:, j])), "fresh_median": float(np.median(fresh[:, j])),
+            "recorded_median": float(np.median(recorded[:, j])),
+            "fresh_median": float(np.median(fresh[:, j])),
             "best_recorded": {"recorded": float(recorded[best_rec, j]), "fresh": float(fresh[best_rec, j])},
             "best_fresh": {"recorded": float(recorded[best_fresh, j]), "fresh": float(fresh[best_fresh, j])},
             "spearman": float(rho),
-            "final": {"recorded": float(recorded[row, j]), "fresh": float(fresh[row, j]),
-                      "validation": float(summary["validation"]["scores"][ob.name]["mean"])}}
-    out["meet_rule"] = {"recorded": int(domain.meets_stop(recorded).sum()),
-                        "fresh": int(domain.meets_stop(fresh).sum())}
+            "final": {
+                "recorded": float(recorded[row, j]),
+                "fresh": float(fresh[row, j]),
+                "validation": float(summary["validation"]["scores"][ob.name]["mean"]),
+            },
+        }
+    out["meet_rule"] = {
+        "recorded": int(domain.meets_stop(recorded).sum()),
+        "fresh": int(domain.meets_stop(fresh).sum()),
+    }
     return out
 
 
@@ -105,18 +123,23 @@ score of its own, and the final network is the copy the trainer chose (its recor
 
 
 def table(results: list[dict]) -> str:
-    lines = ["| run | objective | median recorded / fresh | best recorded: its fresh score | best fresh: its recorded "
-             "score | Spearman (recorded, fresh) | final network: recorded / fresh (validation) | meet the rule: "
-             "recorded / fresh | distinct |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | objective | median recorded / fresh | best recorded: its fresh score | best fresh: its recorded "
+        "score | Spearman (recorded, fresh) | final network: recorded / fresh (validation) | meet the rule: "
+        "recorded / fresh | distinct |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results:
         for name, o in r["objectives"].items():
             f = o["final"]
-            lines.append(f"| {r['arch']} seed {r['seed']} | {name} ({o['sense']}) | {o['recorded_median']:.2f} / "
-                         f"{o['fresh_median']:.2f} | {o['best_recorded']['recorded']:.2f}: "
-                         f"{o['best_recorded']['fresh']:.2f} | {o['best_fresh']['fresh']:.2f}: "
-                         f"{o['best_fresh']['recorded']:.2f} | {o['spearman']:.2f} | {f['recorded']:.2f} / "
-                         f"{f['fresh']:.2f} ({f['validation']:.2f}) | {r['meet_rule']['recorded']} / "
-                         f"{r['meet_rule']['fresh']} of {r['population']} | {r['distinct_genomes']} |")
+            lines.append(
+                f"| {r['arch']} seed {r['seed']} | {name} ({o['sense']}) | {o['recorded_median']:.2f} / "
+                f"{o['fresh_median']:.2f} | {o['best_recorded']['recorded']:.2f}: "
+                f"{o['best_recorded']['fresh']:.2f} | {o['best_fresh']['fresh']:.2f}: "
+                f"{o['best_fresh']['recorded']:.2f} | {o['spearman']:.2f} | {f['recorded']:.2f} / "
+                f"{f['fresh']:.2f} ({f['validation']:.2f}) | {r['meet_rule']['recorded']} / "
+                f"{r['meet_rule']['fresh']} of {r['population']} | {r['distinct_genomes']} |"
+            )
     return "\n".join(lines)
 
 
@@ -133,9 +156,12 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--json", type=Path, help="also write the numbers here")
     ap.add_argument("--md", type=Path, help="also write the table here, with what its columns mean")
     ap.add_argument("--workers", type=int, default=1, help="processes (0: one per core)")
-    ap.add_argument("--merge", action="store_true",
-                    help="keep the rows already in --json for the runs not given (replay only the given ones); "
-                         "--md then gets every row")
+    ap.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the rows already in --json for the runs not given (replay only the given ones); "
+        "--md then gets every row",
+    )
     args = ap.parse_args(argv)
     if args.merge and not args.json:
         ap.error("--merge needs --json: the table to merge the given runs into")
@@ -144,8 +170,9 @@ def main(argv=None) -> list[dict]:
         try:
             old = json.loads(args.json.read_text())
         except json.JSONDecodeError as err:
-            raise SystemExit(f"error: {args.json} is not a rescore table ({err}); fix it or rescore every run "
-                             "without --merge") from None
+            raise SystemExit(
+                f"error: {args.json} is not a rescore table ({err}); fix it or rescore every run without --merge"
+            ) from None
     try:
         results = [rescore(run, args.workers) for run in args.runs]
     except (FileNotFoundError, ValueError) as err:

@@ -17,17 +17,10 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import (
-    Algo,
-    AlgoConfig,
-    DomainConfig,
-    agent_size_errors,
-    plain,
-    trusted_domain,
-    typed,
-    typed_from_file,
-)
+from cskill.config import Algo, AlgoConfig, DomainConfig, plain, typed
 from cskill.domain import Domain
+from cskill.limits import agent_size_errors
+from cskill.trust import trusted_domain, typed_from_file
 
 FORMAT = "cskill-agent/1"
 FILE = "agent.pt"
@@ -78,8 +71,14 @@ class Agent:
 
 def save_agent(path: Path, policy, algo: AlgoConfig, domain: DomainConfig, seed: int, timesteps: int) -> None:
     """Write an agent file atomically."""
-    blob = {"format": FORMAT, "state_dict": {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()},
-            "algo": plain(algo), "domain": plain(domain), "seed": int(seed), "timesteps": int(timesteps)}
+    blob = {
+        "format": FORMAT,
+        "state_dict": {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()},
+        "algo": plain(algo),
+        "domain": plain(domain),
+        "seed": int(seed),
+        "timesteps": int(timesteps),
+    }
     buf = io.BytesIO()
     torch.save(blob, buf)
     write_atomic(Path(path), buf.getvalue(), what="agent file")
@@ -93,22 +92,36 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
     except FileNotFoundError:
         raise AgentFileError(f"{path} does not exist: is {path.parent.parent} a finished baseline run?") from None
     except Exception as err:
-        raise AgentFileError(f"{path} is not a cskill agent file (it cannot be read safely: "
-                             f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
+        raise AgentFileError(
+            f"{path} is not a cskill agent file (it cannot be read safely: "
+            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"
+        ) from None
     try:
         if not isinstance(blob, dict) or blob.get("format") != FORMAT:
             raise KeyError("format")
         algo = typed_from_file(AlgoConfig, blob["algo"], str(path))
-        agent = Agent(str(run if run is not None else path.parent.parent), algo.name, int(blob["seed"]),
-                      plain(algo), dict(blob["state_dict"]), typed_from_file(DomainConfig, blob["domain"], str(path)),
-                      int(blob.get("timesteps", 0)), dict(summary or {}))
+        agent = Agent(
+            str(run if run is not None else path.parent.parent),
+            algo.name,
+            int(blob["seed"]),
+            plain(algo),
+            dict(blob["state_dict"]),
+            typed_from_file(DomainConfig, blob["domain"], str(path)),
+            int(blob.get("timesteps", 0)),
+            dict(summary or {}),
+        )
     except Exception as err:
         raise AgentFileError(f"{path} is not a readable cskill agent ({type(err).__name__}: {err})") from None
     bad = [k for k, v in agent.state_dict.items() if not torch.isfinite(v).all()]
     if bad:
         raise AgentFileError(f"{path}: non-finite weights in {bad[:3]}")
-    too_big = agent_size_errors(list(algo.net_arch), 1, 1, int(algo.lstm_hidden_size)
-                                if algo.kind is Algo.recurrent_ppo else 0, "its algo.net_arch")
+    too_big = agent_size_errors(
+        list(algo.net_arch),
+        1,
+        1,
+        int(algo.lstm_hidden_size) if algo.kind is Algo.recurrent_ppo else 0,
+        "its algo.net_arch",
+    )
     if too_big:  # before anything is built
         raise AgentFileError(f"{path}: {too_big[0]}")
     from cskill.baseline.agents import rebuild_policy

@@ -110,10 +110,22 @@ def algorithm(kind: Algo):
 def new_model(domain: Domain, algo: AlgoConfig, venv, seed: int, tb_dir: str | None = None):
     """A fresh SB3 model of ``algo`` on ``venv`` (CPU, seeded)."""
     cls = algorithm(algo.kind)
-    return cls(policy_class(algo.kind), venv, learning_rate=algo.learning_rate, n_steps=algo.n_steps,
-               batch_size=algo.batch_size, n_epochs=algo.n_epochs, gamma=algo.gamma, gae_lambda=algo.gae_lambda,
-               ent_coef=algo.ent_coef, clip_range=algo.clip_range, policy_kwargs=policy_kwargs(algo), seed=seed,
-               device="cpu", verbose=0)
+    return cls(
+        policy_class(algo.kind),
+        venv,
+        learning_rate=algo.learning_rate,
+        n_steps=algo.n_steps,
+        batch_size=algo.batch_size,
+        n_epochs=algo.n_epochs,
+        gamma=algo.gamma,
+        gae_lambda=algo.gae_lambda,
+        ent_coef=algo.ent_coef,
+        clip_range=algo.clip_range,
+        policy_kwargs=policy_kwargs(algo),
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
 
 
 def rebuild_policy(domain: Domain, algo: AlgoConfig, state_dict: dict):
@@ -150,11 +162,12 @@ class AgentPlayer:
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         if self.recurrent:
-            action, self.state = self.policy.predict(obs, state=self.state, episode_start=self.starts,
-                                                     deterministic=True)
+            action, self.state = self.policy.predict(
+                obs, state=self.state, episode_start=self.starts, deterministic=True
+            )
         else:
             self.stack = np.roll(self.stack, -self.n_obs, axis=1)
-            self.stack[:, -self.n_obs:] = obs
+            self.stack[:, -self.n_obs :] = obs
             action, _ = self.policy.predict(self.stack, deterministic=True)
         self.starts = np.zeros(self.slots, dtype=bool)
         if isinstance(self.policy.action_space, gymnasium.spaces.Box) and np.isnan(action).any():

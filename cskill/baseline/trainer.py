@@ -47,8 +47,13 @@ def is_free(key: str) -> bool:
 class BaselineTrainer:
     """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``."""
 
-    def __init__(self, cfg: BaselineConfig, run_dir: Path, hydra_files: dict[str, str] | None = None,
-                 given: frozenset[str] = frozenset()):
+    def __init__(
+        self,
+        cfg: BaselineConfig,
+        run_dir: Path,
+        hydra_files: dict[str, str] | None = None,
+        given: frozenset[str] = frozenset(),
+    ):
         self.applied = check_baseline(cfg, given)  # given: the keys the command line set (they win)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
@@ -74,11 +79,15 @@ class BaselineTrainer:
             state = json.loads(path.read_text())
             state["timesteps"], state["config"]  # noqa: B018
         except (ValueError, KeyError) as err:
-            raise CheckpointError(f"{path} is not a readable baseline checkpoint ({err}); it was left untouched. "
-                                  "Move the checkpoint/ folder away to start afresh") from None
+            raise CheckpointError(
+                f"{path} is not a readable baseline checkpoint ({err}); it was left untouched. "
+                "Move the checkpoint/ folder away to start afresh"
+            ) from None
         if not (self.ckpt / state.get("model", "")).is_file():
-            raise CheckpointError(f"the model {state.get('model')!r} that {path} names is missing; move the "
-                                  "checkpoint/ folder away to start afresh")
+            raise CheckpointError(
+                f"the model {state.get('model')!r} that {path} names is missing; move the "
+                "checkpoint/ folder away to start afresh"
+            )
         checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
         return state
 
@@ -95,7 +104,6 @@ class BaselineTrainer:
         if old and old != state["model"]:
             (self.ckpt / old).unlink(missing_ok=True)
 
-
     # ------------------------------------------------------------------ run
     def _model(self, state: dict[str, Any] | None):
         from stable_baselines3.common.logger import configure
@@ -111,9 +119,11 @@ class BaselineTrainer:
             try:
                 model.set_parameters(str(self.ckpt / state["model"]), exact_match=True, device="cpu")
             except Exception as err:
-                raise CheckpointError(f"{self.ckpt / state['model']} does not hold this run's policy "
-                                      f"({type(err).__name__}: {err}); it was left untouched. Move the checkpoint/ "
-                                      "folder away to start afresh") from None
+                raise CheckpointError(
+                    f"{self.ckpt / state['model']} does not hold this run's policy "
+                    f"({type(err).__name__}: {err}); it was left untouched. Move the checkpoint/ "
+                    "folder away to start afresh"
+                ) from None
             model.num_timesteps = int(state["timesteps"])
             model._n_updates = int(state.get("n_updates", 0))
             model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
@@ -125,15 +135,27 @@ class BaselineTrainer:
 
         torch.set_num_threads(1)
         cfg = self.cfg
-        state = state or {"config": self.plain, "timesteps": 0, "checks": [], "rule_met_at": None,
-                          "train_seconds": 0.0, "done": False}
-        print(f"run directory: {self.run_dir}  ({self.label}, "
-              f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
-              "run the same command again to resume)", flush=True)
+        state = state or {
+            "config": self.plain,
+            "timesteps": 0,
+            "checks": [],
+            "rule_met_at": None,
+            "train_seconds": 0.0,
+            "done": False,
+        }
+        print(
+            f"run directory: {self.run_dir}  ({self.label}, "
+            f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
+            "run the same command again to resume)",
+            flush=True,
+        )
         if self.applied:
-            print("the domain's own settings replace the algo's defaults: " + ", ".join(
-                f"algo.{k}={cfg.domain.baseline[k]}" for k in self.applied) + " (set algo.KEY=... to change one)",
-                flush=True)
+            print(
+                "the domain's own settings replace the algo's defaults: "
+                + ", ".join(f"algo.{k}={cfg.domain.baseline[k]}" for k in self.applied)
+                + " (set algo.KEY=... to change one)",
+                flush=True,
+            )
         model = self._model(state if state["timesteps"] else None)
         board = Dashboard(self.run_dir / "tb", purge_step=state["timesteps"] or None)
         if not state["timesteps"]:
@@ -147,8 +169,9 @@ class BaselineTrainer:
         try:
             while not state["done"] and state["timesteps"] < cfg.total_timesteps:
                 t0 = time.perf_counter()
-                model.learn(min(every, cfg.total_timesteps - state["timesteps"]), callback=logger,
-                            reset_num_timesteps=False)
+                model.learn(
+                    min(every, cfg.total_timesteps - state["timesteps"]), callback=logger, reset_num_timesteps=False
+                )
                 state["train_seconds"] += time.perf_counter() - t0
                 state["timesteps"] = int(model.num_timesteps)
                 state["reward_scale"] = agents.reward_scale(model.get_env())
@@ -165,8 +188,11 @@ class BaselineTrainer:
                     next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
                 bar.update(check)
         except KeyboardInterrupt:
-            print(f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
-                  f"{_saved_steps(self.ckpt)}; run the same command again to resume", file=sys.stderr)
+            print(
+                f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
+                f"{_saved_steps(self.ckpt)}; run the same command again to resume",
+                file=sys.stderr,
+            )
             raise
         finally:
             signal.signal(signal.SIGTERM, previous)
@@ -184,44 +210,73 @@ class BaselineTrainer:
         t0 = time.perf_counter()
         table = evaluator.evaluate(self.spec(model), np.zeros((1, 0), np.float32), tasks)
         scores = d.scores(table, 1)
-        out = {"timesteps": int(model.num_timesteps), "seconds": time.perf_counter() - t0,
-               "env_steps": int(table["length"].sum()),
-               **{f"check_{name}": float(scores[0, j]) for j, name in enumerate(d.obj_names)},
-               "meets_stop": bool(d.meets_stop(scores)[0])}
+        out = {
+            "timesteps": int(model.num_timesteps),
+            "seconds": time.perf_counter() - t0,
+            "env_steps": int(table["length"].sum()),
+            **{f"check_{name}": float(scores[0, j]) for j, name in enumerate(d.obj_names)},
+            "meets_stop": bool(d.meets_stop(scores)[0]),
+        }
         return out
 
     def spec(self, model) -> AgentSpec:
-        return AgentSpec(f"{self.algo.name}/seed{self.cfg.seed}", plain(self.algo),
-                         {k: v.detach().clone() for k, v in model.policy.state_dict().items()})
+        return AgentSpec(
+            f"{self.algo.name}/seed{self.cfg.seed}",
+            plain(self.algo),
+            {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
+        )
 
     def _finish(self, model, state: dict, evaluator: LocalEvaluator, board: Dashboard) -> dict[str, Any]:
         cfg, d = self.cfg, self.domain
         final = self.run_dir / "final"
         final.mkdir(exist_ok=True)
         save_agent(final / FILE, model.policy, self.algo, cfg.domain, cfg.seed, state["timesteps"])
-        validation = validate(d, evaluator, self.spec(model), np.zeros((1, 0), np.float32), cfg.seed,
-                              cfg.validation_episodes, Sampling.per_episode)
+        validation = validate(
+            d,
+            evaluator,
+            self.spec(model),
+            np.zeros((1, 0), np.float32),
+            cfg.seed,
+            cfg.validation_episodes,
+            Sampling.per_episode,
+        )
         checks = state["checks"]
-        summary = {"domain": d.name, "arch": self.algo.name, "algo": self.algo.kind.value, "seed": cfg.seed,
-                   "protocol": "baseline", "timesteps": state["timesteps"],
-                   "rule_met": state["rule_met_at"] is not None, "rule_met_at": state["rule_met_at"],
-                   "rule_met_at_unit": "env steps", "stopped_by_rule": state["done"],
-                   "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
-                   "final_scores_are": "the last rule check: one fresh generation's training tasks",
-                   "validation": validation, "wall_time_s": float(state["train_seconds"]),
-                   "check_seconds": float(sum(c["seconds"] for c in checks)),
-                   "env_steps": int(state["timesteps"]),
-                   "eval_env_steps": int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
-                   "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
-                   "algo_config": plain(self.algo), "code": code_version()}
+        summary = {
+            "domain": d.name,
+            "arch": self.algo.name,
+            "algo": self.algo.kind.value,
+            "seed": cfg.seed,
+            "protocol": "baseline",
+            "timesteps": state["timesteps"],
+            "rule_met": state["rule_met_at"] is not None,
+            "rule_met_at": state["rule_met_at"],
+            "rule_met_at_unit": "env steps",
+            "stopped_by_rule": state["done"],
+            "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
+            "final_scores_are": "the last rule check: one fresh generation's training tasks",
+            "validation": validation,
+            "wall_time_s": float(state["train_seconds"]),
+            "check_seconds": float(sum(c["seconds"] for c in checks)),
+            "env_steps": int(state["timesteps"]),
+            "eval_env_steps": int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
+            "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
+            "algo_config": plain(self.algo),
+            "code": code_version(),
+        }
         (final / "summary.json").write_text(json.dumps(summary, indent=2))
         write_curve(final / "curve.csv", checks)
-        board.hparams({"domain": d.name, "arch": self.algo.name, "seed": cfg.seed, "protocol": "baseline"},
-                      {f"validation/{k}": v["mean"] for k, v in validation["scores"].items()})
-        print(f"final agent: {final / FILE}  (stopping rule "
-              f"{'met at env step ' + str(state['rule_met_at']) if summary['rule_met'] else 'not met'})")
-        print(f"validation on {validation['episodes']} fresh episodes: "
-              + ", ".join(f"{k} {v['mean']:.3f}" for k, v in validation["scores"].items()))
+        board.hparams(
+            {"domain": d.name, "arch": self.algo.name, "seed": cfg.seed, "protocol": "baseline"},
+            {f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
+        )
+        print(
+            f"final agent: {final / FILE}  (stopping rule "
+            f"{'met at env step ' + str(state['rule_met_at']) if summary['rule_met'] else 'not met'})"
+        )
+        print(
+            f"validation on {validation['episodes']} fresh episodes: "
+            + ", ".join(f"{k} {v['mean']:.3f}" for k, v in validation["scores"].items())
+        )
         return summary
 
 
@@ -275,8 +330,11 @@ class _Progress:
 
     def __init__(self, cfg: BaselineConfig, start: int, label: str):
         self.label, self.total, self.last = label, cfg.total_timesteps, start
-        self.bar = tqdm(total=self.total, initial=start, desc=label, unit="step", unit_scale=True,
-                        dynamic_ncols=True) if cfg.progress and sys.stderr.isatty() else None
+        self.bar = (
+            tqdm(total=self.total, initial=start, desc=label, unit="step", unit_scale=True, dynamic_ncols=True)
+            if cfg.progress and sys.stderr.isatty()
+            else None
+        )
         self.lines = cfg.progress and self.bar is None
 
     def update(self, check: dict) -> None:
@@ -285,8 +343,11 @@ class _Progress:
             self.bar.set_postfix(scores)
             self.bar.update(check["timesteps"] - self.last)
         elif self.lines:
-            print(f"{self.label} env step {check['timesteps']}/{self.total}: check "
-                  + ", ".join(f"{k} {v}" for k, v in scores.items()), flush=True)
+            print(
+                f"{self.label} env step {check['timesteps']}/{self.total}: check "
+                + ", ".join(f"{k} {v}" for k, v in scores.items()),
+                flush=True,
+            )
         self.last = check["timesteps"]
 
     def close(self) -> None:

@@ -31,10 +31,17 @@ def make_vector_env(domain: Domain, n: int):
     """The domain's batched env (its vector_entry_point) with autoreset DISABLED."""
     spec = gymnasium.spec(domain.env_id)
     if spec.vector_entry_point is None:
-        raise ValueError(f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
-                         "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)")
-    return gymnasium.make_vec(domain.env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                              autoreset_mode=AutoresetMode.DISABLED, **domain.cfg.env_kwargs)
+        raise ValueError(
+            f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
+            "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)"
+        )
+    return gymnasium.make_vec(
+        domain.env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.DISABLED,
+        **domain.cfg.env_kwargs,
+    )
 
 
 def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndarray:
@@ -99,13 +106,16 @@ class GenomePlayer:
     def act(self, obs: np.ndarray) -> np.ndarray:
         action = self.net.act(obs)
         if np.isnan(action).any():
-            raise FloatingPointError(f"a network of architecture {self.arch!r} output NaN; "
-                                     "check the genomes and the observations for non-finite values")
+            raise FloatingPointError(
+                f"a network of architecture {self.arch!r} output NaN; "
+                "check the genomes and the observations for non-finite values"
+            )
         return self.domain.map_actions(action)
 
 
-def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet,
-            backend: str = "fused") -> Table:
+def rollout(
+    domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet, backend: str = "fused"
+) -> Table:
     """Play every genome on every task; returns the per-episode table.
 
     ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
@@ -114,9 +124,13 @@ def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: 
     """
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
-    schedule = EpisodeSchedule(tasks.names, np.tile(tasks.params, (P, 1, 1)), np.tile(tasks.seeds, (P, 1)),
-                               np.tile(np.arange(T)[:, None], (P, E)),
-                               options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()})
+    schedule = EpisodeSchedule(
+        tasks.names,
+        np.tile(tasks.params, (P, 1, 1)),
+        np.tile(tasks.seeds, (P, 1)),
+        np.tile(np.arange(T)[:, None], (P, E)),
+        options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()},
+    )
     start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
     env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
     player = GenomePlayer(domain, arch, genomes, T, backend) if isinstance(arch, str) else arch.player(domain, P, T)
@@ -142,8 +156,10 @@ def rollout(domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: 
                 if env.all_done:
                     break
             else:
-                raise RuntimeError(f"episodes did not end within {limit} steps; is max_episode_steps "
-                                   f"({domain.max_steps}) right for {domain.env_id}?")
+                raise RuntimeError(
+                    f"episodes did not end within {limit} steps; is max_episode_steps "
+                    f"({domain.max_steps}) right for {domain.env_id}?"
+                )
     finally:
         env.close()
     return _table(rows, tasks, T)

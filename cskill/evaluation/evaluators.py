@@ -47,8 +47,12 @@ def plan(n_genomes: int, n_tasks: int, workers: int, max_slots: int = MAX_SLOTS)
     while (len(pops) * k) % workers and k < n_tasks:
         k += 1
     bounds = np.linspace(0, n_tasks, k + 1).astype(int)
-    return [(slice(int(c[0]), int(c[-1]) + 1), slice(int(a), int(b)))
-            for c in pops for a, b in zip(bounds, bounds[1:]) if b > a]
+    return [
+        (slice(int(c[0]), int(c[-1]) + 1), slice(int(a), int(b)))
+        for c in pops
+        for a, b in zip(bounds, bounds[1:])
+        if b > a
+    ]
 
 
 def play(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice]) -> Table:

@@ -35,8 +35,10 @@ def _reachable(address: str | None) -> None:
     try:
         socket.create_connection((host, int(port)), timeout=3.0).close()
     except (OSError, ValueError) as err:
-        raise EvaluatorError(f"could not reach the Ray cluster at {address!r} ({err}); start one with "
-                             "`ray start --head`, or leave evaluator.address unset for a local one") from None
+        raise EvaluatorError(
+            f"could not reach the Ray cluster at {address!r} ({err}); start one with "
+            "`ray start --head`, or leave evaluator.address unset for a local one"
+        ) from None
 
 
 class _Actor:
@@ -62,8 +64,14 @@ class RayEvaluator:
     joins one; ``num_actors``: default the CPUs the cluster reports; ``cpus_per_actor``: resources of each;
     ``recycle_after``: evaluations before the actors are replaced by new ones (0: never)."""
 
-    def __init__(self, domain: Domain, address: str | None = None, num_actors: int | None = None,
-                 cpus_per_actor: float = 1.0, recycle_after: int = RECYCLE_AFTER):
+    def __init__(
+        self,
+        domain: Domain,
+        address: str | None = None,
+        num_actors: int | None = None,
+        cpus_per_actor: float = 1.0,
+        recycle_after: int = RECYCLE_AFTER,
+    ):
         self.recycling = Recycling(recycle_after)
         import os
         import sys
@@ -77,11 +85,14 @@ class RayEvaluator:
         if self._owns:
             _reachable(address)
             try:
-                ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
-                         logging_level="ERROR")
+                ray.init(
+                    address=address or "local", include_dashboard=False, log_to_driver=False, logging_level="ERROR"
+                )
             except (ConnectionError, RuntimeError, ValueError) as err:
-                raise EvaluatorError(f"could not reach the Ray cluster at {address!r} ({err}); start one with "
-                                     "`ray start --head`, or leave evaluator.address unset for a local one") from err
+                raise EvaluatorError(
+                    f"could not reach the Ray cluster at {address!r} ({err}); start one with "
+                    "`ray start --head`, or leave evaluator.address unset for a local one"
+                ) from err
         n = num_actors or int(ray.cluster_resources().get("CPU", 1) // cpus_per_actor) or 1
         self._cls = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_Actor)
         self.actors = [self._cls.remote(domain) for _ in range(n)]
@@ -120,8 +131,10 @@ class RayEvaluator:
                     pop, sub = jobs[i]
                     progress((pop.stop - pop.start) * (sub.stop - sub.start))
         except ray.exceptions.RayError as err:
-            raise EvaluatorError(f"the Ray cluster failed during evaluation ({type(err).__name__}: "
-                                 f"{str(err).splitlines()[0] if str(err) else ''})") from err
+            raise EvaluatorError(
+                f"the Ray cluster failed during evaluation ({type(err).__name__}: "
+                f"{str(err).splitlines()[0] if str(err) else ''})"
+            ) from err
         return gather([parts[i] for i in range(len(jobs))])
 
     def _check_alive(self) -> None:

@@ -64,7 +64,7 @@ def msd(general: np.ndarray, nominal: np.ndarray, k: int = 2) -> list[tuple[floa
     n = min(len(general), len(nominal))
     pg, pn = pca_project(general[:n], nominal[:n], k)
     diff = pg - pn
-    sq = diff ** 2
+    sq = diff**2
     return [(float(sq[:, c].mean()), float(sq[:, c].std()), float(diff[:, c].std())) for c in range(sq.shape[1])]
 
 
@@ -97,16 +97,25 @@ def analyse(chosen: dict[str, Network], domain: Domain, seed: int, out: Path, an
             import imageio.v2 as imageio
 
             imageio.mimsave(out / f"behaviour_{arch}.gif", general["frames"][::2], duration=66, loop=0)
-    return {"rows": rows, "actions": actions, "runs": runs, "chosen": {a: n.label for a, n in chosen.items()},
-            "final_info": {a: {k: v for k, v in r["final_info"].items() if np.isscalar(v)} for a, r in runs.items()}}
+    return {
+        "rows": rows,
+        "actions": actions,
+        "runs": runs,
+        "chosen": {a: n.label for a, n in chosen.items()},
+        "final_info": {a: {k: v for k, v in r["final_info"].items() if np.isscalar(v)} for a, r in runs.items()},
+    }
 
 
 def tables_md(result: dict) -> tuple[str, str]:
     """The Table 3 layout and the action counts as Markdown."""
-    t = ["| network | PC | MSD | STD of squared diff. | STD of signed diff. (the paper's +-) |",
-         "|---|---|---|---|---|"]
-    t += [f"| {arch.upper()} ({result['chosen'][arch]}) | {pc} | {m:.3f} | +-{s:.3f} | +-{sd:.3f} |"
-          for arch, pc, m, s, sd in result["rows"]]
+    t = [
+        "| network | PC | MSD | STD of squared diff. | STD of signed diff. (the paper's +-) |",
+        "|---|---|---|---|---|",
+    ]
+    t += [
+        f"| {arch.upper()} ({result['chosen'][arch]}) | {pc} | {m:.3f} | +-{s:.3f} | +-{sd:.3f} |"
+        for arch, pc, m, s, sd in result["rows"]
+    ]
     labels = sorted({lab for c in result["actions"].values() for lab in c})
     a = ["| network | " + " | ".join(labels) + " | outcome |", "|---|" + "---|" * (len(labels) + 1)]
     for arch, counts in result["actions"].items():
@@ -138,8 +147,9 @@ def trajectory_figure(result: dict, domain: Domain):
     first = next(iter(obstacles.values()))
     shared = all(o.shape == first.shape and np.array_equal(o, first) for o in obstacles.values())
     panels = [list(runs)] if shared else [[arch] for arch in runs]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 3.2 if shared else 1.0 + 2.0 * len(panels)), dpi=90,
-                             sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(11, 3.2 if shared else 1.0 + 2.0 * len(panels)), dpi=90, sharex=True, squeeze=False
+    )
     xmax = 0.0
     for ax, archs in zip(axes[:, 0], panels):
         obs = obstacles[archs[0]]

@@ -32,8 +32,14 @@ from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Table
 
 VERSION = 1  # of the stored tables' layout
-PLAYING_MODULES = ("cskill.evaluation", "cskill.fused", "cskill.networks", "cskill.domain", "cskill.baseline.agents",
-                   "cskill.baseline.agent_file")
+PLAYING_MODULES = (
+    "cskill.evaluation",
+    "cskill.fused",
+    "cskill.networks",
+    "cskill.domain",
+    "cskill.baseline.agents",
+    "cskill.baseline.agent_file",
+)
 
 
 def tasks_digest(h, tasks: TaskSet) -> None:
@@ -91,8 +97,9 @@ def _network_digest(h, net) -> None:
 def key(net, domain: Domain, tasks: TaskSet, fingerprint: str) -> str:
     """The cache key of one network's episodes: the network, the domain, the episodes and the code."""
     h = hashlib.sha256()
-    h.update(json.dumps([VERSION, fingerprint, plain(domain.cfg), list(tasks.names)], sort_keys=True,
-                        default=str).encode())
+    h.update(
+        json.dumps([VERSION, fingerprint, plain(domain.cfg), list(tasks.names)], sort_keys=True, default=str).encode()
+    )
     tasks_digest(h, tasks)
     _network_digest(h, net)
     return h.hexdigest()[:24]

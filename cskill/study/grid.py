@@ -18,8 +18,13 @@ def grid_points(domain: Domain, steps: int | None = None) -> np.ndarray:
     return np.array(list(itertools.product(*axes)), dtype=np.float64)
 
 
-def study_tasks(domain: Domain, seed: int, steps: int | None = None, episodes: int | None = None,
-                options: dict[str, str] | None = None) -> TaskSet:
+def study_tasks(
+    domain: Domain,
+    seed: int,
+    steps: int | None = None,
+    episodes: int | None = None,
+    options: dict[str, str] | None = None,
+) -> TaskSet:
     """The study's paired test episodes: one task (fresh memory) per grid point, all with reset ``options``."""
     return domain.fixed_tasks(grid_points(domain, steps), episodes or domain.cfg.general_episodes, seed, options)
 

@@ -35,8 +35,15 @@ from cskill.study.stats import (
 MARKER = "INCOMPLETE"
 
 
-def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluator, out: Path, cfg: StudyConfig,
-        progress=None) -> dict:
+def run(
+    nets: list[Network],
+    domain: Domain,
+    tasks: TaskSet,
+    evaluator: Evaluator,
+    out: Path,
+    cfg: StudyConfig,
+    progress=None,
+) -> dict:
     """Evaluate, test, draw, write; returns the stats with a one-paragraph headline."""
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -44,19 +51,26 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
     table = evaluate_networks(nets, domain, tasks, evaluator, progress, cfg.episode_cache)
     eval_seconds = time.perf_counter() - start
     save_table(out / "episodes.npz", table, nets)
-    st: dict[str, Any] = {"domain": domain.name, "episodes_per_network": tasks.n_episodes,
-                          "networks": [n.label for n in nets], "groups_of_networks": [group(n) for n in nets],
-                          "protocols": sorted({n.summary.get("protocol", "unknown") for n in nets}),
-                          "evaluation_seconds": eval_seconds}
+    st: dict[str, Any] = {
+        "domain": domain.name,
+        "episodes_per_network": tasks.n_episodes,
+        "networks": [n.label for n in nets],
+        "groups_of_networks": [group(n) for n in nets],
+        "protocols": sorted({n.summary.get("protocol", "unknown") for n in nets}),
+        "evaluation_seconds": eval_seconds,
+    }
     st["groups"] = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap)
     st["seed_tests"] = seed_tests(st["groups"], domain, cfg.seed, cfg.bootstrap)
     if any(group(n) != n.arch for n in nets):  # secondary analysis, fixed before the results: every run counts
         by_arch = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap, by_arch=True)
-        st["all_runs"] = {"note": "secondary analysis: every run of an architecture in one group, whether or not "
-                                  "it met its stopping rule (the primary analysis above keeps them apart)",
-                          "groups": by_arch, "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap),
-                          # descriptive, added after the FB study: the paper's view when runs missed their rule
-                          "paper_view": paper_view(table, nets, domain, by_arch=True)}
+        st["all_runs"] = {
+            "note": "secondary analysis: every run of an architecture in one group, whether or not "
+            "it met its stopping rule (the primary analysis above keeps them apart)",
+            "groups": by_arch,
+            "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap),
+            # descriptive, added after the FB study: the paper's view when runs missed their rule
+            "paper_view": paper_view(table, nets, domain, by_arch=True),
+        }
     st["paper_view"] = paper_view(table, nets, domain)
     st["episode_tests"] = compare_episodes(table, nets, domain)
     st["by_distance"] = by_distance(table, nets, domain)
@@ -70,8 +84,11 @@ def run(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluato
         rtable = references.restrict(table, sub)
         st["references"], arrays = references.analyse(rtable, nets, domain, refs, cfg.seed, cfg.bootstrap)
         if len(sub) < tasks.n_tasks:
-            st["references"]["grid_points"] = {"played": int(len(sub)), "of": int(tasks.n_tasks),
-                                               "steps_per_axis": domain.cfg.reference_grid_steps}
+            st["references"]["grid_points"] = {
+                "played": int(len(sub)),
+                "of": int(tasks.n_tasks),
+                "steps_per_axis": domain.cfg.reference_grid_steps,
+            }
         if arrays and len(domain.names) >= 2:
             figures.append("references.png")
             report.save(report.reference_maps(rtasks.params[:, 0, :], arrays, domain), out / figures[-1])
@@ -116,9 +133,14 @@ def _histogram_pairs(nets: list[Network], domain: Domain, by_arch: bool = False)
     out = []
     for a, b in PAIRS:
         if a in chosen and b in chosen:
-            out.append((f"{a}-{b}", [(chosen[a], chosen[b])],
-                        f"{nets[chosen[a]].label} vs {nets[chosen[b]].label}, chosen by validation score"
-                        f"{' among all runs' if by_arch else ''}"))
+            out.append(
+                (
+                    f"{a}-{b}",
+                    [(chosen[a], chosen[b])],
+                    f"{nets[chosen[a]].label} vs {nets[chosen[b]].label}, chosen by validation score"
+                    f"{' among all runs' if by_arch else ''}",
+                )
+            )
         elif not by_arch and a in groups and b in groups:
             by_b = {nets[i].seed: i for i in groups[b]}
             seed_pairs = [(i, by_b[nets[i].seed]) for i in groups[a] if nets[i].seed in by_b]
@@ -157,9 +179,14 @@ def _tensorboard(out: Path, figures: list[str]) -> None:
 
 def save_table(path: Path, table: Table, nets: list[Network]) -> None:
     """The per-episode table plus the list of networks it refers to."""
-    np.savez_compressed(path, **table, network_run=np.array([n.run for n in nets]),
-                        network_arch=np.array([n.arch for n in nets]), network_seed=np.array([n.seed for n in nets]),
-                        network_group=np.array([group(n) for n in nets]))
+    np.savez_compressed(
+        path,
+        **table,
+        network_run=np.array([n.run for n in nets]),
+        network_arch=np.array([n.arch for n in nets]),
+        network_seed=np.array([n.seed for n in nets]),
+        network_group=np.array([group(n) for n in nets]),
+    )
 
 
 def write_index(out: Path, domain: Domain, results: dict[str, dict]) -> None:
@@ -167,16 +194,27 @@ def write_index(out: Path, domain: Domain, results: dict[str, dict]) -> None:
     lines = [f"# Generalization study: {domain.name}, {len(results)} variants", ""]
     for name, st in results.items():
         options = ", ".join(f"{k}={v}" for k, v in domain.cfg.study_variants[name].items())
-        lines += [f"## {name} ({options})", "", f"Report: [{name}/report.md]({name}/report.md)", "", "```",
-                  st["headline"], "```", ""]
-        lines += [f"![{f}]({name}/{f})" for f in ("map_" + domain.obj_names[0] + ".png",
-                                                   "map_" + domain.obj_names[1] + ".png")
-                  if (out / name / f).exists()] + [""]
+        lines += [
+            f"## {name} ({options})",
+            "",
+            f"Report: [{name}/report.md]({name}/report.md)",
+            "",
+            "```",
+            st["headline"],
+            "```",
+            "",
+        ]
+        lines += [
+            f"![{f}]({name}/{f})"
+            for f in ("map_" + domain.obj_names[0] + ".png", "map_" + domain.obj_names[1] + ".png")
+            if (out / name / f).exists()
+        ] + [""]
     (out / "report.md").write_text("\n".join(lines))
 
 
 def dump_json(path: Path, obj) -> None:
     """JSON with numpy scalars, NaN (as null) and int keys made plain."""
+
     def fix(o):
         if isinstance(o, dict):
             return {str(k): fix(v) for k, v in o.items()}
@@ -187,21 +225,30 @@ def dump_json(path: Path, obj) -> None:
         if isinstance(o, float) and not np.isfinite(o):
             return None
         return o
+
     path.write_text(json.dumps(fix(obj), indent=2))
 
 
 def headline(st: dict) -> str:
     """A few lines a person reads first."""
-    lines = [f"{st['domain']}: {len(st['networks'])} networks x {st['episodes_per_network']} episodes "
-             f"in {st['total_seconds']:.0f} s (evaluation {st['evaluation_seconds']:.0f} s)"]
+    lines = [
+        f"{st['domain']}: {len(st['networks'])} networks x {st['episodes_per_network']} episodes "
+        f"in {st['total_seconds']:.0f} s (evaluation {st['evaluation_seconds']:.0f} s)"
+    ]
     for g, s in st["groups"].items():
-        lines.append(f"  {g:>10} ({len(next(iter(s.values()))['per_seed'])} seeds): "
-                     + ", ".join(f"{k} {v['mean']:.3f} +- {v['std']:.3f}" for k, v in s.items()))
+        lines.append(
+            f"  {g:>10} ({len(next(iter(s.values()))['per_seed'])} seeds): "
+            + ", ".join(f"{k} {v['mean']:.3f} +- {v['std']:.3f}" for k, v in s.items())
+        )
     for pair, entry in st["seed_tests"].items():
         for name, e in entry.items():
-            lines.append(f"  {pair:>10} {name}: mean diff {e['mean_diff']:+.3f}, permutation p {e['perm_p']:.3g}, "
-                         f"first better: {'yes' if e['first_better'] else 'no'}")
+            lines.append(
+                f"  {pair:>10} {name}: mean diff {e['mean_diff']:+.3f}, permutation p {e['perm_p']:.3g}, "
+                f"first better: {'yes' if e['first_better'] else 'no'}"
+            )
     for name, c in st.get("claim", {}).items():
-        lines.append(f"  claim, {name} ({c['tests']} tests): " + "; ".join(
-            f"{r['pair']} {r['objective']} {r['verdict']}" for r in c["rows"]))
+        lines.append(
+            f"  claim, {name} ({c['tests']} tests): "
+            + "; ".join(f"{r['pair']} {r['objective']} {r['verdict']}" for r in c["rows"])
+        )
     return "\n".join(lines)

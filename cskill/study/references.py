@@ -69,10 +69,17 @@ def evaluate(domain: Domain, tasks: TaskSet, cache_dir: Path, progress=print) ->
             module, _, fn = target.partition(":")
             if progress:
                 progress(f"reference {name!r} ({target}) on {tasks.n_episodes} episodes -> {path}")
-            raw = getattr(importlib.import_module(module), fn)(tasks.names, tasks.params.reshape(-1, len(tasks.names)),
-                                                              tasks.seeds.reshape(-1), flat, **plain_kwargs(domain))
-            res = {c: np.asarray(raw[s[5:] if s.startswith("info:") else s], dtype=np.float64)
-                   for c, s in zip(cols, sources)}
+            raw = getattr(importlib.import_module(module), fn)(
+                tasks.names,
+                tasks.params.reshape(-1, len(tasks.names)),
+                tasks.seeds.reshape(-1),
+                flat,
+                **plain_kwargs(domain),
+            )
+            res = {
+                c: np.asarray(raw[s[5:] if s.startswith("info:") else s], dtype=np.float64)
+                for c, s in zip(cols, sources)
+            }
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp.npz")
             np.savez_compressed(tmp, **res)
@@ -108,8 +115,9 @@ def restrict(table: Table, idx: np.ndarray) -> Table:
 
 def _per_task(table: Table, net: int, col: str, n_tasks: int) -> np.ndarray:
     m = table["network"] == net
-    return np.bincount(table["task"][m], table[col][m], n_tasks) / np.maximum(np.bincount(table["task"][m],
-                                                                                         minlength=n_tasks), 1)
+    return np.bincount(table["task"][m], table[col][m], n_tasks) / np.maximum(
+        np.bincount(table["task"][m], minlength=n_tasks), 1
+    )
 
 
 def normalized(x: np.ndarray, floor: np.ndarray, top: np.ndarray) -> np.ndarray:
@@ -126,8 +134,9 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
 
     n_tasks = next(iter(refs.values()))["f0"].shape[0]
     means = {name: np.stack([r["f0"].mean(1), r["f1"].mean(1)], 1) for name, r in refs.items()}
-    st: dict = {"references": {name: {"mean": dict(zip(domain.obj_names, m.mean(0).tolist()))}
-                               for name, m in means.items()}}
+    st: dict = {
+        "references": {name: {"mean": dict(zip(domain.obj_names, m.mean(0).tolist()))} for name, m in means.items()}
+    }
     arrays: dict = {}
     if FLOOR in refs:  # per group: on how much of the grid its networks beat the floor (each objective's sense)
         st["better_than_floor"] = {}
@@ -145,8 +154,12 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
     feasible = domain.rule_mask(means[TOP], rules)
     which = "feasible rule" if domain.cfg.feasible else "safety rule"
     text = " and ".join(f"{r.objective} {r.op.value} {r.value:g}" for r in rules) or "none (every point)"
-    st["feasible"] = {"rule": f"the planner's mean scores at the point meet the domain's {which}: {text}",
-                      "points": int(feasible.sum()), "of": int(n_tasks), "share": float(feasible.mean())}
+    st["feasible"] = {
+        "rule": f"the planner's mean scores at the point meet the domain's {which}: {text}",
+        "points": int(feasible.sum()),
+        "of": int(n_tasks),
+        "share": float(feasible.mean()),
+    }
     arrays["feasible"] = feasible
     sense = domain.objectives[0].sense.value
     per_group = {}
@@ -156,8 +169,11 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
         with warnings.catch_warnings():  # all-NaN points (planner = heuristic) stay NaN
             warnings.simplefilter("ignore", RuntimeWarning)
             arrays[f"normalized_{g}"] = np.nanmedian(norm, axis=0)
-        entry = {"normalized_mean": float(np.nanmean(norm)), "normalized_median": float(np.nanmedian(norm)),
-                 "normalized_points": int(np.isfinite(norm).sum())}
+        entry = {
+            "normalized_mean": float(np.nanmean(norm)),
+            "normalized_median": float(np.nanmedian(norm)),
+            "normalized_points": int(np.isfinite(norm).sum()),
+        }
         if sense == "min":
             total = nets_f0.sum()
             entry["share_of_f0_in_infeasible_worlds"] = float(nets_f0[:, ~feasible].sum() / total) if total else 0.0

@@ -22,8 +22,10 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
         if glob.has_magic(p) and not Path(p).exists():
             hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
             if not hits:
-                raise FileNotFoundError(f"{p!r} is no existing path, and read as a glob pattern it matches no "
-                                        "finished run (with final/network.pt or final/agent.pt)")
+                raise FileNotFoundError(
+                    f"{p!r} is no existing path, and read as a glob pattern it matches no "
+                    "finished run (with final/network.pt or final/agent.pt)"
+                )
         else:
             hits = [p]
         out += [h for h in hits if h not in out]
@@ -80,7 +82,9 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
         raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")
     unfinished = [n.run for n in nets if not finished(n)]
     if unfinished and not include_unfinished:
-        raise ValueError(f"{len(unfinished)} run(s) did not meet their stopping rule: {', '.join(unfinished)}. "
-                         "The study uses finished runs only; pass include_unfinished=true to study them too "
-                         "(they are then reported as their own groups, never pooled with finished ones)")
+        raise ValueError(
+            f"{len(unfinished)} run(s) did not meet their stopping rule: {', '.join(unfinished)}. "
+            "The study uses finished runs only; pass include_unfinished=true to study them too "
+            "(they are then reported as their own groups, never pooled with finished ones)"
+        )
     return nets

@@ -33,15 +33,31 @@ from cskill.network_file import Network
 from cskill.study import episode_cache
 from cskill.study.runs import UNFINISHED, group, is_agent
 
-PAIRS = (("cs", "s"), ("cs", "c"), ("c", "s"), ("cs", "s_large"), ("s_large", "s"),
-         # the gradient-RL baselines against CS and against S (no memory at all; FB's best evolved architecture)
-         ("cs", "recurrent_ppo"), ("cs", "ppo_stack"), ("s", "recurrent_ppo"), ("s", "ppo_stack"),
-         ("recurrent_ppo", "ppo_stack"))
+PAIRS = (
+    ("cs", "s"),
+    ("cs", "c"),
+    ("c", "s"),
+    ("cs", "s_large"),
+    ("s_large", "s"),
+    # the gradient-RL baselines against CS and against S (no memory at all; FB's best evolved architecture)
+    ("cs", "recurrent_ppo"),
+    ("cs", "ppo_stack"),
+    ("s", "recurrent_ppo"),
+    ("s", "ppo_stack"),
+    ("recurrent_ppo", "ppo_stack"),
+)
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
 
-def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evaluator: Evaluator,
-                      progress=None, cache_dir: str | Path | None = None, batch_episodes: int = 2 * MAX_SLOTS) -> Table:
+def evaluate_networks(
+    nets: list[Network],
+    domain: Domain,
+    tasks: TaskSet,
+    evaluator: Evaluator,
+    progress=None,
+    cache_dir: str | Path | None = None,
+    batch_episodes: int = 2 * MAX_SLOTS,
+) -> Table:
     """Play every network on every test episode, batched per architecture; the table's ``network`` column.
 
     With ``cache_dir`` each network's part is read from there when it was played before with the same
@@ -54,8 +70,9 @@ def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evalu
     if cache_dir is not None:
         fingerprint = episode_cache.code_fingerprint(domain)
         for i, n in enumerate(nets):
-            paths[i] = episode_cache.path_of(Path(cache_dir), domain, n,
-                                             episode_cache.key(n, domain, tasks, fingerprint))
+            paths[i] = episode_cache.path_of(
+                Path(cache_dir), domain, n, episode_cache.key(n, domain, tasks, fingerprint)
+            )
             part = episode_cache.load(paths[i], tasks.n_episodes)
             if part is not None:
                 cached[i] = part
@@ -75,7 +92,7 @@ def evaluate_networks(nets: list[Network], domain: Domain, tasks: TaskSet, evalu
     for arch in sorted({nets[i].arch for i in evolved}):
         same = np.array([i for i in evolved if nets[i].arch == arch])
         for start in range(0, len(same), per_batch):
-            idx = same[start:start + per_batch]
+            idx = same[start : start + per_batch]
             genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
             played(idx, evaluator.evaluate(arch, genomes, tasks, progress))
     for i, n in enumerate(nets):  # baseline agents: one player each, on the same episodes
@@ -106,8 +123,12 @@ def wilcoxon(diff: np.ndarray) -> dict[str, float]:
     """
     d = np.asarray(diff, dtype=np.float64)
     nz = d[d != 0]
-    out = {"n": int(len(d)), "n_nonzero": int(len(nz)), "median_diff": float(np.median(d)) if len(d) else float("nan"),
-           "mean_diff": float(np.mean(d)) if len(d) else float("nan")}
+    out = {
+        "n": int(len(d)),
+        "n_nonzero": int(len(nz)),
+        "median_diff": float(np.median(d)) if len(d) else float("nan"),
+        "mean_diff": float(np.mean(d)) if len(d) else float("nan"),
+    }
     if len(nz) == 0:
         return {**out, "W_plus": 0.0, "W_minus": 0.0, "effect": 0.0, "p": 1.0}
     ranks = stats.rankdata(np.abs(nz))
@@ -149,8 +170,13 @@ def compare_episodes(table: Table, nets: list[Network], domain: Domain) -> dict:
             per_seed = {s: wilcoxon(paired(table, by_a[s], by_b[s], f"f{j}")) for s in seeds}
             pooled = wilcoxon(np.concatenate([paired(table, by_a[s], by_b[s], f"f{j}") for s in seeds]))
             wins = sum(better(st, ob.sense.value) for st in per_seed.values())
-            entry[ob.name] = {"pooled": pooled, "per_seed": per_seed, "seeds": seeds, "first_wins_on": wins,
-                              "first_wins_most": wins > len(seeds) / 2}
+            entry[ob.name] = {
+                "pooled": pooled,
+                "per_seed": per_seed,
+                "seeds": seeds,
+                "first_wins_on": wins,
+                "first_wins_most": wins > len(seeds) / 2,
+            }
         result[f"{a}-{b}"] = entry
     return result
 
@@ -166,8 +192,15 @@ def network_scores(table: Table, n_nets: int, column: str = "f0", how: str = "me
 def _bootstrap(samples: tuple[np.ndarray, ...], statistic, seed: int, n_boot: int) -> tuple[float, float]:
     if any(len(s) < 2 for s in samples) or all(np.ptp(s) == 0 for s in samples):
         return float("nan"), float("nan")
-    res = stats.bootstrap(samples, statistic, n_resamples=n_boot, method="percentile", vectorized=True,
-                          paired=False, random_state=np.random.default_rng(seed))
+    res = stats.bootstrap(
+        samples,
+        statistic,
+        n_resamples=n_boot,
+        method="percentile",
+        vectorized=True,
+        paired=False,
+        random_state=np.random.default_rng(seed),
+    )
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
@@ -179,8 +212,9 @@ def _diff_of_means(x, y, axis=-1):
     return np.mean(x, axis=axis) - np.mean(y, axis=axis)
 
 
-def seed_summary(table: Table, nets: list[Network], domain: Domain, seed: int, n_boot: int,
-                 by_arch: bool = False) -> dict:
+def seed_summary(
+    table: Table, nets: list[Network], domain: Domain, seed: int, n_boot: int, by_arch: bool = False
+) -> dict:
     """Per group and column: each network's mean and median, then across seeds mean, std and a 95 % interval
     (``by_arch``: every run of an architecture in one group, whether or not it met its rule)."""
     out = {}
@@ -190,10 +224,14 @@ def seed_summary(table: Table, nets: list[Network], domain: Domain, seed: int, n
             means = network_scores(table, len(nets), col)[idx]
             medians = network_scores(table, len(nets), col, "median")[idx]
             lo, hi = _bootstrap((means,), _mean, seed, n_boot)
-            entry[name] = {"mean": float(means.mean()), "std": float(means.std(ddof=1)) if len(idx) > 1 else 0.0,
-                           "ci95": [lo, hi], "median_of_medians": float(np.median(medians)),
-                           "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)},
-                           "per_seed_median": {nets[i].seed: float(m) for i, m in zip(idx, medians)}}
+            entry[name] = {
+                "mean": float(means.mean()),
+                "std": float(means.std(ddof=1)) if len(idx) > 1 else 0.0,
+                "ci95": [lo, hi],
+                "median_of_medians": float(np.median(medians)),
+                "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)},
+                "per_seed_median": {nets[i].seed: float(m) for i, m in zip(idx, medians)},
+            }
         out[g] = entry
     return out
 
@@ -239,33 +277,62 @@ def prob_first_better(x: np.ndarray, y: np.ndarray, sense: str) -> float:
 
 
 def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: int) -> dict:
-    out = {"n_first": int(len(x)), "n_second": int(len(y)), "mean_diff": float(x.mean() - y.mean()),
-           "hedges_g": hedges_g(x, y), "prob_first_better": prob_first_better(x, y, sense)}
+    out = {
+        "n_first": int(len(x)),
+        "n_second": int(len(y)),
+        "mean_diff": float(x.mean() - y.mean()),
+        "hedges_g": hedges_g(x, y),
+        "prob_first_better": prob_first_better(x, y, sense),
+    }
     if len(x) < 2 or len(y) < 2:
-        return {**out, "perm_p": float("nan"), "mw_U": float("nan"), "mw_p": float("nan"),
-                "ci95": [float("nan"), float("nan")], "first_better": False,
-                "note": "fewer than 2 seeds in a group: no seed-level test"}
+        return {
+            **out,
+            "perm_p": float("nan"),
+            "mw_U": float("nan"),
+            "mw_p": float("nan"),
+            "ci95": [float("nan"), float("nan")],
+            "first_better": False,
+            "note": "fewer than 2 seeds in a group: no seed-level test",
+        }
     exact = comb(len(x) + len(y), len(x)) <= _EXACT_LIMIT
-    perm = stats.permutation_test((x, y), _diff_of_means, permutation_type="independent", vectorized=True,
-                                  n_resamples=np.inf if exact else 99_999, alternative="two-sided",
-                                  random_state=np.random.default_rng(seed))
+    perm = stats.permutation_test(
+        (x, y),
+        _diff_of_means,
+        permutation_type="independent",
+        vectorized=True,
+        n_resamples=np.inf if exact else 99_999,
+        alternative="two-sided",
+        random_state=np.random.default_rng(seed),
+    )
     mw = stats.mannwhitneyu(x, y, alternative="two-sided")
     lo, hi = _bootstrap((x, y), _diff_of_means, seed, n_boot)
     sign = -1 if sense == "min" else 1
     better = bool(perm.pvalue < 0.05 and sign * out["mean_diff"] > 0)
-    return {**out, "perm_p": float(perm.pvalue), "perm_exact": bool(exact), "mw_U": float(mw.statistic),
-            "mw_p": float(mw.pvalue), "ci95": [lo, hi], "first_better": better}
+    return {
+        **out,
+        "perm_p": float(perm.pvalue),
+        "perm_exact": bool(exact),
+        "mw_U": float(mw.statistic),
+        "mw_p": float(mw.pvalue),
+        "ci95": [lo, hi],
+        "first_better": better,
+    }
 
 
 CLAIM_PAIRS = (("cs", "c"), ("cs", "s"))  # the paper's claim: Context+Skill beats each of its ablations
 ANALYSES = {  # name: (what it is, where its groups and seed tests are in a study's stats)
     "primary": ("runs that met their rule (the paper's grouping)", ("groups",), ("seed_tests",)),
     "all_runs": ("all runs of each architecture", ("all_runs", "groups"), ("all_runs", "seed_tests")),
-    "feasible": ("runs that met their rule, on the feasible part of the grid",
-                 ("references", "feasible_seed_summary"), ("references", "feasible_seed_tests")),
-    "feasible_all_runs": ("all runs, on the feasible part of the grid",
-                          ("references", "feasible_all_runs_seed_summary"),
-                          ("references", "feasible_all_runs_seed_tests")),
+    "feasible": (
+        "runs that met their rule, on the feasible part of the grid",
+        ("references", "feasible_seed_summary"),
+        ("references", "feasible_seed_tests"),
+    ),
+    "feasible_all_runs": (
+        "all runs, on the feasible part of the grid",
+        ("references", "feasible_all_runs_seed_summary"),
+        ("references", "feasible_all_runs_seed_tests"),
+    ),
 }
 
 
@@ -304,11 +371,17 @@ def claim(st: dict, domain: Domain) -> dict:
             for obj in domain.obj_names:
                 e = (tests or {}).get(f"{a}-{b}", {}).get(obj)
                 seeds = [len(groups[g][obj]["per_seed"]) if g in groups else 0 for g in (a, b)]
-                row = {"pair": f"{a}-{b}", "objective": obj, "sense": senses[obj], "verdict": verdict(e, senses[obj]),
-                       "seeds": seeds}
+                row = {
+                    "pair": f"{a}-{b}",
+                    "objective": obj,
+                    "sense": senses[obj],
+                    "verdict": verdict(e, senses[obj]),
+                    "seeds": seeds,
+                }
                 if e is not None:
-                    row.update({k: e[k] for k in ("mean_diff", "ci95", "perm_p", "hedges_g", "prob_first_better")
-                                if k in e})
+                    row.update(
+                        {k: e[k] for k in ("mean_diff", "ci95", "perm_p", "hedges_g", "prob_first_better") if k in e}
+                    )
                 rows.append(row)
         out[name] = {"what": what, "rows": rows, "tests": sum(r["verdict"] != "not testable" for r in rows)}
     return out
@@ -330,8 +403,9 @@ def validation_choice(nets: list[Network], domain: Domain, by_arch: bool = False
         have = [i for i in idx if "validation" in nets[i].summary]
         if not have:
             continue
-        scores = np.array([[nets[i].summary["validation"]["scores"][name]["mean"] for name in domain.obj_names]
-                           for i in have])
+        scores = np.array(
+            [[nets[i].summary["validation"]["scores"][name]["mean"] for name in domain.obj_names] for i in have]
+        )
         chosen[g] = have[domain.select_final(scores)]
     return chosen
 
@@ -343,8 +417,10 @@ def paper_view(table: Table, nets: list[Network], domain: Domain, by_arch: bool 
     out = {"chosen": {g: nets[i].label for g, i in chosen.items()}, "pairs": {}}
     for a, b in PAIRS:
         if a in chosen and b in chosen:
-            out["pairs"][f"{a}-{b}"] = {ob.name: wilcoxon(paired(table, chosen[a], chosen[b], f"f{j}"))
-                                        for j, ob in enumerate(domain.objectives)}
+            out["pairs"][f"{a}-{b}"] = {
+                ob.name: wilcoxon(paired(table, chosen[a], chosen[b], f"f{j}"))
+                for j, ob in enumerate(domain.objectives)
+            }
     return out
 
 
@@ -390,20 +466,28 @@ def by_distance(table: Table, nets: list[Network], domain: Domain) -> dict:
     rank = np.cumsum([points[k] > 0 for k in SHELLS]) - 1  # a shell's place among them
     n = len(nets)
     # (network, shell) means of every column in one pass: the table grouped by network x shell
-    per = mean_scores({"key": table["network"] * len(names) + rank[shell], **columns}, n * len(names), "key",
-                      tuple(columns)).reshape(n, len(names), len(columns))
+    per = mean_scores(
+        {"key": table["network"] * len(names) + rank[shell], **columns}, n * len(names), "key", tuple(columns)
+    ).reshape(n, len(names), len(columns))
     whole = mean_scores({"network": table["network"], **columns}, n, "network", tuple(columns))
 
     def across(idx, means) -> dict:
-        return {"mean": float(np.mean(means)), "std": float(np.std(means, ddof=1)) if len(idx) > 1 else 0.0,
-                "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)}}
+        return {
+            "mean": float(np.mean(means)),
+            "std": float(np.std(means, ddof=1)) if len(idx) > 1 else 0.0,
+            "per_seed": {nets[i].seed: float(m) for i, m in zip(idx, means)},
+        }
 
     for g, idx in groups_of(nets, by_arch=True).items():
-        entry = {ob.name: {k: across(idx, per[idx, s, j]) for s, k in enumerate(names)}
-                 for j, ob in enumerate(domain.objectives)}
+        entry = {
+            ob.name: {k: across(idx, per[idx, s, j]) for s, k in enumerate(names)}
+            for j, ob in enumerate(domain.objectives)
+        }
         if "safe" in columns:
             c = list(columns).index("safe")
-            entry["safe_share"] = {**{k: across(idx, per[idx, s, c]) for s, k in enumerate(names)},
-                                   "all": across(idx, whole[idx, c])}
+            entry["safe_share"] = {
+                **{k: across(idx, per[idx, s, c]) for s, k in enumerate(names)},
+                "all": across(idx, whole[idx, c]),
+            }
         out["groups"][g] = entry
     return out

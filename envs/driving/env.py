@@ -86,9 +86,16 @@ class Car(Vehicle):
         if dt != ph.DT:
             raise ValueError(f"the car is stepped at {ph.DT} s (CARLA's tick), got {dt}")
         self.clip_actions()
-        x, y, h, v, sliding = ph.kinematic_step(self.position[0], self.position[1], self.heading, self.speed,
-                                                self.action["steering"], self.action["acceleration"],
-                                                self.grip, self.slide)
+        x, y, h, v, sliding = ph.kinematic_step(
+            self.position[0],
+            self.position[1],
+            self.heading,
+            self.speed,
+            self.action["steering"],
+            self.action["acceleration"],
+            self.grip,
+            self.slide,
+        )
         self.position = np.array([float(x), float(y)])
         self.heading, self.speed, self.sliding = float(h), float(v), bool(sliding)
         self.on_state_update()
@@ -113,8 +120,14 @@ class DrivingEnv(AbstractEnv):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
     parameter_specs = ph.PARAMETERS
 
-    def __init__(self, render_mode: str | None = None, track: str = "A", grip: float | None = ph.GRIP,
-                 slide: float = ph.SLIDE, config: dict | None = None):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        track: str = "A",
+        grip: float | None = ph.GRIP,
+        slide: float = ph.SLIDE,
+        config: dict | None = None,
+    ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         _check_grip(grip, slide)
@@ -128,9 +141,17 @@ class DrivingEnv(AbstractEnv):
     @classmethod
     def default_config(cls) -> dict:
         config = super().default_config()
-        config.update({"simulation_frequency": 30, "policy_frequency": 30, "screen_width": 600,
-                       "screen_height": 600, "scaling": 3.0, "centering_position": [0.5, 0.5],
-                       "show_trajectories": True})
+        config.update(
+            {
+                "simulation_frequency": 30,
+                "policy_frequency": 30,
+                "screen_width": 600,
+                "screen_height": 600,
+                "scaling": 3.0,
+                "centering_position": [0.5, 0.5],
+                "show_trajectories": True,
+            }
+        )
         return config
 
     def define_spaces(self) -> None:
@@ -149,8 +170,14 @@ class DrivingEnv(AbstractEnv):
         self.track_id = tk.track_index(name)
         self.params = {k: float(v[0]) for k, v in params.items()}
         self.road = self._road(name)
-        self.vehicle = Car(self.road, np.array(self.track.start, dtype=np.float64), self.track.start_heading, 0.0,
-                           self.grip, self.slide)
+        self.vehicle = Car(
+            self.road,
+            np.array(self.track.start, dtype=np.float64),
+            self.track.start_heading,
+            0.0,
+            self.grip,
+            self.slide,
+        )
         self.road.vehicles = [self.vehicle]
         self.time = self.steps = 0
         self.prev_steer = 0.0
@@ -166,8 +193,11 @@ class DrivingEnv(AbstractEnv):
         from highway_env.road.road import Road
 
         if name not in self._roads:
-            self._roads[name] = Road(network=tk.road_network(tk.load(name)), np_random=self.np_random,
-                                     record_history=self.config["show_trajectories"])
+            self._roads[name] = Road(
+                network=tk.road_network(tk.load(name)),
+                np_random=self.np_random,
+                record_history=self.config["show_trajectories"],
+            )
         return self._roads[name]
 
     def _reset(self) -> None:  # AbstractEnv's hook; reset() above does the work
@@ -202,15 +232,26 @@ class DrivingEnv(AbstractEnv):
         pieces, counts = tk.packed()
         out = np.empty((1, len(RAY_ANGLES)))
         car = self.vehicle
-        tk.cast_rays(np.array([car.position[0]]), np.array([car.position[1]]), np.array([car.heading]),
-                     self.track_id, pieces, counts, RAY_ANGLES, RAY_RANGE, self.track.width / 2, out)
+        tk.cast_rays(
+            np.array([car.position[0]]),
+            np.array([car.position[1]]),
+            np.array([car.heading]),
+            self.track_id,
+            pieces,
+            counts,
+            RAY_ANGLES,
+            RAY_RANGE,
+            self.track.width / 2,
+            out,
+        )
         return out[0]
 
     def _offset(self) -> float:
         pieces, counts = tk.packed()
         out = np.empty(1)
-        tk.centre_offset(self.vehicle.position[:1].copy(), self.vehicle.position[1:].copy(), self.track_id,
-                         pieces, counts, out)
+        tk.centre_offset(
+            self.vehicle.position[:1].copy(), self.vehicle.position[1:].copy(), self.track_id, pieces, counts, out
+        )
         return float(out[0])
 
     def _target_distance(self) -> float:
@@ -219,10 +260,17 @@ class DrivingEnv(AbstractEnv):
 
     def _info_now(self) -> dict[str, Any]:
         car = self.vehicle
-        return {"f0": sum(self.sums.values()), "f1": 10.0 * self._target_distance(), **self.sums,
-                "reached": self.reached, "speed": float(car.speed), "sliding": bool(car.sliding),
-                "params": dict(self.params), "position": (float(car.position[0]), float(car.position[1])),
-                "heading": float(car.heading)}
+        return {
+            "f0": sum(self.sums.values()),
+            "f1": 10.0 * self._target_distance(),
+            **self.sums,
+            "reached": self.reached,
+            "speed": float(car.speed),
+            "sliding": bool(car.sliding),
+            "params": dict(self.params),
+            "position": (float(car.position[0]), float(car.position[1])),
+            "heading": float(car.heading),
+        }
 
     # ---------------------------------------------------------------- drawing
     def render(self):
@@ -239,8 +287,9 @@ class DrivingEnv(AbstractEnv):
         origin = surface.pos2pix(*car.position)
         for angle, dist in zip(RAY_ANGLES, self._rays):
             end = car.position + dist * np.array([math.cos(car.heading + angle), math.sin(car.heading + angle)])
-            pygame.draw.line(surface, (255, 120, 0) if dist < RAY_RANGE else (0, 170, 255), origin,
-                             surface.pos2pix(*end), 2)
+            pygame.draw.line(
+                surface, (255, 120, 0) if dist < RAY_RANGE else (0, 170, 255), origin, surface.pos2pix(*end), 2
+            )
         if not self.viewer.offscreen:
             self.viewer.screen.blit(surface, (0, 0))
             pygame.display.flip()
@@ -269,9 +318,16 @@ class DrivingVectorEnv(VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = ph.PARAMETERS
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, track: str = "A",
-                 grip: float | None = ph.GRIP, slide: float = ph.SLIDE,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **kwargs: Any):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        track: str = "A",
+        grip: float | None = ph.GRIP,
+        slide: float = ph.SLIDE,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs: Any,
+    ):
         if render_mode is not None:
             raise ValueError("the batched driving env does not render; use gymnasium.make for a rendered env")
         if kwargs.pop("max_episode_steps", None) not in (None, EPISODE_STEPS):
@@ -333,8 +389,18 @@ class DrivingVectorEnv(VectorEnv):
         i = np.flatnonzero(mask)
         if len(i):
             out = np.empty((len(i), len(RAY_ANGLES)))
-            tk.cast_rays(self.x[i], self.y[i], self.heading[i], self.track[i], self.pieces, self.counts,
-                         RAY_ANGLES, RAY_RANGE, self._half, out)
+            tk.cast_rays(
+                self.x[i],
+                self.y[i],
+                self.heading[i],
+                self.track[i],
+                self.pieces,
+                self.counts,
+                RAY_ANGLES,
+                RAY_RANGE,
+                self._half,
+                out,
+            )
             self.rays[i] = out
 
     def step(self, actions):
@@ -344,17 +410,20 @@ class DrivingVectorEnv(VectorEnv):
         auto = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
         restart = self._done.copy() if auto else np.zeros(self.num_envs, dtype=bool)
         if restart.any():
-            self._restart(restart, np.broadcast_to(tk.track_index(self.default_track), (self.num_envs,)),
-                          resolve_params(ph.PARAMETERS, None, self.num_envs))
+            self._restart(
+                restart,
+                np.broadcast_to(tk.track_index(self.default_track), (self.num_envs,)),
+                resolve_params(ph.PARAMETERS, None, self.num_envs),
+            )
         move = ~self._done & ~restart
         i = np.flatnonzero(move)
         rewards = np.zeros(self.num_envs)
         if len(i):
             steer, throttle = commands(a[i, 0], a[i, 1])
-            wheel, accel = ph.controls(steer, throttle, self.speed[i], self.params["alpha"][i],
-                                       self.params["beta"][i])
-            x, y, h, v, sliding = ph.kinematic_step(self.x[i], self.y[i], self.heading[i], self.speed[i], wheel,
-                                                    accel, self.grip, self.slide)
+            wheel, accel = ph.controls(steer, throttle, self.speed[i], self.params["alpha"][i], self.params["beta"][i])
+            x, y, h, v, sliding = ph.kinematic_step(
+                self.x[i], self.y[i], self.heading[i], self.speed[i], wheel, accel, self.grip, self.slide
+            )
             self.x[i], self.y[i], self.heading[i], self.speed[i], self.sliding[i] = x, y, h, v, sliding
             self.t[i] += 1
             offset = np.empty(len(i))
@@ -378,11 +447,18 @@ class DrivingVectorEnv(VectorEnv):
         return np.hypot(self.x[i] - tgt[:, 0], self.y[i] - tgt[:, 1])
 
     def _info(self) -> dict[str, Any]:
-        return {"f0": self._f0(),
-                "f1": 10.0 * self._target_distance(), **{k: v.copy() for k, v in self.sums.items()},
-                "reached": self.reached.copy(), "speed": self.speed.copy(), "sliding": self.sliding.copy(),
-                "params": {k: v.copy() for k, v in self.params.items()}, "track": self.track.copy(),
-                "position": np.stack([self.x, self.y], 1), "heading": self.heading.copy()}
+        return {
+            "f0": self._f0(),
+            "f1": 10.0 * self._target_distance(),
+            **{k: v.copy() for k, v in self.sums.items()},
+            "reached": self.reached.copy(),
+            "speed": self.speed.copy(),
+            "sliding": self.sliding.copy(),
+            "params": {k: v.copy() for k, v in self.params.items()},
+            "track": self.track.copy(),
+            "position": np.stack([self.x, self.y], 1),
+            "heading": self.heading.copy(),
+        }
 
     def _f0(self) -> np.ndarray:
         out = np.zeros(self.num_envs)

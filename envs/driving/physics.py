@@ -58,8 +58,11 @@ GRIP = 1.0  # default peak lateral acceleration, in g
 SLIDE = 1.0  # sliding friction as a fraction of the peak (1: a plain cap at the peak)
 
 PARAMETERS = {
-    "alpha": ParameterSpec(1.0, (0.3, 1.4), "scales the speed-dependent steering curve (steer1..3); above 1.4 "
-                                            "the wheel angle at 20 km/h would pass 88 deg"),
+    "alpha": ParameterSpec(
+        1.0,
+        (0.3, 1.4),
+        "scales the speed-dependent steering curve (steer1..3); above 1.4 the wheel angle at 20 km/h would pass 88 deg",
+    ),
     "beta": ParameterSpec(1.0, (0.3, 2.0), "scales the torque curve's middle point (500.76 Nm at 890 rpm)"),
 }
 
@@ -68,16 +71,25 @@ def steer_fraction(speed, alpha):
     """Fraction of the maximum wheel angle at ``speed`` [m/s] (CARLA's curve, constant beyond 120 km/h)."""
     kmh = np.abs(speed) * 3.6
     f1, f2, f3 = 0.9 * alpha, 0.8 * alpha, 0.7 * alpha
-    return np.where(kmh < 20.0, 1.0 + (f1 - 1.0) * kmh / 20.0,
-                    np.where(kmh < 60.0, f1 + (f2 - f1) * (kmh - 20.0) / 40.0,
-                             np.where(kmh < 120.0, f2 + (f3 - f2) * (kmh - 60.0) / 60.0, f3)))
+    return np.where(
+        kmh < 20.0,
+        1.0 + (f1 - 1.0) * kmh / 20.0,
+        np.where(
+            kmh < 60.0,
+            f1 + (f2 - f1) * (kmh - 20.0) / 40.0,
+            np.where(kmh < 120.0, f2 + (f3 - f2) * (kmh - 60.0) / 60.0, f3),
+        ),
+    )
 
 
 def torque(rpm, beta):
     """Engine torque [Nm] at ``rpm`` (CARLA's curve, constant beyond its last point)."""
     t1 = TORQUE1 * beta
-    return np.where(rpm < 890.0, 400.0 + (t1 - 400.0) * rpm / 890.0,
-                    np.where(rpm < 5729.577, t1 + (400.0 - t1) * (rpm - 890.0) / (5729.577 - 890.0), 400.0))
+    return np.where(
+        rpm < 890.0,
+        400.0 + (t1 - 400.0) * rpm / 890.0,
+        np.where(rpm < 5729.577, t1 + (400.0 - t1) * (rpm - 890.0) / (5729.577 - 890.0), 400.0),
+    )
 
 
 def controls(steer, throttle, speed, alpha, beta):
@@ -109,8 +121,11 @@ def kinematic_step(x, y, heading, speed, wheel, accel, grip=GRIP, slide=SLIDE):
 
     Returns new (x, y, heading, speed) and whether each car's tyres were sliding.
     """
-    accel = np.where(speed > MAX_SPEED, np.minimum(accel, 1.0 * (MAX_SPEED - speed)),
-                     np.where(speed < -MAX_SPEED, np.maximum(accel, 1.0 * (-MAX_SPEED - speed)), accel))
+    accel = np.where(
+        speed > MAX_SPEED,
+        np.minimum(accel, 1.0 * (MAX_SPEED - speed)),
+        np.where(speed < -MAX_SPEED, np.maximum(accel, 1.0 * (-MAX_SPEED - speed)), accel),
+    )
     free = np.arctan(1 / 2 * np.tan(wheel))
     beta = _grip_limited(free, speed, grip, slide)
     x = x + speed * np.cos(heading + beta) * DT

@@ -86,8 +86,13 @@ def progress(x, y, track, pieces, counts, cum, out):
         tr = track[i]
         best, at = np.inf, 0.0
         for p in range(counts[tr]):
-            x0, y0, h0, length, k = pieces[tr, p, 0], pieces[tr, p, 1], pieces[tr, p, 2], pieces[tr, p, 3], \
-                pieces[tr, p, 4]
+            x0, y0, h0, length, k = (
+                pieces[tr, p, 0],
+                pieces[tr, p, 1],
+                pieces[tr, p, 2],
+                pieces[tr, p, 3],
+                pieces[tr, p, 4],
+            )
             if length <= 0.0:
                 continue
             if k == 0.0:
@@ -126,8 +131,15 @@ class _Geometry:
 
     def along(self, x, y, track) -> np.ndarray:
         out = np.empty(len(x))
-        return progress(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(y, dtype=np.float64),
-                        np.ascontiguousarray(track, dtype=np.int64), self.pieces, self.counts, self.cum, out)
+        return progress(
+            np.ascontiguousarray(x, dtype=np.float64),
+            np.ascontiguousarray(y, dtype=np.float64),
+            np.ascontiguousarray(track, dtype=np.int64),
+            self.pieces,
+            self.counts,
+            self.cum,
+            out,
+        )
 
     def left(self, env: DrivingVectorEnv) -> np.ndarray:
         """Metres along the centre line from each car to its target (0 once reached)."""
@@ -143,8 +155,13 @@ def _copy_state(src: DrivingVectorEnv, dst: DrivingVectorEnv, k: int) -> None:
         setattr(dst, store, {key: np.repeat(v, k) for key, v in getattr(src, store).items()})
 
 
-def plan_episodes(params: dict[str, np.ndarray], tracks: Sequence[str], seeds: np.ndarray,
-                  budget: Budget = Budget(), actions: bool = False) -> dict[str, np.ndarray]:
+def plan_episodes(
+    params: dict[str, np.ndarray],
+    tracks: Sequence[str],
+    seeds: np.ndarray,
+    budget: Budget = Budget(),
+    actions: bool = False,
+) -> dict[str, np.ndarray]:
     """Drive every episode (``params[name][i]``, ``tracks[i]``, ``seeds[i]``) with the planner, all at once;
     per-episode f0, f1, the parts of f0 and whether the target was reached (with ``actions`` the (N, 600, 2)
     actions it took, zeros after an episode's end)."""
@@ -153,8 +170,9 @@ def plan_episodes(params: dict[str, np.ndarray], tracks: Sequence[str], seeds: n
     real = DrivingVectorEnv(n, autoreset_mode=AutoresetMode.DISABLED)
     shadow = DrivingVectorEnv(n * k, autoreset_mode=AutoresetMode.DISABLED)
     obs, info = real.reset(options={"track": list(tracks), "params": params})
-    shadow.reset(options={"track": list(np.repeat(list(tracks), k)),
-                          "params": {p: np.repeat(v, k) for p, v in params.items()}})
+    shadow.reset(
+        options={"track": list(np.repeat(list(tracks), k)), "params": {p: np.repeat(v, k) for p, v in params.items()}}
+    )
     geo = _Geometry(real)
     keys = seeds * 7919 + real.track  # an episode's own draws: its seed and track
     rule = np.tile(GAINS, (n, 1))
@@ -184,8 +202,15 @@ def plan_episodes(params: dict[str, np.ndarray], tracks: Sequence[str], seeds: n
     return {**out, "actions": taken} if actions else out
 
 
-def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, budget: Budget = Budget(),
-                      workers: int | None = None, chunk: int = 128) -> dict[str, np.ndarray]:
+def planner_reference(
+    names,
+    params: np.ndarray,
+    seeds: np.ndarray,
+    options=None,
+    budget: Budget = Budget(),
+    workers: int | None = None,
+    chunk: int = 128,
+) -> dict[str, np.ndarray]:
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/drive.yaml): the planner on
     episodes given as a parameter matrix (names order), seeds and reset options (``track``), chunks over
     ``workers`` processes (default one per core; an episode's result does not depend on the split)."""

@@ -81,8 +81,14 @@ def load(name: str) -> Track:
         pieces = [(length, -k) for length, k in reversed(pieces)]
     x, y = x - RUN_OUT * math.cos(h), y - RUN_OUT * math.sin(h)
     chain = _chain(x, y, h, [(RUN_OUT, 0.0), *pieces, (RUN_OUT, 0.0)])
-    return Track(name, chain, float(base["width"]), tuple(entry["start"]), math.radians(entry["start_yaw_deg"]),
-                 tuple(entry["target"]))
+    return Track(
+        name,
+        chain,
+        float(base["width"]),
+        tuple(entry["start"]),
+        math.radians(entry["start_yaw_deg"]),
+        tuple(entry["target"]),
+    )
 
 
 @cache
@@ -194,10 +200,14 @@ def centre_offset(x, y, track, pieces, counts, out):
         tr = track[i]
         best = np.inf
         for p in range(counts[tr]):
-            x0, y0, h0, length, k = pieces[tr, p, 0], pieces[tr, p, 1], pieces[tr, p, 2], pieces[tr, p, 3], \
-                pieces[tr, p, 4]
-            if length <= 0.0 or math.hypot(x[i] - pieces[tr, p, 5], y[i] - pieces[tr, p, 6]) - pieces[tr, p, 7] \
-                    >= best:
+            x0, y0, h0, length, k = (
+                pieces[tr, p, 0],
+                pieces[tr, p, 1],
+                pieces[tr, p, 2],
+                pieces[tr, p, 3],
+                pieces[tr, p, 4],
+            )
+            if length <= 0.0 or math.hypot(x[i] - pieces[tr, p, 5], y[i] - pieces[tr, p, 6]) - pieces[tr, p, 7] >= best:
                 continue  # cannot be nearer than the best so far
             if k == 0.0:
                 dx, dy = math.cos(h0), math.sin(h0)
@@ -237,8 +247,18 @@ def lanes(tr: Track) -> list:
             sign = 1.0 if k > 0 else -1.0
             centre = (x0 - math.sin(h0) / k, y0 + math.cos(h0) / k)
             phase0 = h0 - sign * math.pi / 2
-            out.append(CircularLane(centre, 1.0 / abs(k), phase0, phase0 + k * length, clockwise=k > 0,
-                                    width=tr.width, line_types=lines, speed_limit=40))
+            out.append(
+                CircularLane(
+                    centre,
+                    1.0 / abs(k),
+                    phase0,
+                    phase0 + k * length,
+                    clockwise=k > 0,
+                    width=tr.width,
+                    line_types=lines,
+                    speed_limit=40,
+                )
+            )
     return out
 
 

@@ -43,7 +43,7 @@ class FlappyBallEnv(gym.Env):
     ``rules``: ``"authors"`` (default), the game of the authors' ``FlappyBird_4D.py``; or
     ``"corrected"``, pipes at fixed track positions (see :mod:`envs.flappy_ball.sim`).
 
-    Example:
+    Examples:
         >>> import gymnasium, envs
         >>> env = gymnasium.make("cskill/FlappyBall-v0")
         >>> obs, info = env.reset(seed=0, options={"params": {"gravity": 0.8}})
@@ -112,10 +112,14 @@ class FlappyBallEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         s = self.sim
-        return {"pipes": int(s.pipes[0]), "hits": int(s.hits[0]), "pipe_hits": int(s.pipe_hits[0]),
-                "offscreen_steps": int(s.offscreen_steps[0]),
-                "params": {k: float(v[0]) for k, v in s.params.items()},
-                "position": (float(fb.BALL_X + s.track[0]), float(s.y[0]))}
+        return {
+            "pipes": int(s.pipes[0]),
+            "hits": int(s.hits[0]),
+            "pipe_hits": int(s.pipe_hits[0]),
+            "offscreen_steps": int(s.offscreen_steps[0]),
+            "params": {k: float(v[0]) for k, v in s.params.items()},
+            "position": (float(fb.BALL_X + s.track[0]), float(s.y[0])),
+        }
 
     def render(self):
         if self.render_mode is None:
@@ -150,9 +154,15 @@ class FlappyBallVectorEnv(VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = fb.PARAMETERS
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, engine: str = "fused",
-                 rules: str = "authors", **kwargs: Any):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        engine: str = "fused",
+        rules: str = "authors",
+        **kwargs: Any,
+    ):
         if render_mode is not None:
             raise ValueError("the batched Flappy Ball does not render; use gymnasium.make for a rendered env")
         if kwargs.pop("max_episode_steps", None) not in (None, fb.EPISODE_STEPS):
@@ -175,8 +185,7 @@ class FlappyBallVectorEnv(VectorEnv):
         self._params: dict[str, np.ndarray] | None = None
         self._started = False
 
-    def reset(self, *, seed: int | Sequence[int | None] | None = None,
-              options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         mask, seeds, params = vector_reset_args(fb.PARAMETERS, self.num_envs, seed, options)
         for i in np.flatnonzero(mask):
             if seeds[i] is not None:
@@ -208,5 +217,10 @@ class FlappyBallVectorEnv(VectorEnv):
             self._params = {k: v.copy() for k, v in s.params.items()}
             for v in self._params.values():
                 v.flags.writeable = False
-        return {"pipes": s.pipes.copy(), "hits": s.hits.copy(), "pipe_hits": s.pipe_hits.copy(),
-                "offscreen_steps": s.offscreen_steps.copy(), "params": self._params}
+        return {
+            "pipes": s.pipes.copy(),
+            "hits": s.hits.copy(),
+            "pipe_hits": s.pipe_hits.copy(),
+            "offscreen_steps": s.offscreen_steps.copy(),
+            "params": self._params,
+        }

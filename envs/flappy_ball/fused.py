@@ -44,8 +44,31 @@ def _prepare(i, y, last_dy, track, hit, n_spawned, n_removed, hits, offscreen):
 
 
 @numba.njit(cache=True)
-def step_observe(action, move, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy, track, gaps, hit, n_spawned,
-                 n_passed, n_removed, hits, pipe_hits, offscreen, pipes, t, rewards, obs):
+def step_observe(
+    action,
+    move,
+    p_flap,
+    p_fwd,
+    p_grav,
+    p_drag,
+    y,
+    vy,
+    vx,
+    last_dy,
+    track,
+    gaps,
+    hit,
+    n_spawned,
+    n_passed,
+    n_removed,
+    hits,
+    pipe_hits,
+    offscreen,
+    pipes,
+    t,
+    rewards,
+    obs,
+):
     """One step of every ball in ``move`` (rewards written), then every ball's observation."""
     n = y.shape[0]
     last = gaps.shape[1] - 1
@@ -135,8 +158,31 @@ def _authors_touch(x, top, cy):
 
 
 @numba.njit(cache=True)
-def step_observe_authors(action, move, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy, px, gaps, hit, n_spawned,
-                         n_passed, n_removed, hits, pipe_hits, offscreen, pipes, t, rewards, obs):
+def step_observe_authors(
+    action,
+    move,
+    p_flap,
+    p_fwd,
+    p_grav,
+    p_drag,
+    y,
+    vy,
+    vx,
+    last_dy,
+    px,
+    gaps,
+    hit,
+    n_spawned,
+    n_passed,
+    n_removed,
+    hits,
+    pipe_hits,
+    offscreen,
+    pipes,
+    t,
+    rewards,
+    obs,
+):
     """:func:`step_observe` for the authors' game: every pipe's screen x in ``px``, moved as they move it."""
     n = y.shape[0]
     last = gaps.shape[1] - 1
@@ -210,17 +256,59 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
     def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
         p = self.params
         if self.authors:
-            step_observe_authors(np.ascontiguousarray(action), np.ascontiguousarray(m, dtype=np.bool_), p["flap"],
-                                 p["fwd"], p["gravity"], p["drag"], self.y, self.vy, self.vx, self.last_dy, self.px,
-                                 self.gaps, self.hit, self.n_spawned, self.n_passed, self.n_removed, self.hits,
-                                 self.pipe_hits, self.offscreen_steps, self.pipes, self.t, self._rewards, self._obs)
+            step_observe_authors(
+                np.ascontiguousarray(action),
+                np.ascontiguousarray(m, dtype=np.bool_),
+                p["flap"],
+                p["fwd"],
+                p["gravity"],
+                p["drag"],
+                self.y,
+                self.vy,
+                self.vx,
+                self.last_dy,
+                self.px,
+                self.gaps,
+                self.hit,
+                self.n_spawned,
+                self.n_passed,
+                self.n_removed,
+                self.hits,
+                self.pipe_hits,
+                self.offscreen_steps,
+                self.pipes,
+                self.t,
+                self._rewards,
+                self._obs,
+            )
             self.track += np.where(m, self.vx, 0.0)  # the course position (not used by their game's rules)
             self._fresh = True
             return self._rewards.copy()
-        step_observe(np.ascontiguousarray(action), np.ascontiguousarray(m, dtype=np.bool_), p["flap"], p["fwd"],
-                     p["gravity"], p["drag"], self.y, self.vy, self.vx, self.last_dy, self.track, self.gaps, self.hit,
-                     self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipe_hits, self.offscreen_steps,
-                     self.pipes, self.t, self._rewards, self._obs)
+        step_observe(
+            np.ascontiguousarray(action),
+            np.ascontiguousarray(m, dtype=np.bool_),
+            p["flap"],
+            p["fwd"],
+            p["gravity"],
+            p["drag"],
+            self.y,
+            self.vy,
+            self.vx,
+            self.last_dy,
+            self.track,
+            self.gaps,
+            self.hit,
+            self.n_spawned,
+            self.n_passed,
+            self.n_removed,
+            self.hits,
+            self.pipe_hits,
+            self.offscreen_steps,
+            self.pipes,
+            self.t,
+            self._rewards,
+            self._obs,
+        )
         self._fresh = True
         return self._rewards.copy()
 

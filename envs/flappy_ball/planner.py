@@ -36,8 +36,24 @@ from envs.flappy_ball import sim as fb
 from envs.flappy_ball.fused import FusedFlappyBallSim
 from envs.planning import PlanBudget
 
-STATE = ("y", "vy", "vx", "last_dy", "track", "px", "gaps", "hit", "n_spawned", "n_passed", "n_removed", "hits",
-         "pipe_hits", "offscreen_steps", "pipes", "t")
+STATE = (
+    "y",
+    "vy",
+    "vx",
+    "last_dy",
+    "track",
+    "px",
+    "gaps",
+    "hit",
+    "n_spawned",
+    "n_passed",
+    "n_removed",
+    "hits",
+    "pipe_hits",
+    "offscreen_steps",
+    "pipes",
+    "t",
+)
 COLUMNS = ("hits", "pipes", "pipe_hits", "offscreen_steps")
 _ROWS = 1 << 16
 _DISCOUNT = 0.97
@@ -60,8 +76,11 @@ class Budget(PlanBudget):
 def _start(params: Mapping[str, np.ndarray], seeds: np.ndarray, rules: str = "authors") -> FusedFlappyBallSim:
     n = len(seeds)
     sim = FusedFlappyBallSim(n, rules)
-    sim.reset(np.ones(n, dtype=bool), [seeding.np_random(int(s))[0] for s in seeds],
-              {k: np.asarray(params[k], dtype=np.float64) for k in fb.PARAM_NAMES})
+    sim.reset(
+        np.ones(n, dtype=bool),
+        [seeding.np_random(int(s))[0] for s in seeds],
+        {k: np.asarray(params[k], dtype=np.float64) for k in fb.PARAM_NAMES},
+    )
     return sim
 
 
@@ -85,9 +104,16 @@ def _next_gap_offset(sim: FusedFlappyBallSim) -> np.ndarray:
     return np.abs(sim.y - sim.gaps[np.arange(sim.n), k]) / fb.SCREEN
 
 
-def plan_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, budget: Budget = Budget(), seed: int = 0,
-                  chunk: int = 512, progress=None, actions: bool = False, rules: str = "authors"
-                  ) -> dict[str, np.ndarray]:
+def plan_episodes(
+    params: Mapping[str, np.ndarray],
+    seeds: np.ndarray,
+    budget: Budget = Budget(),
+    seed: int = 0,
+    chunk: int = 512,
+    progress=None,
+    actions: bool = False,
+    rules: str = "authors",
+) -> dict[str, np.ndarray]:
     """Play every episode (``params[name][i]``, ``seeds[i]``) of the game ``rules`` with the planner;
     per-episode hits, pipes, parts (and with ``actions`` the (M, 500, 2) actions it took)."""
     seeds = np.asarray(seeds, dtype=np.int64)
@@ -96,8 +122,9 @@ def plan_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, budget: B
         out["actions"] = np.zeros((len(seeds), fb.EPISODE_STEPS, 2), dtype=np.int8)
     for lo in range(0, len(seeds), chunk):
         sl = slice(lo, min(lo + chunk, len(seeds)))
-        res = _plan_chunk({k: np.asarray(v, dtype=np.float64)[sl] for k, v in params.items()}, seeds[sl], budget,
-                          seed, rules)
+        res = _plan_chunk(
+            {k: np.asarray(v, dtype=np.float64)[sl] for k, v in params.items()}, seeds[sl], budget, seed, rules
+        )
         for c in out:
             out[c][sl] = res[c]
         if progress is not None:
@@ -170,8 +197,9 @@ def heuristic_actions(obs: np.ndarray) -> np.ndarray:
     return np.stack([(y > centre + 0.02) & (vy > 0.45), vx * 9 + 3 < 8], axis=1).astype(np.int8)
 
 
-def heuristic_episodes(params: Mapping[str, np.ndarray], seeds: np.ndarray, rules: str = "authors"
-                       ) -> dict[str, np.ndarray]:
+def heuristic_episodes(
+    params: Mapping[str, np.ndarray], seeds: np.ndarray, rules: str = "authors"
+) -> dict[str, np.ndarray]:
     """Play every episode of the game ``rules`` with :func:`heuristic_actions` (batched); per-episode hits,
     pipes, parts."""
     seeds = np.asarray(seeds, dtype=np.int64)
@@ -188,8 +216,16 @@ def _columns(names, params: np.ndarray) -> dict[str, np.ndarray]:
     return {n: np.asarray(params[:, j], dtype=np.float64) for j, n in enumerate(names)}
 
 
-def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, budget: Budget = Budget(),
-                      workers: int | None = None, chunk: int = 512, rules: str = "authors") -> dict[str, np.ndarray]:
+def planner_reference(
+    names,
+    params: np.ndarray,
+    seeds: np.ndarray,
+    options=None,
+    budget: Budget = Budget(),
+    workers: int | None = None,
+    chunk: int = 512,
+    rules: str = "authors",
+) -> dict[str, np.ndarray]:
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/fb.yaml): the planner on
     episodes given as a parameter matrix (names order) and seeds, chunks spread over ``workers`` processes
     (default one per core; results do not depend on the split); ``rules`` is the env's (the domain's
@@ -204,8 +240,10 @@ def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None
     workers = min(workers or os.cpu_count() or 1, len(starts))
     if workers <= 1:
         return plan_episodes(cols, seeds, budget, chunk=chunk, rules=rules)
-    parts = [({k: v[s:s + chunk] for k, v in cols.items()}, seeds[s:s + chunk], budget, 0, chunk, None, False, rules)
-             for s in starts]
+    parts = [
+        ({k: v[s : s + chunk] for k, v in cols.items()}, seeds[s : s + chunk], budget, 0, chunk, None, False, rules)
+        for s in starts
+    ]
     with pool(workers) as workers_pool:
         done = list(workers_pool.map(_plan_part, parts))
     return {c: np.concatenate([d[c] for d in done]) for c in COLUMNS}
@@ -215,7 +253,8 @@ def _plan_part(args) -> dict[str, np.ndarray]:
     return plan_episodes(*args)
 
 
-def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, rules: str = "authors"
-                        ) -> dict[str, np.ndarray]:
+def heuristic_reference(
+    names, params: np.ndarray, seeds: np.ndarray, options=None, rules: str = "authors"
+) -> dict[str, np.ndarray]:
     """The study's floor hook: :func:`heuristic_episodes` on a parameter matrix and seeds, in the game ``rules``."""
     return heuristic_episodes(_columns(names, params), seeds, rules)

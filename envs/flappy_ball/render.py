@@ -38,8 +38,10 @@ class FlappyBallRenderer:
             bottom = top + fb.PIPE_GAP
             pg.draw.rect(surf, colour, pg.Rect(round(x), round(bottom), fb.PIPE_WIDTH, fb.SCREEN - round(bottom)))
         pg.draw.circle(surf, BALL, (fb.BALL_X, round(float(sim.y[i]))), fb.RADIUS)
-        lines = [f"step {int(sim.t[i])}  pipes {int(sim.pipes[i])}  hits {int(sim.hits[i])}",
-                 "  ".join(f"{k} {float(v[i]):.2f}" for k, v in sim.params.items())]
+        lines = [
+            f"step {int(sim.t[i])}  pipes {int(sim.pipes[i])}  hits {int(sim.hits[i])}",
+            "  ".join(f"{k} {float(v[i]):.2f}" for k, v in sim.params.items()),
+        ]
         for row, text in enumerate(lines):
             surf.blit(self.font.render(text, True, TEXT), (6, 6 + 18 * row))
         if self.mode == "human":

@@ -72,8 +72,10 @@ PARAM_NAMES = tuple(PARAMETERS)
 def check_rules(rules: str) -> str:
     """The game's name, or a clear error."""
     if rules not in RULES:
-        raise ValueError(f"rules must be one of {list(RULES)} ('authors': the authors' game, the default; "
-                         f"'corrected': pipes at fixed track positions), got {rules!r}")
+        raise ValueError(
+            f"rules must be one of {list(RULES)} ('authors': the authors' game, the default; "
+            f"'corrected': pipes at fixed track positions), got {rules!r}"
+        )
     return rules
 
 
@@ -136,10 +138,18 @@ class FlappyBallSim:
         half = PIPE_GAP / 2
         static = space.static_body
         for lx, ly in lanes:
-            top = [(lx, ly - half - _PIPE_DEPTH), (lx + PIPE_WIDTH, ly - half - _PIPE_DEPTH),
-                   (lx + PIPE_WIDTH, ly - half), (lx, ly - half)]
-            bottom = [(lx, ly + half), (lx + PIPE_WIDTH, ly + half),
-                      (lx + PIPE_WIDTH, ly + half + _PIPE_DEPTH), (lx, ly + half + _PIPE_DEPTH)]
+            top = [
+                (lx, ly - half - _PIPE_DEPTH),
+                (lx + PIPE_WIDTH, ly - half - _PIPE_DEPTH),
+                (lx + PIPE_WIDTH, ly - half),
+                (lx, ly - half),
+            ]
+            bottom = [
+                (lx, ly + half),
+                (lx + PIPE_WIDTH, ly + half),
+                (lx + PIPE_WIDTH, ly + half + _PIPE_DEPTH),
+                (lx, ly + half + _PIPE_DEPTH),
+            ]
             space.add(pymunk.Poly(static, top), pymunk.Poly(static, bottom))
         self.space = space
         order = pmb.Buffer()
@@ -158,8 +168,7 @@ class FlappyBallSim:
         self._arb_buf = pmb.Buffer()
 
     # ------------------------------------------------------------ episodes
-    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator],
-              params: Mapping[str, np.ndarray]) -> None:
+    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator], params: Mapping[str, np.ndarray]) -> None:
         """Start new episodes for balls in ``mask``: one generator and params per ball."""
         idx = np.flatnonzero(mask)
         for name in PARAM_NAMES:
@@ -171,8 +180,16 @@ class FlappyBallSim:
         for arr, value in ((self.vy, -5.0), (self.vx, 5.0), (self.last_dy, 0.0), (self.track, 0.0)):
             arr[idx] = value
         self.px[idx] = 0.0
-        for arr in (self.n_spawned, self.n_passed, self.n_removed, self.hits, self.pipe_hits, self.offscreen_steps,
-                    self.pipes, self.t):
+        for arr in (
+            self.n_spawned,
+            self.n_passed,
+            self.n_removed,
+            self.hits,
+            self.pipe_hits,
+            self.offscreen_steps,
+            self.pipes,
+            self.t,
+        ):
             arr[idx] = 0
         self.hit[idx] = False
         self._prepare(mask)
@@ -261,8 +278,7 @@ class FlappyBallSim:
         pmb.set_space_bodies(self.space, pmb.BodyFields.POSITION, self._pos_buf)
         self.space.step(1.0)
         self._arb_buf.clear()
-        pmb.get_space_arbiters(self.space, pmb.ArbiterFields.BODY_A_ID | pmb.ArbiterFields.BODY_B_ID,
-                               self._arb_buf)
+        pmb.get_space_arbiters(self.space, pmb.ArbiterFields.BODY_A_ID | pmb.ArbiterFields.BODY_B_ID, self._arb_buf)
         ids = np.frombuffer(self._arb_buf.int_buf(), dtype=np.uintp)
         pos = np.searchsorted(self._id_sorted, ids)
         known = (pos < self.n) & (self._id_sorted[np.minimum(pos, self.n - 1)] == ids)
@@ -285,14 +301,17 @@ class FlappyBallSim:
             k = np.where(self._pipe_x(k0) + PIPE_WIDTH >= BALL_X, k0, k0 + 1)
             k = np.clip(k, 0, np.maximum(self.n_spawned - 1, 0))
         top = self.gaps[self._rows, k] - PIPE_GAP / 2
-        obs = np.stack([
-            self.y / SCREEN,
-            (self.vy - VY_CLAMP[0]) / (VY_CLAMP[1] - VY_CLAMP[0]),
-            (self.vx - VX_CLAMP[0]) / (VX_CLAMP[1] - VX_CLAMP[0]),
-            (self._pipe_x(k) + PIPE_WIDTH - BALL_X) / SCREEN,
-            top / SCREEN,
-            (SCREEN - top - PIPE_GAP) / SCREEN,
-        ], axis=1)
+        obs = np.stack(
+            [
+                self.y / SCREEN,
+                (self.vy - VY_CLAMP[0]) / (VY_CLAMP[1] - VY_CLAMP[0]),
+                (self.vx - VX_CLAMP[0]) / (VX_CLAMP[1] - VX_CLAMP[0]),
+                (self._pipe_x(k) + PIPE_WIDTH - BALL_X) / SCREEN,
+                top / SCREEN,
+                (SCREEN - top - PIPE_GAP) / SCREEN,
+            ],
+            axis=1,
+        )
         return obs.astype(np.float32)
 
     def visible_pipes(self, i: int) -> list[tuple[float, float, bool]]:
@@ -309,4 +328,3 @@ class FlappyBallSim:
 
     def _pipe_x_of(self, i: int, ks: np.ndarray) -> np.ndarray:
         return self.px[i, ks] if self.authors else SCREEN + PIPE_PERIOD * ks - self.track[i]
-

@@ -60,8 +60,10 @@ class LunarLanderEnv(gll.LunarLander):
 
     def __init__(self, render_mode: str | None = None, continuous: bool = False, **kwargs: Any):
         if kwargs.get("enable_wind"):
-            raise ValueError("cskill/LunarLander does not model wind (the paper varies main, side and mass); "
-                             "use Gymnasium's LunarLander-v3 for wind")
+            raise ValueError(
+                "cskill/LunarLander does not model wind (the paper varies main, side and mass); "
+                "use Gymnasium's LunarLander-v3 for wind"
+            )
         super().__init__(render_mode=render_mode, continuous=continuous, **kwargs)
         self.params = {k: p.nominal for k, p in PARAMETERS.items()}
         self._mass_pending = False
@@ -137,9 +139,13 @@ class LunarLanderEnv(gll.LunarLander):
             1.0 if self.legs[0].ground_contact else 0.0,
             1.0 if self.legs[1].ground_contact else 0.0,
         ]
-        shaping = (-100 * math.sqrt(state[0] * state[0] + state[1] * state[1])
-                   - 100 * math.sqrt(state[2] * state[2] + state[3] * state[3])
-                   - 100 * abs(state[4]) + 10 * state[6] + 10 * state[7])
+        shaping = (
+            -100 * math.sqrt(state[0] * state[0] + state[1] * state[1])
+            - 100 * math.sqrt(state[2] * state[2] + state[3] * state[3])
+            - 100 * abs(state[4])
+            + 10 * state[6]
+            + 10 * state[7]
+        )
         reward = 0.0 if self.prev_shaping is None else shaping - self.prev_shaping
         self.prev_shaping = shaping
         reward = reward - m_power * 0.30 - s_power * 0.03

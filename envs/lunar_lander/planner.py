@@ -123,8 +123,15 @@ def _plan(params, seeds, idx: np.ndarray, executed: np.ndarray, t: int, rule: np
     return gains.reshape(len(idx), C, -1)[np.arange(len(idx)), best]
 
 
-def planner_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, budget: Budget = Budget(),
-                      workers: int | None = None, chunk: int = 32) -> dict[str, np.ndarray]:
+def planner_reference(
+    names,
+    params: np.ndarray,
+    seeds: np.ndarray,
+    options=None,
+    budget: Budget = Budget(),
+    workers: int | None = None,
+    chunk: int = 32,
+) -> dict[str, np.ndarray]:
     """The study's reference hook (``references: {planner: ...}`` in conf/domain/ll.yaml): the planner on
     episodes given as a parameter matrix (names order) and seeds, chunks over ``workers`` processes (default
     one per core; an episode's result does not depend on the split)."""

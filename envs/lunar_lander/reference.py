@@ -35,8 +35,9 @@ def heuristic_actions(s: np.ndarray, continuous: bool = False) -> np.ndarray:
     return np.where((hover_todo > np.abs(angle_todo)) & (hover_todo > 0.05), 2, a)
 
 
-def heuristic_episodes(params: dict[str, np.ndarray], seeds: np.ndarray,
-                       continuous: bool = False) -> dict[str, np.ndarray]:
+def heuristic_episodes(
+    params: dict[str, np.ndarray], seeds: np.ndarray, continuous: bool = False
+) -> dict[str, np.ndarray]:
     """Every episode (one lander each, all at once) played by the heuristic; per-episode return and length."""
     n = len(seeds)
     env = LunarLanderVectorEnv(n, continuous=continuous, autoreset_mode=AutoresetMode.DISABLED)
@@ -54,15 +55,23 @@ def heuristic_episodes(params: dict[str, np.ndarray], seeds: np.ndarray,
     return {"return": ret, "length": length.astype(np.float64)}
 
 
-def heuristic_reference(names, params: np.ndarray, seeds: np.ndarray, options=None, chunk: int = 1024,
-                        workers: int | None = None, continuous: bool = False) -> dict[str, np.ndarray]:
+def heuristic_reference(
+    names,
+    params: np.ndarray,
+    seeds: np.ndarray,
+    options=None,
+    chunk: int = 1024,
+    workers: int | None = None,
+    continuous: bool = False,
+) -> dict[str, np.ndarray]:
     """The study's floor hook: the heuristic on episodes given as a parameter matrix (names order) and seeds,
     in chunks over ``workers`` processes (default one per core; results do not depend on the split)."""
     return in_chunks(heuristic_episodes, names, params, seeds, (continuous,), chunk, workers)
 
 
-def in_chunks(play, names, params: np.ndarray, seeds: np.ndarray, extra: tuple, chunk: int,
-              workers: int | None) -> dict[str, np.ndarray]:
+def in_chunks(
+    play, names, params: np.ndarray, seeds: np.ndarray, extra: tuple, chunk: int, workers: int | None
+) -> dict[str, np.ndarray]:
     """``play(params dict, seeds, *extra)`` on chunks of the episodes over ``workers`` processes, results joined."""
     from envs.chunks import in_chunks as chunks
 
@@ -70,7 +79,8 @@ def in_chunks(play, names, params: np.ndarray, seeds: np.ndarray, extra: tuple, 
     return chunks(play, cols, seeds, extra, chunk, workers, ("return", "length"))
 
 
-def heuristic_reference_continuous(names, params: np.ndarray, seeds: np.ndarray, options=None,
-                                   **kwargs) -> dict[str, np.ndarray]:
+def heuristic_reference_continuous(
+    names, params: np.ndarray, seeds: np.ndarray, options=None, **kwargs
+) -> dict[str, np.ndarray]:
     """:func:`heuristic_reference` with Gymnasium's continuous heuristic (conf/domain/llc.yaml)."""
     return heuristic_reference(names, params, seeds, options, continuous=True, **kwargs)

@@ -24,8 +24,7 @@ from envs.lunar_lander.env import MAIN_SCALE, MAX_STEPS, PARAMETERS, SIDE_SCALE,
 from envs.parameters import check_num_envs, vector_autoreset_mode, vector_reset_args
 
 
-def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shaping: np.ndarray,
-            helipad_y: np.ndarray):
+def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shaping: np.ndarray, helipad_y: np.ndarray):
     """Gymnasium's state, reward and termination for N landers at once (the batched form).
 
     ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2),
@@ -43,9 +42,13 @@ def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shap
     state[:, 4] = raw[:, 4]
     state[:, 5] = 20.0 * raw[:, 5] / gll.FPS
     state[:, 6:8] = raw[:, 6:8]
-    shaping = (-100 * np.sqrt(state[:, 0] * state[:, 0] + state[:, 1] * state[:, 1])
-               - 100 * np.sqrt(state[:, 2] * state[:, 2] + state[:, 3] * state[:, 3])
-               - 100 * np.abs(state[:, 4]) + 10 * state[:, 6] + 10 * state[:, 7])
+    shaping = (
+        -100 * np.sqrt(state[:, 0] * state[:, 0] + state[:, 1] * state[:, 1])
+        - 100 * np.sqrt(state[:, 2] * state[:, 2] + state[:, 3] * state[:, 3])
+        - 100 * np.abs(state[:, 4])
+        + 10 * state[:, 6]
+        + 10 * state[:, 7]
+    )
     reward = np.where(np.isnan(prev_shaping), 0.0, shaping - prev_shaping)
     reward = reward - m_power * 0.30 - s_power * 0.03
     crashed = game_over | (np.abs(state[:, 0]) >= 1.0)
@@ -86,9 +89,16 @@ class LunarLanderVectorEnv(VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = PARAMETERS
 
-    def __init__(self, num_envs: int = 1, continuous: bool = False, max_episode_steps: int | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 draw_block: int = 128, **kwargs: Any):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        continuous: bool = False,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        draw_block: int = 128,
+        **kwargs: Any,
+    ):
         if render_mode is not None:
             raise ValueError("the batched LunarLander does not render; use gymnasium.make for a rendered env")
         self.metadata = {**self.metadata, "autoreset_mode": vector_autoreset_mode(autoreset_mode)}
@@ -223,8 +233,20 @@ class LunarLanderVectorEnv(VectorEnv):
         for world, hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
             world.Step(dt, 6 * 30, 2 * 30)
             p, v = hull.position, hull.linearVelocity
-            append((p.x, p.y, v.x, v.y, hull.angle, hull.angularVelocity, leg0.ground_contact,
-                    leg1.ground_contact, env.game_over, hull.awake))
+            append(
+                (
+                    p.x,
+                    p.y,
+                    v.x,
+                    v.y,
+                    hull.angle,
+                    hull.angularVelocity,
+                    leg0.ground_contact,
+                    leg1.ground_contact,
+                    env.game_over,
+                    hull.awake,
+                )
+            )
         return np.array(rows, dtype=np.float64).reshape(len(idx), 10)
 
     def _info(self) -> dict[str, Any]:

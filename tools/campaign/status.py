@@ -85,7 +85,7 @@ def _hm(seconds: float) -> str:
 
 
 def pace(run: Path, tables: list[Path]) -> str:
-    """", S s/generation, ~T to generation G" while the run is writing tables, else ""."""
+    """ ", S s/generation, ~T to generation G" while the run is writing tables, else ""."""
     got = pace_s(run, tables)
     if got is None:
         return ""
@@ -106,8 +106,11 @@ def time_left(line: str, campaign: Path) -> float | None:
     walls = []
     for pattern in (f"{result.name.rsplit('_seed', 1)[0]}_seed*", *([] if baseline else ["*_seed*"])):
         summaries = [(json.loads(f.read_text()), f.parent) for f in result.parent.glob(f"{pattern}/summary.json")]
-        walls = sorted(s["wall_time_s"] * processes(d) for s, d in summaries  # an evolved run's kind: evolved only
-                       if s.get("wall_time_s") and (baseline or "generations" in s))
+        walls = sorted(
+            s["wall_time_s"] * processes(d)
+            for s, d in summaries  # an evolved run's kind: evolved only
+            if s.get("wall_time_s") and (baseline or "generations" in s)
+        )
         if walls:
             break
     if not walls:
@@ -131,18 +134,24 @@ def state(line: str, campaign: Path, queued: set[str]) -> tuple[str, str]:
             return "started", f"{json.loads(ckpt.read_text())['timesteps']:,} env steps ({run})"
         tables = list((run / "tables").glob("gen_*.npz"))
         going = pace(run, tables)  # non-empty while the run writes tables
-        return ("running" if going else "started"), (f"generation {len(tables)} ({run}){going}"
-                                                     f"{', queued to resume' if line in queued and not going else ''}")
+        return ("running" if going else "started"), (
+            f"generation {len(tables)} ({run}){going}{', queued to resume' if line in queued and not going else ''}"
+        )
     return ("queued", "") if line in queued else ("not queued", "")
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--campaign", type=Path, default=os.environ.get("CAMPAIGN"),
-                    help="the campaign directory (default: $CAMPAIGN)")
+    ap.add_argument(
+        "--campaign", type=Path, default=os.environ.get("CAMPAIGN"), help="the campaign directory (default: $CAMPAIGN)"
+    )
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
-    ap.add_argument("--cores", type=int, default=os.cpu_count() or 1,
-                    help="cores sharing the runs left, for the time estimate (default: this machine's)")
+    ap.add_argument(
+        "--cores",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="cores sharing the runs left, for the time estimate (default: this machine's)",
+    )
     args = ap.parse_args(argv)
     if args.campaign is None:
         ap.error("give the campaign directory: --campaign DIR, or CAMPAIGN=DIR in the environment")
@@ -170,10 +179,12 @@ def main(argv=None) -> None:
     known = [t for _, t in left if t is not None]
     if left:
         unknown = [line for line, t in left if t is None]
-        print(f"\nleft: about {_hm(sum(known))} of core time (wall time x evaluation processes) for {len(known)} "
-              f"runs (a running run from its pace, the others from the median core time of their committed kind), "
-              f"about {_hm(sum(known) / args.cores)} of wall time on {args.cores} cores"
-              + (f"; {len(unknown)} without an estimate ({unknown[0]}, ...)" if unknown else ""))
+        print(
+            f"\nleft: about {_hm(sum(known))} of core time (wall time x evaluation processes) for {len(known)} "
+            f"runs (a running run from its pace, the others from the median core time of their committed kind), "
+            f"about {_hm(sum(known) / args.cores)} of wall time on {args.cores} cores"
+            + (f"; {len(unknown)} without an estimate ({unknown[0]}, ...)" if unknown else "")
+        )
 
 
 if __name__ == "__main__":

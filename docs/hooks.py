@@ -1,0 +1,152 @@
+"""MkDocs hooks: pages generated from the repository itself, so they cannot drift from it.
+
+- ``configuration.md``: the marker ``<!-- config-reference -->`` becomes one table per settings block,
+  read from the structured configs in ``cskill/config.py`` (key, type, default, and the field's comment).
+- ``results.md``: ``results/README.md``, the report, with its links pointing into the site; the figures
+  it shows (``results/**/*.png``) are added to the site as they are committed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import inspect
+import io
+import re
+import sys
+import tokenize
+import typing
+from pathlib import Path
+
+from mkdocs.structure.files import File
+
+ROOT = Path(__file__).resolve().parent.parent
+MARKER = "<!-- config-reference -->"
+
+
+def _comments(cls) -> dict[str, str]:
+    """Each field's trailing comment in the dataclass's source (``name: type = default  # comment``)."""
+    out, src = {}, inspect.getsource(cls)
+    for tok in tokenize.generate_tokens(io.StringIO(src).readline):
+        if tok.type == tokenize.COMMENT:
+            m = re.match(r"\s*(\w+)\s*:", tok.line)
+            if m and tok.line.strip().startswith(m.group(1)):
+                out.setdefault(m.group(1), tok.string.lstrip("# ").strip())
+    return out
+
+
+def _type(t) -> str:
+    if isinstance(t, str):
+        return t
+    if isinstance(t, type) and issubclass(t, enum.Enum):
+        return " / ".join(f"`{m.value}`" for m in t)
+    if getattr(t, "__origin__", None) is typing.Union:
+        args = [a for a in t.__args__ if a is not type(None)]
+        return _type(args[0]) + " or null"
+    return getattr(t, "__name__", str(t)).replace("typing.", "")
+
+
+def _default(f) -> str:
+    if f.default is not dataclasses.MISSING:
+        v = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        v = f.default_factory()
+    else:
+        return "(required)"
+    if dataclasses.is_dataclass(v):
+        return "(a block, below)"
+    if isinstance(v, enum.Enum):
+        v = v.value
+    if v == "???":
+        return "(required)"
+    return f"`{v!r}`" if not isinstance(v, str) or v else "`''`"
+
+
+def _table(cls, prefix: str) -> list[str]:
+    hints, notes = typing.get_type_hints(cls), _comments(cls)
+    rows = [
+        f"### `{prefix or cls.__name__}`",
+        "",
+        (inspect.getdoc(cls) or "").split("\n")[0],
+        "",
+        "| key | type | default | meaning |",
+        "|---|---|---|---|",
+    ]
+    nested = []
+    for f in dataclasses.fields(cls):
+        t = hints.get(f.name, f.type)
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(t):
+            nested.append((t, key))
+        rows.append(
+            f"| `{key}` | {_type(t) if not dataclasses.is_dataclass(t) else 'block'} | {_default(f)} | "
+            f"{notes.get(f.name, '').replace('|', '/')} |"
+        )
+    out = rows + [""]
+    for t, key in nested:
+        if key.endswith("domain"):
+            continue  # the domain block has its own table
+        out += _table(t, key)
+    return out
+
+
+def config_reference() -> str:
+    sys.path.insert(0, str(ROOT))
+    from cskill import config as c
+
+    parts = [
+        "## Training: `train.py`",
+        *_table(c.TrainConfig, ""),
+        "## The study: `generalize.py`",
+        *_table(c.StudyConfig, ""),
+        "## Gradient-RL baselines: `baseline.py`",
+        *_table(c.BaselineConfig, ""),
+        "## A domain: `conf/domain/NAME.yaml` (`domain.*`)",
+        *_table(c.DomainConfig, "domain"),
+        *_table(c.ParameterConfig, "domain.parameters.NAME"),
+    ]
+    return "\n".join(parts)
+
+
+def _figures() -> list[Path]:
+    return sorted(p for p in (ROOT / "results").rglob("*.png"))
+
+
+def on_files(files, config):
+    for p in _figures():
+        files.append(
+            File(
+                str(p.relative_to(ROOT)),
+                src_dir=str(ROOT),
+                dest_dir=config["site_dir"],
+                use_directory_urls=config["use_directory_urls"],
+            )
+        )
+    return files
+
+
+_LINK = re.compile(r"(!?)\[([^\]]*)\]\(([^)\s]+)\)")
+
+
+def _results_markdown() -> str:
+    text = (ROOT / "results" / "README.md").read_text()
+    figures = {str(p.relative_to(ROOT / "results")) for p in _figures()}
+
+    def relink(m: re.Match) -> str:
+        bang, label, target = m.groups()
+        if "://" in target or target.startswith("#"):
+            return m.group(0)
+        path = target.split("#")[0]
+        if path in figures:
+            return f"{bang}[{label}](results/{target})"
+        return f"{label} (`results/{path}`)" if not bang else f"`results/{path}`"
+
+    return _LINK.sub(relink, text)
+
+
+def on_page_markdown(markdown, page, config, files):
+    if page.file.src_uri == "configuration.md":
+        return markdown.replace(MARKER, config_reference())
+    if page.file.src_uri == "results.md":
+        return _results_markdown()
+    return markdown

@@ -1,0 +1,36 @@
+"""The documentation site builds with every link resolved, and it speaks only of the repository."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = sorted((ROOT / "docs").rglob("*.md")) + [ROOT / "README.md", ROOT / "results" / "README.md"]
+
+
+@pytest.mark.e2e
+def test_the_docs_build_strictly(tmp_path):
+    pytest.importorskip("mkdocs")
+    res = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    config = (tmp_path / "site" / "configuration" / "index.html").read_text()
+    assert "evolution.population" in config and "domain.parameters.NAME.grid_steps" in config  # generated
+    assert "Flappy Ball" in (tmp_path / "site" / "results" / "index.html").read_text()  # the report, included
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_a_page_names_no_machine_path_and_links_nowhere_outside(page):
+    text = page.read_text()
+    assert "../shared" not in text and "/work/" not in text, page
+    assert not re.search(r"\bissue \d+\b", text), f"{page} names an issue number"
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        assert "://" not in target, f"{page} links outside the repository: {target}"
