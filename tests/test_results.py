@@ -76,3 +76,14 @@ def test_a_committed_rescored_population_is_reproduced(domain):
     first = json.loads((ROOT / "results" / domain / "rescored.json").read_text())[0]
     mine = rescore_population.rescore(ROOT / first["run"])
     assert json.loads(json.dumps(mine)) == first, "run make results: rescored.json is not what the tool computes"
+
+
+def test_the_reports_run_tables_are_generated_from_the_committed_runs():
+    import collect_results
+
+    report = ROOT / "results" / "README.md"
+    assert "<!-- generated: rows ll -->" in report.read_text()
+    assert collect_results.readme(report) == report.read_text(), (
+        "results/README.md's tables differ from the committed runs: python tools/collect_results.py --readme "
+        "results/README.md"
+    )

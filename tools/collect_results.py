@@ -12,6 +12,11 @@ the domain's study is rebuilt once all of its runs are in (``make results``).
     python tools/collect_results.py --rows results/ll      # a results/README.md table row per committed run
     python tools/collect_results.py --costs results/fb     # env steps and wall time per approach, side by side
     python tools/collect_results.py --facts results/ll/cs_seed3   # what results/README.md says of one run
+    python tools/collect_results.py --readme results/README.md    # its generated tables, from the committed runs
+
+results/README.md's run tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
+``<!-- /generated -->`` (KIND ``rows``, ``costs`` or ``luck``) is rewritten from results/FOLDER's summaries, and a
+test checks that the committed file is what ``--readme`` writes.
 """
 
 from __future__ import annotations
@@ -78,6 +83,50 @@ def costs(summaries: list[dict]) -> list[str]:
             f"{core_cell} |"
         )
     return out
+
+
+ROWS_HEADER = [
+    "| run | stopping rule | final network's scores on its training episodes | on the validation episodes | "
+    "wall time |",
+    "|---|---|---|---|---|",
+]
+
+
+def luck(summaries: list[dict]) -> list[str]:
+    """Per run that met its rule: when, and on how many of 5 fresh sets of training episodes the individual
+    that met it meets it again (``rule_recheck``, the luck of the rule)."""
+    out = ["| run | met at generation | meets it again on fresh episode sets |", "|---|---|---|"]
+    for s in summaries:
+        check = s.get("rule_recheck")
+        if s.get("rule_met") and check:
+            arch = s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()
+            out.append(f"| {arch} seed {s['seed']} | {s['rule_met_at']} | {check['met']} of {check['sets']} |")
+    return out
+
+
+def block(kind: str, folder: Path) -> list[str]:
+    """A generated table of results/README.md."""
+    found = load(folder)
+    if kind == "rows":
+        return ROWS_HEADER + [row(s) for s in found]
+    if kind == "costs":
+        return costs(found)
+    if kind == "luck":
+        return luck(found)
+    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck)")
+
+
+def readme(path: Path) -> str:
+    """``path``'s text with every generated block rewritten from the committed runs."""
+    import re
+
+    root = path.resolve().parent  # results/
+
+    def fill(m: re.Match) -> str:
+        kind, folder = m.group(1), m.group(2)
+        return f"{m.group(0).splitlines()[0]}\n" + "\n".join(block(kind, root / folder)) + "\n<!-- /generated -->"
+
+    return re.sub(r"<!-- generated: (\w+) (\S+) -->\n.*?<!-- /generated -->", fill, path.read_text(), flags=re.S)
 
 
 def workers(run: Path) -> int:
@@ -156,6 +205,10 @@ if __name__ == "__main__":
         print("\n".join(costs(found) if sys.argv[1] == "--costs" else map(row, found)))
     elif sys.argv[1:2] == ["--facts"] and len(sys.argv) == 3:
         print(facts(Path(sys.argv[2])))
+    elif sys.argv[1:2] == ["--readme"] and len(sys.argv) == 3:
+        target = Path(sys.argv[2])
+        target.write_text(readme(target))
+        print(f"{target}: generated tables rewritten")
     elif len(sys.argv) == 3:
         collect(Path(sys.argv[1]), Path(sys.argv[2]))
     else:
