@@ -138,7 +138,7 @@ def _results_markdown() -> str:
             return m.group(0)
         path = target.split("#")[0]
         if path.startswith("../docs/"):  # a page of this site
-            return f"{bang}[{label}]({target[len('../docs/'):]})"
+            return f"{bang}[{label}]({target[len('../docs/') :]})"
         if path in figures:
             return f"{bang}[{label}](results/{target})"
         return f"{label} (`results/{path}`)" if not bang else f"`results/{path}`"
