@@ -17,24 +17,16 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from cskill.config import CONF_DIR, available, command_line_keys, register
+from cskill.cli import launch, no_domain
+from cskill.config import CONF_DIR, command_line_keys, register
 
-CONF = str(CONF_DIR)
 register()
-
-
-def _no_domain() -> None:
-    domains = ", ".join(available("domain", CONF))
-    sys.exit(
-        f"No domain chosen. Available domains: {domains}.\n"
-        f"Pick one with +domain=NAME, e.g.:  python baseline.py +domain=fb"
-    )
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="baseline")
 def main(cfg: DictConfig) -> dict:
     if OmegaConf.is_missing(cfg, "domain"):
-        _no_domain()
+        no_domain("baseline.py")
     try:
         from cskill.baseline.trainer import BaselineTrainer
     except ImportError as err:
@@ -64,14 +56,7 @@ def main(cfg: DictConfig) -> dict:
 
 def entry() -> None:
     """The command's entry point (also the console script)."""
-    if not any(
-        a.lstrip("+~").startswith("domain=") or a in ("--help", "-h", "--hydra-help", "--info") for a in sys.argv[1:]
-    ):
-        _no_domain()
-    from cskill.rundir import check_output_args
-
-    check_output_args(sys.argv[1:])  # a directory that cannot be written: one line, before Hydra creates it
-    main()
+    launch(main, "baseline.py")
 
 
 if __name__ == "__main__":

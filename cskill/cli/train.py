@@ -16,18 +16,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from cskill.config import CONF_DIR, available, command_line_keys, register
+from cskill.cli import launch, no_domain
+from cskill.config import CONF_DIR, command_line_keys, register
 
-CONF = str(CONF_DIR)
 register()
-
-
-def _no_domain() -> None:
-    domains = ", ".join(available("domain", CONF))
-    sys.exit(
-        f"No domain chosen. Available domains: {domains}.\n"
-        f"Pick one with +domain=NAME, e.g.:  python train.py +domain=fb"
-    )
 
 
 def _hydra_files() -> dict[str, str]:
@@ -46,7 +38,7 @@ def _fail(message: str, run_dir: Path) -> None:
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
 def main(cfg: DictConfig) -> dict:
     if OmegaConf.is_missing(cfg, "domain"):
-        _no_domain()
+        no_domain("train.py")
     from cskill.checkpoint import CheckpointError
     from cskill.config import ConfigError
     from cskill.evaluation import EvaluatorError
@@ -72,19 +64,9 @@ def main(cfg: DictConfig) -> dict:
     return summary
 
 
-def _has_domain(argv: list[str]) -> bool:
-    """True when the command line picks a domain (or only asks Hydra for help)."""
-    return any(a.lstrip("+~").startswith("domain=") or a in ("--help", "-h", "--hydra-help", "--info") for a in argv)
-
-
 def entry() -> None:
     """The command's entry point (also the console script)."""
-    if not _has_domain(sys.argv[1:]):
-        _no_domain()
-    from cskill.rundir import check_output_args
-
-    check_output_args(sys.argv[1:])  # a directory that cannot be written: one line, before Hydra creates it
-    main()
+    launch(main, "train.py")
 
 
 if __name__ == "__main__":

@@ -30,6 +30,33 @@ def _pipe_x(k, track):
     return float(fb.SCREEN + fb.PIPE_PERIOD * k) - track
 
 
+@numba.njit(cache=True, inline="always")
+def _physics(i, action, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy):
+    """Sub-steps 3-4 for ball i (act, then gravity, clamps, move; the same operations in both games); the
+    new vx."""
+    dvy = p_flap[i] if action[i, 0] > 0 else 0.0
+    dvx = p_fwd[i] if action[i, 1] > 0 else 0.0
+    v = min(max(vy[i] + dvy + p_grav[i], fb.VY_CLAMP[0]), fb.VY_CLAMP[1])
+    u = min(max(vx[i] + dvx - p_drag[i], fb.VX_CLAMP[0]), fb.VX_CLAMP[1])
+    vy[i] = v
+    y[i] = y[i] + v
+    last_dy[i] = v
+    vx[i] = u
+    return u
+
+
+@numba.njit(cache=True, inline="always")
+def _observe(obs, i, y, vy, vx, pipe_x, gap):
+    """Ball i's six observations, given the left edge and gap centre of the pipe it sees."""
+    top = gap - _HALF_GAP
+    obs[i, 0] = y[i] / fb.SCREEN
+    obs[i, 1] = (vy[i] - fb.VY_CLAMP[0]) / (fb.VY_CLAMP[1] - fb.VY_CLAMP[0])
+    obs[i, 2] = (vx[i] - fb.VX_CLAMP[0]) / (fb.VX_CLAMP[1] - fb.VX_CLAMP[0])
+    obs[i, 3] = (pipe_x + fb.PIPE_WIDTH - fb.BALL_X) / fb.SCREEN
+    obs[i, 4] = top / fb.SCREEN
+    obs[i, 5] = (fb.SCREEN - top - fb.PIPE_GAP) / fb.SCREEN
+
+
 @numba.njit(cache=True)
 def _prepare(i, y, last_dy, track, hit, n_spawned, n_removed, hits, offscreen):
     """Sub-steps 1-2 for ball i: spawn a pipe if due, the off-screen check."""
@@ -77,14 +104,7 @@ def step_observe(
         if not move[i]:
             continue
         before = pipes[i] - hits[i]
-        dvy = p_flap[i] if action[i, 0] > 0 else 0.0
-        dvx = p_fwd[i] if action[i, 1] > 0 else 0.0
-        v = min(max(vy[i] + dvy + p_grav[i], fb.VY_CLAMP[0]), fb.VY_CLAMP[1])
-        u = min(max(vx[i] + dvx - p_drag[i], fb.VX_CLAMP[0]), fb.VX_CLAMP[1])
-        vy[i] = v
-        y[i] = y[i] + v
-        last_dy[i] = v
-        vx[i] = u
+        u = _physics(i, action, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy)
         track[i] = track[i] + u
         # sub-step 5: the one pipe the ball can reach, closest-point distance to its two rectangles
         k = max(int(np.floor((track[i] - (fb.SCREEN + fb.PIPE_WIDTH - (fb.BALL_X - fb.RADIUS))) / fb.PIPE_PERIOD)), 0)
@@ -116,13 +136,7 @@ def step_observe(
         if not _pipe_x(k, track[i]) + fb.PIPE_WIDTH >= fb.BALL_X:
             k += 1
         k = min(max(k, 0), max(n_spawned[i] - 1, 0))
-        top = gaps[i, k] - _HALF_GAP
-        obs[i, 0] = y[i] / fb.SCREEN
-        obs[i, 1] = (vy[i] - fb.VY_CLAMP[0]) / (fb.VY_CLAMP[1] - fb.VY_CLAMP[0])
-        obs[i, 2] = (vx[i] - fb.VX_CLAMP[0]) / (fb.VX_CLAMP[1] - fb.VX_CLAMP[0])
-        obs[i, 3] = (_pipe_x(k, track[i]) + fb.PIPE_WIDTH - fb.BALL_X) / fb.SCREEN
-        obs[i, 4] = top / fb.SCREEN
-        obs[i, 5] = (fb.SCREEN - top - fb.PIPE_GAP) / fb.SCREEN
+        _observe(obs, i, y, vy, vx, _pipe_x(k, track[i]), gaps[i, k])
 
 
 _BOUND = fb.RADIUS - fb.AUTHORS_TOLERANCE
@@ -191,14 +205,7 @@ def step_observe_authors(
         if not move[i]:
             continue
         before = pipes[i] - hits[i]
-        dvy = p_flap[i] if action[i, 0] > 0 else 0.0
-        dvx = p_fwd[i] if action[i, 1] > 0 else 0.0
-        v = min(max(vy[i] + dvy + p_grav[i], fb.VY_CLAMP[0]), fb.VY_CLAMP[1])
-        u = min(max(vx[i] + dvx - p_drag[i], fb.VX_CLAMP[0]), fb.VX_CLAMP[1])
-        vy[i] = v
-        y[i] = y[i] + v
-        last_dy[i] = v
-        vx[i] = u
+        u = _physics(i, action, p_flap, p_fwd, p_grav, p_drag, y, vy, vx, last_dy)
         # sub-steps 5-6: their loop over the list; removing a pipe makes it skip the next one
         skip = False
         first = n_removed[i]
@@ -237,13 +244,7 @@ def step_observe_authors(
             if px[i, j] + fb.PIPE_WIDTH >= fb.BALL_X:
                 k = j
                 break
-        top = gaps[i, k] - _HALF_GAP
-        obs[i, 0] = y[i] / fb.SCREEN
-        obs[i, 1] = (vy[i] - fb.VY_CLAMP[0]) / (fb.VY_CLAMP[1] - fb.VY_CLAMP[0])
-        obs[i, 2] = (vx[i] - fb.VX_CLAMP[0]) / (fb.VX_CLAMP[1] - fb.VX_CLAMP[0])
-        obs[i, 3] = (px[i, k] + fb.PIPE_WIDTH - fb.BALL_X) / fb.SCREEN
-        obs[i, 4] = top / fb.SCREEN
-        obs[i, 5] = (fb.SCREEN - top - fb.PIPE_GAP) / fb.SCREEN
+        _observe(obs, i, y, vy, vx, px[i, k], gaps[i, k])
 
 
 class FusedFlappyBallSim(fb.FlappyBallSim):
