@@ -19,9 +19,18 @@ import torch
 from gymnasium import spaces
 
 import envs  # noqa: F401  (registers the ids)
-from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense, domain_errors
+from cskill.checks import domain_errors
+from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense
 
 _OPS = {Op["<="]: operator.le, Op[">="]: operator.ge, Op["<"]: operator.lt, Op[">"]: operator.gt}
+
+
+def mean_scores(table: dict[str, np.ndarray], n: int, by: str = "individual", columns=("f0", "f1")) -> np.ndarray:
+    """Mean of each column for each ``by`` index 0..n-1 over its episodes: (n, len(columns)), natural sense."""
+    count = np.bincount(table[by], minlength=n)
+    if (count == 0).any():
+        raise ValueError(f"{by} {np.flatnonzero(count == 0)[:5].tolist()} have no episodes")
+    return np.stack([np.bincount(table[by], table[c], minlength=n) / count for c in columns], axis=1)
 
 
 class ActionMap(Enum):
@@ -176,8 +185,6 @@ class Domain:
     def scores(self, table, n: int) -> np.ndarray:
         """Natural-sense scores (n, 2) of individuals 0..n-1 from a training/validation table: the mean over
         drawn episodes of the sum over their variant plays (without variants: the mean over episodes)."""
-        from cskill.evaluation.engine import mean_scores
-
         return mean_scores(table, n) * self.n_variants
 
     def validation_tasks(self, rng: np.random.Generator, episodes: int, sampling: Sampling) -> TaskSet:

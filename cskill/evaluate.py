@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from cskill.config import seed_errors
+from cskill.checks import seed_errors
 from cskill.domain import Domain
 from cskill.evaluation import make_evaluator
 from cskill.study.runs import load_networks

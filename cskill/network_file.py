@@ -3,8 +3,8 @@
 A ``network.pt`` holds the genome and the module's ``state_dict`` (tensors), the
 architecture, sizes, the domain config (plain dicts, lists, strings, numbers), the
 seed, the generation and the scores. Nothing in it runs code when loaded; anything
-that is not such a file is refused with a message naming it. Files of cskill 0.1
-(same tensors, an older domain layout) are read and their domain upgraded.
+that is not such a file, or a file of another format version, is refused with a message
+naming it.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from cskill.networks import ContextSkillNet, count_params, genome_to_module
 from cskill.trust import typed_from_file
 
 FORMAT = "cskill-network/2"
-_V1_DROPPED = ("obs_size", "n_actions", "action", "max_steps")
 
 
 class NetworkFileError(ValueError):
@@ -84,16 +83,6 @@ def save_network(
     write_atomic(Path(path), buf.getvalue(), what="network file")
 
 
-def _upgrade_v1_domain(d: dict) -> dict:
-    """A cskill 0.1 domain dict in today's layout (the env now supplies sizes, actions and nominal values)."""
-    d = {k: v for k, v in d.items() if k not in _V1_DROPPED}
-    d["parameters"] = {n: {k: v for k, v in p.items() if k != "nominal"} for n, p in d["parameters"].items()}
-    task = d.pop("behaviour_task", None) or {}
-    if task and "behaviour" not in d:
-        d["behaviour"] = {"task": task}
-    return d
-
-
 def read_network(path: Path, run: str | None = None, summary: dict | None = None) -> Network:
     """Read a network file (never running code from it); :class:`NetworkFileError` names a bad one."""
     path = Path(path)
@@ -109,7 +98,12 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
     try:
         if not isinstance(blob, dict) or not isinstance(blob.get("genome"), torch.Tensor):
             raise KeyError("genome")
-        domain = blob["domain"] if blob.get("format") == FORMAT else _upgrade_v1_domain(dict(blob["domain"]))
+        if blob.get("format") != FORMAT:
+            raise KeyError(
+                f"format {blob.get('format')!r}, this cskill reads {FORMAT!r} (write it again with the "
+                "cskill that made it, or train anew)"
+            )
+        domain = blob["domain"]
         net = Network(
             str(run if run is not None else path.parent.parent),
             str(blob["arch"]),

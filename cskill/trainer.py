@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import signal
@@ -16,15 +15,25 @@ import yaml
 from tqdm import tqdm
 
 from cskill import checkpoint
-from cskill.config import EvaluatorKind, Sampling, TrainConfig, check_train, plain
+from cskill.checks import check_train
+from cskill.config import EvaluatorKind, TrainConfig, plain
 from cskill.dashboard import Dashboard, pareto_figure
-from cskill.domain import Domain, TaskSet
+from cskill.domain import Domain
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
 from cskill.evolution import Evolution, Generation, ReplayError
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
 from cskill.networks import count_params
-from cskill.rundir import RunLock, write_config
+from cskill.run import (
+    RunLock,
+    code_version,
+    flatten,
+    interrupt,
+    study_only,
+    validate,
+    write_config,
+    write_curve,
+)
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
 FREE_KEYS = {
@@ -37,37 +46,13 @@ FREE_KEYS = {
     "stop_early",
     "validation_episodes",
 }
-_VALIDATION_STREAM = 0x7A11D
 _RECHECK_STREAM = 0x2EC4EC  # the fresh episode sets on which the individual that met the rule is checked again
 RECHECK_SETS = 5
-
-
-def study_only(key: str) -> bool:
-    """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
-    return (
-        key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps", "domain.feasible")
-        or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
-        or key.endswith((".general", ".grid_steps"))
-    )
 
 
 def is_free(key: str) -> bool:
     """True for a setting that only affects logging, the study, or how long the run goes on."""
     return key in FREE_KEYS or key.startswith(("log.", "domain.baseline")) or study_only(key)
-
-
-def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
-    """{'a': {'b': 1}} -> {'a.b': 1}."""
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        out.update(flatten(v, key + ".") if isinstance(v, dict) else {key: v})
-    return out
-
-
-def interrupt(signum, frame):
-    """A SIGTERM handler: stop as Ctrl-C does (the last finished step is kept)."""
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 class Trainer:
@@ -326,74 +311,10 @@ class Trainer:
         )
 
 
-def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:
-    """The run's validation episodes: at least ``episodes`` fresh training-range episodes from the validation
-    stream of the run's seed (the same for every network validated with that seed)."""
-    return d.validation_tasks(np.random.default_rng([seed, _VALIDATION_STREAM]), episodes, sampling)
-
-
-def validate(
-    d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int, sampling: Sampling
-) -> dict[str, Any]:
-    """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
-    training (new seeds, the validation stream of the run's seed)."""
-    tasks = validation_tasks(d, seed, episodes, sampling)
-    table = evaluator.evaluate(arch, genomes, tasks)
-    means = d.scores(table, 1)[0]
-    cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
-    cols.update({m: table[m] for m in d.metric_names})
-    cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
-    return {
-        "episodes": int(len(table["f0"])),
-        "seed_stream": [seed, _VALIDATION_STREAM],
-        "env_steps": int(table["length"].sum()),
-        "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
-        "is_safe": bool(d.safe(means[None])[0]),
-        "meets_stop": bool(d.meets_stop(means[None])[0]),
-    }
-
-
-def code_version() -> dict[str, Any]:
-    """The package version and, in a git checkout, the commit and whether the tree had changes."""
-    import subprocess
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        out = {"version": version("cskill")}
-    except PackageNotFoundError:
-        out = {"version": None}
-    root = Path(__file__).resolve().parent.parent
-    try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-        if head.returncode == 0:
-            out.update(git=head.stdout.strip(), dirty=bool(dirty.stdout.strip()))
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return out
-
-
 def _scores_are(cfg: TrainConfig) -> str:
     if cfg.protocol.value == "paper":
         return "means over the episodes each individual was evaluated on when born (paper protocol)"
     return "means over the last generation's episodes, parents replayed (fair protocol)"
-
-
-def write_curve(path: Path, history: list[dict]) -> None:
-    """The per-generation numbers as a small CSV (a learning curve)."""
-    if not history:
-        return
-    keys = list(history[0])
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow([k.replace("/", "_") for k in keys])
-        for h in history:
-            w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])
 
 
 class _Progress:

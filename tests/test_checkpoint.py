@@ -16,7 +16,7 @@ from cskill.checkpoint import CheckpointError
 from cskill.config import load_domain, plain
 from cskill.network_file import NetworkFileError, load_network, read_network, save_network
 from cskill.networks import count_params
-from cskill.rundir import RunDirBusy, RunLock
+from cskill.run import RunDirBusy, RunLock
 
 
 def test_a_write_that_hits_the_file_size_limit_says_so_and_keeps_the_previous_checkpoint(tmp_path):
@@ -166,7 +166,7 @@ def test_garbage_and_missing_files_name_the_file(tmp_path):
         read_network(tmp_path / "short.pt")
 
 
-def test_a_network_file_of_cskill_0_1_is_read_and_its_domain_upgraded(tmp_path):
+def test_a_network_file_of_an_older_format_is_refused_by_name(tmp_path):
     d = plain(load_domain("fb"))
     old_domain = {
         **{k: v for k, v in d.items() if k not in ("behaviour", "metrics")},
@@ -192,12 +192,13 @@ def test_a_network_file_of_cskill_0_1_is_read_and_its_domain_upgraded(tmp_path):
         },
         tmp_path / "network.pt",
     )
-    net = read_network(tmp_path / "network.pt")
-    assert net.seed == 2 and net.domain.behaviour.task == {"flap": -7.0} and net.domain.metrics == []
+    with pytest.raises(NetworkFileError, match="format None, this cskill reads 'cskill-network/2'"):
+        read_network(tmp_path / "network.pt")
 
 
 def test_resume_compatibility_names_the_settings_that_changed():
-    from cskill.trainer import flatten, is_free
+    from cskill.run import flatten
+    from cskill.trainer import is_free
 
     saved = flatten(
         {

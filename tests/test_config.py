@@ -4,6 +4,7 @@ import dataclasses
 
 import pytest
 
+from cskill.checks import check_train
 from cskill.config import (
     Arch,
     ConfigError,
@@ -11,7 +12,6 @@ from cskill.config import (
     EvolutionConfig,
     LogConfig,
     TrainConfig,
-    check_train,
     load_domain,
     plain,
     typed,

@@ -88,7 +88,8 @@ def test_selection_rules(drive):
 def test_domain_sets_its_population_and_refuses_unknown_keys():
     from omegaconf import OmegaConf
 
-    from cskill.config import ConfigError, TrainConfig, apply_domain_evolution, typed
+    from cskill.checks import apply_domain_evolution
+    from cskill.config import ConfigError, TrainConfig, typed
 
     cfg = typed(TrainConfig, {"domain": OmegaConf.to_container(OmegaConf.structured(load_domain("drive")))})
     apply_domain_evolution(cfg)

@@ -262,7 +262,8 @@ def test_a_study_too_large_for_memory_is_refused_with_its_estimate_before_alloca
 
 
 def test_a_domain_grid_too_large_for_memory_is_refused_at_training():
-    from cskill.config import ConfigError, TrainConfig, check_train
+    from cskill.checks import check_train
+    from cskill.config import ConfigError, TrainConfig
 
     d = load_domain("fb")
     d.parameters["gravity"].grid_steps = 1_000_000_000
@@ -325,15 +326,8 @@ def test_an_agent_file_missing_a_weight_names_it(tmp_path):
 
 
 def test_the_command_line_wins_over_the_domain_file_and_every_number_is_checked(tmp_path):
-    from cskill.config import (
-        BaselineConfig,
-        ConfigError,
-        TrainConfig,
-        check_baseline,
-        check_train,
-        command_line_keys,
-        load_algo,
-    )
+    from cskill.checks import check_baseline, check_train, command_line_keys
+    from cskill.config import BaselineConfig, ConfigError, TrainConfig, load_algo
 
     cfg = TrainConfig(domain=load_domain("drive"))
     cfg.evolution.population = 8  # as Hydra composes evolution.population=8

@@ -77,3 +77,36 @@ def test_layout_by_concern():
     assert not list((ROOT / "cskill").glob("rollout.py")) and not list((ROOT / "envs").glob("flappy_ball_*.py"))
     for path, _ in modules("cskill"):
         assert len(path.read_text().splitlines()) <= 600, f"{path.relative_to(ROOT)} is over 600 lines"
+
+
+def test_cskill_has_no_import_cycles():
+    """Between cskill's modules, with function-level imports counted too: a module imports only below itself."""
+    names = {}
+    for path, _ in modules("cskill"):
+        rel = path.relative_to(ROOT).with_suffix("")
+        mod = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        names[mod] = path
+    edges: dict[str, set[str]] = {m: set() for m in names}
+    for mod, path in names.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            for t in targets:
+                if t in names and t != mod:
+                    edges[mod].add(t)
+    state: dict[str, int] = {}
+
+    def visit(m: str, trail: list[str]) -> None:
+        state[m] = 1
+        for n in sorted(edges[m]):
+            assert state.get(n) != 1, "import cycle: " + " -> ".join([*trail[trail.index(n) :], n])
+            if n not in state:
+                visit(n, [*trail, n])
+        state[m] = 2
+
+    for m in sorted(names):
+        if m not in state:
+            visit(m, [m])

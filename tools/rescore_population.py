@@ -30,8 +30,8 @@ sys.path.insert(0, str(ROOT))
 from cskill.config import Sampling  # noqa: E402
 from cskill.domain import Domain  # noqa: E402
 from cskill.evaluation import make_evaluator  # noqa: E402
+from cskill.run import validation_tasks  # noqa: E402
 from cskill.study.runs import load_networks  # noqa: E402
-from cskill.trainer import validation_tasks  # noqa: E402
 from cskill.trust import trusted_domain  # noqa: E402
 
 

@@ -27,12 +27,12 @@ from cskill import checkpoint
 from cskill.baseline import agents
 from cskill.baseline.agent_file import FILE, AgentSpec, save_agent
 from cskill.checkpoint import CheckpointError, write_atomic
-from cskill.config import BaselineConfig, Sampling, check_baseline, plain
+from cskill.checks import check_baseline
+from cskill.config import BaselineConfig, Sampling, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.rundir import RunLock, write_config
-from cskill.trainer import code_version, flatten, interrupt, study_only, validate, write_curve
+from cskill.run import RunLock, code_version, flatten, interrupt, study_only, validate, write_config, write_curve
 
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
 _CHECK_STREAM = 0xC4EC

@@ -27,7 +27,7 @@ def no_domain(program: str) -> None:
 def launch(main: Callable[[], object], program: str) -> None:
     """A training command's start: a domain must be chosen, and the run or sweep directory must be writable
     (one line each, before Hydra creates anything); then the Hydra app."""
-    from cskill.rundir import check_output_args
+    from cskill.run import check_output_args
 
     if not has_domain(sys.argv[1:]):
         no_domain(program)

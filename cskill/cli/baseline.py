@@ -17,8 +17,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from cskill.checks import command_line_keys
 from cskill.cli import launch, no_domain
-from cskill.config import CONF_DIR, command_line_keys, register
+from cskill.config import CONF_DIR, register
 
 register()
 
@@ -36,7 +37,7 @@ def main(cfg: DictConfig) -> dict:
         )
     from cskill.checkpoint import CheckpointError
     from cskill.config import ConfigError
-    from cskill.rundir import RunDirBusy
+    from cskill.run import RunDirBusy
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)

@@ -29,7 +29,8 @@ def prepare(cfg):
 
     ``tasks`` maps each study variant's name ("" when the domain has none) to its task set.
     """
-    from cskill.config import DomainConfig, check_study
+    from cskill.checks import check_study
+    from cskill.config import DomainConfig
     from cskill.domain import Domain
     from cskill.study.grid import study_tasks, study_variants
     from cskill.study.runs import load_networks
@@ -67,7 +68,7 @@ def prepare(cfg):
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="generalize")
 def main(cfg: DictConfig) -> dict:
     from cskill.checkpoint import fix_for
-    from cskill.rundir import RunDirBusy, RunLock
+    from cskill.run import RunDirBusy, RunLock
 
     cfg = OmegaConf.to_object(cfg)
     try:

@@ -16,8 +16,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from cskill.checks import command_line_keys
 from cskill.cli import launch, no_domain
-from cskill.config import CONF_DIR, command_line_keys, register
+from cskill.config import CONF_DIR, register
 
 register()
 
@@ -42,7 +43,7 @@ def main(cfg: DictConfig) -> dict:
     from cskill.checkpoint import CheckpointError
     from cskill.config import ConfigError
     from cskill.evaluation import EvaluatorError
-    from cskill.rundir import RunDirBusy
+    from cskill.run import RunDirBusy
     from cskill.trainer import Trainer
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)

@@ -18,7 +18,7 @@ import torch
 from gymnasium.vector import AutoresetMode
 
 from cskill.config import MemoryReset
-from cskill.domain import Domain, TaskSet
+from cskill.domain import Domain, TaskSet, mean_scores  # noqa: F401  (mean_scores: re-exported)
 from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
@@ -187,11 +187,3 @@ def sort_table(table: Table, by: str) -> Table:
 def concat_tables(parts: list[Table]) -> Table:
     """Tables with the same columns, one after the other."""
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-
-def mean_scores(table: Table, n: int, by: str = "individual", columns=("f0", "f1")) -> np.ndarray:
-    """Mean of each column for each ``by`` index 0..n-1 over its episodes: (n, len(columns)), natural sense."""
-    count = np.bincount(table[by], minlength=n)
-    if (count == 0).any():
-        raise ValueError(f"{by} {np.flatnonzero(count == 0)[:5].tolist()} have no episodes")
-    return np.stack([np.bincount(table[by], table[c], minlength=n) / count for c in columns], axis=1)

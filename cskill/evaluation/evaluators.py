@@ -10,7 +10,6 @@ the workers. Every job is the same function, :func:`play`.
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Protocol
@@ -147,19 +146,3 @@ class ProcessEvaluator:
             for proc in list(self.pool._processes.values()):
                 proc.terminate()
         self.pool.shutdown(wait=not force, cancel_futures=True)
-
-
-def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
-    """The evaluator an ``EvaluatorConfig`` names; ``auto`` (the default): ``workers`` processes
-    (0 = one per core; 1 = in this process)."""
-    from cskill.config import EvaluatorKind
-
-    kind = cfg.kind if cfg is not None else EvaluatorKind.auto
-    if kind is EvaluatorKind.ray:
-        from cskill.evaluation.ray_evaluator import RayEvaluator
-
-        return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor, cfg.recycle_after)
-    n = workers or os.cpu_count() or 1
-    if kind is EvaluatorKind.local or (kind is EvaluatorKind.auto and n == 1):
-        return LocalEvaluator(domain)
-    return ProcessEvaluator(domain, n, cfg.recycle_after if cfg is not None else RECYCLE_AFTER)

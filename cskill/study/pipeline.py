@@ -19,6 +19,7 @@ from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator, Table
 from cskill.network_file import Network
 from cskill.study import behaviour, report
+from cskill.study import figures as plots
 from cskill.study.runs import group, is_agent
 from cskill.study.stats import (
     by_distance,
@@ -91,7 +92,7 @@ def run(
             }
         if arrays and len(domain.names) >= 2:
             figures.append("references.png")
-            report.save(report.reference_maps(rtasks.params[:, 0, :], arrays, domain), out / figures[-1])
+            plots.save(plots.reference_maps(rtasks.params[:, 0, :], arrays, domain), out / figures[-1])
     st["claim"] = claim(st, domain)
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
@@ -106,20 +107,20 @@ def run(
 
 def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: dict) -> list[str]:
     names = ["seeds.png"]
-    report.save(report.seed_plot(st, domain), out / names[-1])
+    plots.save(plots.seed_plot(st, domain), out / names[-1])
     names.append("distance.png")
-    report.save(report.distance_plot(st, domain), out / names[-1])
+    plots.save(plots.distance_plot(st, domain), out / names[-1])
     for name, by_arch in (("differences.png", False), ("differences_all_runs.png", True)):
         pairs = _histogram_pairs(nets, domain, by_arch) if not by_arch or "all_runs" in st else []
         if pairs:
             names.append(name)
-            report.save(report.difference_histograms(table, domain, pairs), out / names[-1])
+            plots.save(plots.difference_histograms(table, domain, pairs), out / names[-1])
     if len(domain.names) >= 2:
         senses = {ob.name: ob.sense.value for ob in domain.objectives}
         for j, name in enumerate(domain.obj_names + domain.metric_names):
             col = f"f{j}" if j < 2 else name
             names.append(f"map_{name}.png")
-            report.save(report.score_maps(table, nets, domain, col, name, senses.get(name, "min")), out / names[-1])
+            plots.save(plots.score_maps(table, nets, domain, col, name, senses.get(name, "min")), out / names[-1])
     return names
 
 
@@ -163,7 +164,7 @@ def _behaviour(nets: list[Network], domain: Domain, cfg: StudyConfig, out: Path,
     beh["table_md"], beh["actions_md"] = behaviour.tables_md(beh)
     fig = behaviour.trajectory_figure(beh, domain)
     if fig is not None:
-        report.save(fig, out / "trajectories.png")
+        plots.save(fig, out / "trajectories.png")
         figures.append("trajectories.png")
     return beh
 

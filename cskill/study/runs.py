@@ -34,7 +34,7 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
 
 def rule_met(net: Network) -> bool:
     """Did the network's run meet its stopping rule (from its final/summary.json)?"""
-    return bool(net.summary.get("rule_met", net.summary.get("stopped_by_rule", False)))
+    return bool(net.summary.get("rule_met", False))
 
 
 def is_agent(net) -> bool:
