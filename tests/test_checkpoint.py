@@ -159,7 +159,15 @@ def test_garbage_and_missing_files_name_the_file(tmp_path):
     with pytest.raises(NetworkFileError, match="does not exist"):
         read_network(tmp_path / "none.pt")
     torch.save(
-        {"genome": torch.zeros(5), "arch": "s", "seed": 0, "n_obs": 6, "n_act": 2, "domain": plain(load_domain("fb"))},
+        {
+            "format": "cskill-network/2",
+            "genome": torch.zeros(5),
+            "arch": "s",
+            "seed": 0,
+            "n_obs": 6,
+            "n_act": 2,
+            "domain": plain(load_domain("fb")),
+        },
         tmp_path / "short.pt",
     )
     with pytest.raises(NetworkFileError, match="needs 287"):
