@@ -44,7 +44,16 @@ def test_training_on_ray_stops_with_a_message_and_a_checkpoint_when_the_cluster_
                 break
             except OSError:
                 time.sleep(0.5)
-        time.sleep(2)  # the raylet registers just after the GCS
+        while time.time() < deadline:  # the event: the raylet has registered with the GCS (just after it is up)
+            status = subprocess.run(
+                [ray_bin, "status", "--address", "127.0.0.1:6399"],
+                capture_output=True,
+                text=True,
+                env=env,
+            )
+            if status.returncode == 0 and "node_" in status.stdout:
+                break
+            time.sleep(0.5)
         proc = subprocess.Popen(
             [
                 sys.executable,

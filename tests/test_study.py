@@ -552,10 +552,11 @@ def test_unfinished_runs_are_refused_unless_asked_for_and_an_interrupted_study_i
         text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.time() + 120
-    while not (slow / "INCOMPLETE").exists() and time.time() < deadline:
+    deadline = time.time() + 300
+    while not (slow / "INCOMPLETE").exists() or not list((tmp_path / "episodes").glob("*.npz")):
+        # the event: the study is under way, one network's episodes stored and the others still to play
+        assert proc.poll() is None and time.time() < deadline, "the study never got under way"
         time.sleep(0.05)
-    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     # generous: the signal waits for the batch in native code to return, which took over 240 s on a loaded machine
     _, err = proc.communicate(timeout=600)

@@ -1,0 +1,134 @@
+"""Trained baseline agents on disk: policy weights plus plain metadata, loadable with ``weights_only=True``.
+
+An ``agent.pt`` holds the policy's ``state_dict`` (tensors), the algorithm config,
+the domain config (plain values), the seed and the env steps trained. The policy is
+rebuilt from the spaces and its kwargs; nothing in the file runs code when loaded
+(SB3's own model zip is kept for resuming only, in ``checkpoint/``).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cskill.checkpoint import write_atomic
+from cskill.config import Algo, AlgoConfig, DomainConfig, plain, typed
+from cskill.domain import Domain
+from cskill.limits import agent_size_errors
+from cskill.trust import trusted_domain, typed_from_file
+
+FORMAT = "cskill-agent/1"
+FILE = "agent.pt"
+
+
+class AgentFileError(ValueError):
+    """A file that is not a readable cskill agent; the message names it."""
+
+
+@dataclass
+class AgentSpec:
+    """A trained agent as a picklable player recipe for the rollout engine (see ``engine.PlayerSpec``)."""
+
+    label: str
+    algo: dict[str, Any]
+    state_dict: dict[str, torch.Tensor]
+
+    def player(self, domain: Domain, n_individuals: int, n_tasks: int):
+        from cskill.baseline.agents import AgentPlayer, rebuild_policy
+
+        if n_individuals != 1:
+            raise ValueError(f"an agent plays as one individual, got {n_individuals}")
+        algo = typed(AlgoConfig, self.algo)
+        return AgentPlayer(domain, algo, rebuild_policy(domain, algo, self.state_dict), n_tasks)
+
+
+@dataclass
+class Agent:
+    """A trained baseline agent of one run, in the study's place of a :class:`~cskill.network_file.Network`."""
+
+    run: str
+    arch: str  # the algo's name (its group in a study)
+    seed: int
+    algo: dict[str, Any]
+    state_dict: dict[str, torch.Tensor]
+    domain: DomainConfig
+    timesteps: int = 0
+    summary: dict[str, Any] = field(default_factory=dict)
+    genome: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))  # none: not evolved
+
+    @property
+    def label(self) -> str:
+        return f"{self.arch}/seed{self.seed}"
+
+    def spec(self) -> AgentSpec:
+        return AgentSpec(self.label, self.algo, self.state_dict)
+
+
+def save_agent(path: Path, policy, algo: AlgoConfig, domain: DomainConfig, seed: int, timesteps: int) -> None:
+    """Write an agent file atomically."""
+    blob = {
+        "format": FORMAT,
+        "state_dict": {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()},
+        "algo": plain(algo),
+        "domain": plain(domain),
+        "seed": int(seed),
+        "timesteps": int(timesteps),
+    }
+    buf = io.BytesIO()
+    torch.save(blob, buf)
+    write_atomic(Path(path), buf.getvalue(), what="agent file")
+
+
+def read_agent(path: Path, run: str | None = None, summary: dict | None = None) -> Agent:
+    """Read an agent file (never running code from it); :class:`AgentFileError` names a bad one."""
+    path = Path(path)
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise AgentFileError(f"{path} does not exist: is {path.parent.parent} a finished baseline run?") from None
+    except Exception as err:
+        raise AgentFileError(
+            f"{path} is not a cskill agent file (it cannot be read safely: "
+            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"
+        ) from None
+    try:
+        if not isinstance(blob, dict) or blob.get("format") != FORMAT:
+            raise KeyError("format")
+        algo = typed_from_file(AlgoConfig, blob["algo"], str(path))
+        agent = Agent(
+            str(run if run is not None else path.parent.parent),
+            algo.name,
+            int(blob["seed"]),
+            plain(algo),
+            dict(blob["state_dict"]),
+            typed_from_file(DomainConfig, blob["domain"], str(path)),
+            int(blob.get("timesteps", 0)),
+            dict(summary or {}),
+        )
+    except Exception as err:
+        raise AgentFileError(f"{path} is not a readable cskill agent ({type(err).__name__}: {err})") from None
+    bad = [k for k, v in agent.state_dict.items() if not torch.isfinite(v).all()]
+    if bad:
+        raise AgentFileError(f"{path}: non-finite weights in {bad[:3]}")
+    too_big = agent_size_errors(
+        list(algo.net_arch),
+        1,
+        1,
+        int(algo.lstm_hidden_size) if algo.kind is Algo.recurrent_ppo else 0,
+        "its algo.net_arch",
+    )
+    if too_big:  # before anything is built
+        raise AgentFileError(f"{path}: {too_big[0]}")
+    from cskill.baseline.agents import rebuild_policy
+
+    try:  # its weights must be exactly its policy's (built from the installed domain's spaces)
+        rebuild_policy(Domain(trusted_domain(agent.domain, source=str(path))), algo, agent.state_dict)
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()
+        raise AgentFileError(f"{path}: its weights do not fit its policy ({' '.join(first[:2])})") from None
+    return agent

@@ -1,0 +1,175 @@
+"""The baseline agents: stable-baselines3 PPO (frame stack) and sb3-contrib RecurrentPPO, on the domain's env.
+
+Training envs are the domain's single Gymnasium env seen as the agent sees it:
+``PerturbParameters`` with :func:`~envs.wrappers.task_sampler` (one parameter per
+task in its training range, a fresh value per episode, as evolution), then
+``TaskAsEpisode`` (a task's episodes played as one, so an LSTM's state lasts the task
+exactly like the context module's; one episode when the domain resets memory per
+episode), then ``MultiBinaryAsDiscrete`` for MultiBinary envs (RecurrentPPO cannot
+take MultiBinary actions). The reward is the env's own.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from cskill.config import Algo, AlgoConfig, MemoryReset
+from cskill.domain import ActionMap, Domain
+from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, bits, task_sampler
+
+_ENV_STREAM = 0xE57  # seed stream of the training envs' parameter draws
+
+
+def episodes_per_outer(domain: Domain) -> int:
+    """Inner episodes per agent-visible episode: a task's (memory kept across them) or 1."""
+    return 1 if domain.cfg.memory_reset is MemoryReset.episode else domain.cfg.episodes_per_task
+
+
+def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int = 0) -> gymnasium.Env:
+    """One training env: training-range parameters per task and episode, a task as one episode."""
+    env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
+    ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
+    rng = None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
+    env = PerturbParameters(env, sampler=task_sampler(ranges, domain.cfg.episodes_per_task), seed=rng)
+    env = TaskAsEpisode(env, episodes_per_outer(domain))
+    if isinstance(env.action_space, gymnasium.spaces.MultiBinary):
+        env = MultiBinaryAsDiscrete(env)
+    return env
+
+
+def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start: int = 0):
+    """The SB3 vector env of training (``start``: the env step it resumes from, so a resumed run draws anew)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
+
+    venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
+    venv.seed(int(np.random.SeedSequence([seed, _ENV_STREAM, start]).generate_state(1)[0] % 2**31))
+    venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+    if algo.normalize_reward:  # rewards only: the policy sees the env's own observations, in training and tests
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=algo.gamma)
+    return venv
+
+
+def reward_scale(venv) -> dict | None:
+    """VecNormalize's running return statistics (plain numbers, for the checkpoint), or None."""
+    rms = getattr(venv, "ret_rms", None)
+    return None if rms is None else {"mean": float(rms.mean), "var": float(rms.var), "count": float(rms.count)}
+
+
+def set_reward_scale(venv, stats: dict | None) -> None:
+    """Restore what :func:`reward_scale` saved."""
+    if stats is not None and hasattr(venv, "ret_rms"):
+        venv.ret_rms.mean, venv.ret_rms.var, venv.ret_rms.count = stats["mean"], stats["var"], stats["count"]
+
+
+def spaces_of(domain: Domain, algo: AlgoConfig) -> tuple[gymnasium.Space, gymnasium.Space]:
+    """(observation, action) spaces the agent sees, exactly as in training (stacked, discretized)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
+
+    venv = DummyVecEnv([lambda: make_env(domain)])
+    try:
+        venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+        return venv.observation_space, venv.action_space
+    finally:
+        venv.close()
+
+
+def policy_kwargs(algo: AlgoConfig) -> dict[str, Any]:
+    """The policy's constructor arguments (plain values: they are stored in the agent file)."""
+    out: dict[str, Any] = {"net_arch": list(algo.net_arch)}
+    if algo.kind is Algo.recurrent_ppo:
+        out.update(lstm_hidden_size=int(algo.lstm_hidden_size), enable_critic_lstm=bool(algo.enable_critic_lstm))
+    return out
+
+
+def policy_class(kind: Algo):
+    """The SB3 policy class of an algorithm."""
+    if kind is Algo.recurrent_ppo:
+        from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+
+        return RecurrentActorCriticPolicy
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy
+
+
+def algorithm(kind: Algo):
+    """The SB3 algorithm class."""
+    if kind is Algo.recurrent_ppo:
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    from stable_baselines3 import PPO
+
+    return PPO
+
+
+def new_model(domain: Domain, algo: AlgoConfig, venv, seed: int, tb_dir: str | None = None):
+    """A fresh SB3 model of ``algo`` on ``venv`` (CPU, seeded)."""
+    cls = algorithm(algo.kind)
+    return cls(
+        policy_class(algo.kind),
+        venv,
+        learning_rate=algo.learning_rate,
+        n_steps=algo.n_steps,
+        batch_size=algo.batch_size,
+        n_epochs=algo.n_epochs,
+        gamma=algo.gamma,
+        gae_lambda=algo.gae_lambda,
+        ent_coef=algo.ent_coef,
+        clip_range=algo.clip_range,
+        policy_kwargs=policy_kwargs(algo),
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def rebuild_policy(domain: Domain, algo: AlgoConfig, state_dict: dict):
+    """The trained policy from its weights alone (no pickled code): built from the spaces and kwargs."""
+    obs_space, act_space = spaces_of(domain, algo)
+    policy = policy_class(algo.kind)(obs_space, act_space, lambda _: 0.0, **policy_kwargs(algo))
+    policy.load_state_dict(state_dict)
+    policy.set_training_mode(False)
+    return policy
+
+
+class AgentPlayer:
+    """A trained policy playing many slots at once (deterministic actions), memory reset on request.
+
+    The frame stack is SB3's ``VecFrameStack`` layout (the newest observation last,
+    zeros before the first); the LSTM state is RecurrentPPO's, zeroed through
+    ``episode_start``. MultiBinary envs get the bits of the Discrete action back.
+    """
+
+    def __init__(self, domain: Domain, algo: AlgoConfig, policy, slots: int):
+        self.domain, self.algo, self.policy, self.slots = domain, algo, policy, slots
+        self.recurrent = algo.kind is Algo.recurrent_ppo
+        self.n_obs = domain.n_obs
+        self.stack = np.zeros((slots, algo.n_stack * self.n_obs), dtype=np.float32)
+        self.state = None
+        self.starts = np.ones(slots, dtype=bool)
+        self.n_bits = domain.n_act if domain.action is ActionMap.threshold else 0  # MultiBinary(n_act) envs
+
+    def reset(self, mask: np.ndarray | None) -> None:
+        mask = np.ones(self.slots, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        self.stack[mask] = 0.0
+        self.starts = self.starts | mask
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if self.recurrent:
+            action, self.state = self.policy.predict(
+                obs, state=self.state, episode_start=self.starts, deterministic=True
+            )
+        else:
+            self.stack = np.roll(self.stack, -self.n_obs, axis=1)
+            self.stack[:, -self.n_obs :] = obs
+            action, _ = self.policy.predict(self.stack, deterministic=True)
+        self.starts = np.zeros(self.slots, dtype=bool)
+        if isinstance(self.policy.action_space, gymnasium.spaces.Box) and np.isnan(action).any():
+            raise FloatingPointError(f"the {self.algo.name} agent output NaN; check the agent file")
+        return bits(action, self.n_bits) if self.n_bits else action

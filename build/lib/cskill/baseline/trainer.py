@@ -1,0 +1,355 @@
+"""One baseline training run: SB3 learning in rounds, rule checks, checkpoints, resume, the final agent.
+
+Training goes in rounds of ``check_every`` env steps (rounded up to whole rollouts,
+``n_steps x n_envs``). After each round the deterministic policy plays one fresh
+generation's training tasks through the rollout engine (the same episodes' kind as an
+evolved individual is scored on); when its mean scores meet the domain's stopping
+rule, the run stops (``stop_early``). Checkpoints (SB3's ``model_STEP.zip`` and a small
+JSON state naming it) are written every ``checkpoint_every`` env steps and at the end; a
+resumed run continues from the last one with fresh envs (deterministic given the
+checkpoint, not identical to an uninterrupted run: the envs' episodes restart).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from cskill import checkpoint
+from cskill.baseline import agents
+from cskill.baseline.agent_file import FILE, AgentSpec, save_agent
+from cskill.checkpoint import CheckpointError, write_atomic
+from cskill.checks import check_baseline
+from cskill.config import BaselineConfig, Sampling, plain
+from cskill.dashboard import Dashboard
+from cskill.domain import Domain
+from cskill.evaluation import LocalEvaluator
+from cskill.run import RunLock, code_version, flatten, interrupt, study_only, validate, write_config, write_curve
+
+FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
+_CHECK_STREAM = 0xC4EC
+STATE = "state.json"
+
+
+def is_free(key: str) -> bool:
+    """True for a setting that only affects logging, the study, or how long the run goes on."""
+    return key in FREE_KEYS or key.startswith("domain.evolution") or study_only(key)
+
+
+class BaselineTrainer:
+    """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``."""
+
+    def __init__(
+        self,
+        cfg: BaselineConfig,
+        run_dir: Path,
+        hydra_files: dict[str, str] | None = None,
+        given: frozenset[str] = frozenset(),
+    ):
+        self.applied = check_baseline(cfg, given)  # given: the keys the command line set (they win)
+        self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
+        self.plain = plain(cfg)
+        self.domain = Domain(cfg.domain)
+        self.algo = cfg.algo
+        self.ckpt = self.run_dir / "checkpoint"
+        self.rollout = cfg.algo.n_steps * cfg.n_envs
+        self.label = f"{self.domain.name}/{self.algo.name}/seed{cfg.seed}"
+
+    def run(self) -> dict[str, Any]:
+        """Train to the budget or the stopping rule; save and return the final summary."""
+        state = self._read_checkpoint()
+        with RunLock(self.run_dir):
+            write_config(self.run_dir, self.plain, self.hydra_files)
+            return self._run(state)
+
+    # ------------------------------------------------------------ checkpoint
+    def _read_checkpoint(self) -> dict[str, Any] | None:
+        path = self.ckpt / STATE
+        if not path.exists():
+            return None
+        try:
+            state = json.loads(path.read_text())
+            state["timesteps"], state["config"]  # noqa: B018
+        except (ValueError, KeyError) as err:
+            raise CheckpointError(
+                f"{path} is not a readable baseline checkpoint ({err}); it was left untouched. "
+                "Move the checkpoint/ folder away to start afresh"
+            ) from None
+        if not (self.ckpt / state.get("model", "")).is_file():
+            raise CheckpointError(
+                f"the model {state.get('model')!r} that {path} names is missing; move the "
+                "checkpoint/ folder away to start afresh"
+            )
+        checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
+        return state
+
+    def _save(self, model, state: dict[str, Any]) -> None:
+        """SB3's model under a name of its own, then the state naming it (atomic): a kill between the two leaves
+        the previous pair intact; the model the state no longer names is removed last."""
+        self.ckpt.mkdir(parents=True, exist_ok=True)
+        old = state.get("model")
+        state["model"] = f"model_{state['timesteps']}.zip"
+        tmp = self.ckpt / f".{state['model']}.tmp.zip"
+        model.save(str(tmp))
+        tmp.replace(self.ckpt / state["model"])
+        write_atomic(self.ckpt / STATE, json.dumps(state, indent=1).encode(), what="checkpoint state")
+        if old and old != state["model"]:
+            (self.ckpt / old).unlink(missing_ok=True)
+
+    # ------------------------------------------------------------------ run
+    def _model(self, state: dict[str, Any] | None):
+        from stable_baselines3.common.logger import configure
+
+        cfg = self.cfg
+        start = 0 if state is None else int(state["timesteps"])
+        venv = agents.make_vec_env(self.domain, self.algo, cfg.n_envs, cfg.seed, start)
+        model = agents.new_model(self.domain, self.algo, venv, cfg.seed)
+        if state is not None:
+            # SB3's zip is read for its tensors only (its .pth files, with weights_only=True): the model is built
+            # from this run's config, never from the zip's pickled data, so a file there cannot run code
+            agents.set_reward_scale(venv, state.get("reward_scale"))
+            try:
+                model.set_parameters(str(self.ckpt / state["model"]), exact_match=True, device="cpu")
+            except Exception as err:
+                raise CheckpointError(
+                    f"{self.ckpt / state['model']} does not hold this run's policy "
+                    f"({type(err).__name__}: {err}); it was left untouched. Move the checkpoint/ "
+                    "folder away to start afresh"
+                ) from None
+            model.num_timesteps = int(state["timesteps"])
+            model._n_updates = int(state.get("n_updates", 0))
+            model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
+        model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
+        return model
+
+    def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
+        import torch
+
+        torch.set_num_threads(1)
+        cfg = self.cfg
+        state = state or {
+            "config": self.plain,
+            "timesteps": 0,
+            "checks": [],
+            "rule_met_at": None,
+            "train_seconds": 0.0,
+            "done": False,
+        }
+        print(
+            f"run directory: {self.run_dir}  ({self.label}, "
+            f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
+            "run the same command again to resume)",
+            flush=True,
+        )
+        if self.applied:
+            print(
+                "the domain's own settings replace the algo's defaults: "
+                + ", ".join(f"algo.{k}={cfg.domain.baseline[k]}" for k in self.applied)
+                + " (set algo.KEY=... to change one)",
+                flush=True,
+            )
+        model = self._model(state if state["timesteps"] else None)
+        board = Dashboard(self.run_dir / "tb", purge_step=state["timesteps"] or None)
+        if not state["timesteps"]:
+            board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
+        evaluator = LocalEvaluator(self.domain)
+        every = -(-cfg.check_every // self.rollout) * self.rollout
+        next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+        bar = _Progress(cfg, state["timesteps"], self.label)
+        logger = _objective_logger(self.domain)
+        previous = signal.signal(signal.SIGTERM, interrupt)
+        try:
+            while not state["done"] and state["timesteps"] < cfg.total_timesteps:
+                t0 = time.perf_counter()
+                model.learn(
+                    min(every, cfg.total_timesteps - state["timesteps"]), callback=logger, reset_num_timesteps=False
+                )
+                state["train_seconds"] += time.perf_counter() - t0
+                state["timesteps"] = int(model.num_timesteps)
+                state["reward_scale"] = agents.reward_scale(model.get_env())
+                state["n_updates"] = int(getattr(model, "_n_updates", 0))
+                check = self._check(model, evaluator, len(state["checks"]))
+                check.update(logger.pop())
+                state["checks"].append(check)
+                board.scalars({f"eval/{k}": v for k, v in check.items() if k.startswith("check_")}, check["timesteps"])
+                if check["meets_stop"] and state["rule_met_at"] is None:
+                    state["rule_met_at"] = check["timesteps"]
+                state["done"] = state["rule_met_at"] is not None and cfg.stop_early
+                if state["timesteps"] >= next_ckpt or state["done"] or state["timesteps"] >= cfg.total_timesteps:
+                    self._save(model, state)
+                    next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+                bar.update(check)
+        except KeyboardInterrupt:
+            print(
+                f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
+                f"{_saved_steps(self.ckpt)}; run the same command again to resume",
+                file=sys.stderr,
+            )
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            bar.close()
+        try:
+            return self._finish(model, state, evaluator, board)
+        finally:
+            board.close()
+            model.get_env().close()
+
+    def _check(self, model, evaluator: LocalEvaluator, k: int) -> dict[str, Any]:
+        """The current deterministic policy on one fresh generation's training tasks."""
+        d = self.domain
+        tasks = d.training_tasks(np.random.default_rng([self.cfg.seed, _CHECK_STREAM, k]), Sampling.per_episode)
+        t0 = time.perf_counter()
+        table = evaluator.evaluate(self.spec(model), np.zeros((1, 0), np.float32), tasks)
+        scores = d.scores(table, 1)
+        out = {
+            "timesteps": int(model.num_timesteps),
+            "seconds": time.perf_counter() - t0,
+            "env_steps": int(table["length"].sum()),
+            **{f"check_{name}": float(scores[0, j]) for j, name in enumerate(d.obj_names)},
+            "meets_stop": bool(d.meets_stop(scores)[0]),
+        }
+        return out
+
+    def spec(self, model) -> AgentSpec:
+        return AgentSpec(
+            f"{self.algo.name}/seed{self.cfg.seed}",
+            plain(self.algo),
+            {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
+        )
+
+    def _finish(self, model, state: dict, evaluator: LocalEvaluator, board: Dashboard) -> dict[str, Any]:
+        cfg, d = self.cfg, self.domain
+        final = self.run_dir / "final"
+        final.mkdir(exist_ok=True)
+        save_agent(final / FILE, model.policy, self.algo, cfg.domain, cfg.seed, state["timesteps"])
+        validation = validate(
+            d,
+            evaluator,
+            self.spec(model),
+            np.zeros((1, 0), np.float32),
+            cfg.seed,
+            cfg.validation_episodes,
+            Sampling.per_episode,
+        )
+        checks = state["checks"]
+        summary = {
+            "domain": d.name,
+            "arch": self.algo.name,
+            "algo": self.algo.kind.value,
+            "seed": cfg.seed,
+            "protocol": "baseline",
+            "timesteps": state["timesteps"],
+            "rule_met": state["rule_met_at"] is not None,
+            "rule_met_at": state["rule_met_at"],
+            "rule_met_at_unit": "env steps",
+            "stopped_by_rule": state["done"],
+            "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
+            "final_scores_are": "the last rule check: one fresh generation's training tasks",
+            "validation": validation,
+            "wall_time_s": float(state["train_seconds"]),
+            "check_seconds": float(sum(c["seconds"] for c in checks)),
+            "env_steps": int(state["timesteps"]),
+            "eval_env_steps": int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
+            "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
+            "algo_config": plain(self.algo),
+            "code": code_version(),
+        }
+        (final / "summary.json").write_text(json.dumps(summary, indent=2))
+        write_curve(final / "curve.csv", checks)
+        board.hparams(
+            {"domain": d.name, "arch": self.algo.name, "seed": cfg.seed, "protocol": "baseline"},
+            {f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
+        )
+        print(
+            f"final agent: {final / FILE}  (stopping rule "
+            f"{'met at env step ' + str(state['rule_met_at']) if summary['rule_met'] else 'not met'})"
+        )
+        print(
+            f"validation on {validation['episodes']} fresh episodes: "
+            + ", ".join(f"{k} {v['mean']:.3f}" for k, v in validation["scores"].items())
+        )
+        return summary
+
+
+def _saved_steps(ckpt: Path) -> int:
+    try:
+        return int(json.loads((ckpt / STATE).read_text())["timesteps"])
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def _objective_logger(domain: Domain):
+    """An SB3 callback: the domain's objectives of the training episodes that ended (``train_NAME`` means)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ObjectiveLogger(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.values: dict[str, list[float]] = {o.name: [] for o in domain.objectives}
+
+        def _on_step(self) -> bool:
+            for i in np.flatnonzero(self.locals["dones"]):  # the few envs whose task just ended
+                for ep in self.locals["infos"][i].get("inner_episodes", ()):
+                    for o in domain.objectives:
+                        self.values[o.name].append(_value(ep, o.source))
+            return True
+
+        def _on_rollout_end(self) -> None:
+            for name, v in self.values.items():
+                if v:
+                    self.logger.record(f"train/{name}", float(np.mean(v[-100:])))
+
+        def pop(self) -> dict[str, float]:
+            out = {f"train_{k}": float(np.mean(v)) if v else float("nan") for k, v in self.values.items()}
+            for v in self.values.values():
+                v.clear()
+            return out
+
+    return ObjectiveLogger()
+
+
+def _value(ep: dict, source: str) -> float:
+    if source == "return":
+        return float(ep["return"])
+    if source == "length":
+        return float(ep["length"])
+    return float(ep["final_info"][source[5:]])
+
+
+class _Progress:
+    """A bar over env steps on a terminal; a plain line per rule check otherwise."""
+
+    def __init__(self, cfg: BaselineConfig, start: int, label: str):
+        self.label, self.total, self.last = label, cfg.total_timesteps, start
+        self.bar = (
+            tqdm(total=self.total, initial=start, desc=label, unit="step", unit_scale=True, dynamic_ncols=True)
+            if cfg.progress and sys.stderr.isatty()
+            else None
+        )
+        self.lines = cfg.progress and self.bar is None
+
+    def update(self, check: dict) -> None:
+        scores = {k[6:]: round(v, 3) for k, v in check.items() if k.startswith("check_")}  # the objectives
+        if self.bar is not None:
+            self.bar.set_postfix(scores)
+            self.bar.update(check["timesteps"] - self.last)
+        elif self.lines:
+            print(
+                f"{self.label} env step {check['timesteps']}/{self.total}: check "
+                + ", ".join(f"{k} {v}" for k, v in scores.items()),
+                flush=True,
+            )
+        self.last = check["timesteps"]
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

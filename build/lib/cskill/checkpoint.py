@@ -1,0 +1,142 @@
+"""Atomic, verified checkpoints that carry no code: a corrupt or mismatched one is refused and never overwritten.
+
+A checkpoint is a header, the SHA-256 of the payload and the payload: an ``.npz``
+archive of plain arrays (numbers only) with the state's plain data (dicts, lists,
+strings, numbers) as one JSON document among them. It is read with
+``numpy.load(allow_pickle=False)`` and ``json.loads``, so a file, even one whose
+checksum an attacker recomputed, can hand the loader numbers and strings but never
+an object to build or a function to call. The SHA-256 catches damage, not tampering.
+It is written to a temp file unique to its writer, fsynced and renamed over the old
+one, so a crash or a full disk leaves the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MAGIC = b"CSKILL-CKPT-4\n"
+_OLDER = (b"CSKILL-CKPT-1\n",)
+# version 2: written before the default experiment became the authors' (an env's default game, DEAP's SBX swap)
+_BEFORE_AUTHORS = (b"CSKILL-CKPT-2\n",)
+_PICKLED = (b"CSKILL-CKPT-3\n",)  # the authors' experiment, but a pickled state: never unpickled
+_META = "__meta__"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used or written; the message says why and what to do."""
+
+
+def dumps(meta: dict[str, Any], arrays: dict[str, np.ndarray] | None = None) -> bytes:
+    """The bytes of a checkpoint: header, SHA-256 of the payload, and the payload (``meta`` as JSON, the arrays
+    as numbers: object arrays are refused)."""
+    arrays = dict(arrays or {})
+    if _META in arrays:
+        raise ValueError(f"{_META!r} is reserved")
+    for name, a in arrays.items():
+        if np.asarray(a).dtype.hasobject:
+            raise TypeError(f"checkpoint array {name!r} holds Python objects; only numbers can be saved")
+    buf = io.BytesIO()
+    np.savez(buf, **{_META: np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)}, **arrays)
+    payload = buf.getvalue()
+    return MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
+
+
+def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
+    """Write bytes atomically through a temp file of this writer; on failure, say so and leave no temp file."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as err:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        kept = "the previous one is intact" if path.exists() else "there was none before"
+        raise CheckpointError(
+            f"could not write the {what} {path} ({err.strerror or err}); {kept}. {fix_for(err)}"
+        ) from err
+
+
+def fix_for(err: OSError) -> str:
+    """What to do about a failed write, by its cause."""
+    import errno
+
+    if err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return "Free some disk space and run the same command again to resume"
+    if err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return "The directory is not writable: choose another (hydra.run.dir=... or out=...) or fix its permissions"
+    if err.errno == errno.ENAMETOOLONG:
+        return "A file or directory name is too long for the file system: choose a shorter one"
+    if err.errno == errno.ENOENT:
+        return "Its directory does not exist"
+    return "Check the directory and run the same command again"
+
+
+def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read and verify a checkpoint: (its plain data, its arrays). Nothing in the file is executed."""
+    data = Path(path).read_bytes()
+    if data.startswith(_OLDER):
+        raise CheckpointError(
+            f"{path} was written by an older cskill whose checkpoints this version cannot "
+            "resume; it was left untouched. Finish that run with the older version, or move "
+            "the file away to start afresh"
+        )
+    if data.startswith(_BEFORE_AUTHORS):
+        raise CheckpointError(
+            f"{path} was written before the experiment changed: the default game of the first "
+            "domain is now the authors' own (see its env's 'rules'), and SBX swaps each crossed "
+            "gene's children as DEAP does, in every mating. A run cannot be "
+            "continued across that change, so it was left untouched: finish it with the older "
+            "cskill, or move the run directory away and start afresh"
+        )
+    if data.startswith(_PICKLED):
+        raise CheckpointError(
+            f"{path} holds a pickled state, which this cskill never unpickles (a pickle can run "
+            "code); it was left untouched. Finish that run with the cskill that wrote it, or move "
+            "the file away to start afresh"
+        )
+    if not data.startswith(MAGIC):
+        raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")
+    digest, _, payload = data[len(MAGIC) :].partition(b"\n")
+    if hashlib.sha256(payload).hexdigest().encode() != digest:
+        raise CheckpointError(
+            f"{path} is corrupt (checksum mismatch); it was left untouched. "
+            "Move it away to start afresh, or restore a copy"
+        )
+    try:
+        with np.load(io.BytesIO(payload), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(arrays.pop(_META).tobytes().decode())
+        if not isinstance(meta, dict):
+            raise ValueError("its data is not a mapping")
+    except Exception as err:  # a checksum-valid file that is not ours (or from an incompatible version)
+        raise CheckpointError(
+            f"{path} could not be read as a cskill checkpoint ({type(err).__name__}: {err}); "
+            "it was left untouched. Move it away to start afresh"
+        ) from None
+    return meta, arrays
+
+
+def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Callable[[str], bool]) -> None:
+    """Refuse to resume when any setting for which ``free(key)`` is False differs."""
+    diffs = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
+    if diffs:
+        detail = "; ".join(f"{k}: checkpoint {saved.get(k)!r} vs now {current.get(k)!r}" for k in diffs[:5])
+        raise CheckpointError(
+            f"the checkpoint in this run directory was made with other settings ({detail}). "
+            "Use another hydra.run.dir, or the checkpoint's settings"
+        )

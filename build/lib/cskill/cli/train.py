@@ -1,0 +1,74 @@
+"""Evolve Context+Skill networks: ``python train.py +domain=fb [arch=cs] [seed=0]``.
+
+Examples:
+    python train.py +domain=fb
+    python train.py +domain=fb arch=s seed=3 evolution.generations=50 evolution.population=48
+    python train.py -m +domain=fb arch=cs,c,s seed=0,1,2,3,4,5      # a seed sweep
+Run again with the same ``hydra.run.dir=...`` to resume from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from cskill.checks import command_line_keys
+from cskill.cli import launch, no_domain
+from cskill.config import CONF_DIR, register
+
+register()
+
+
+def _hydra_files() -> dict[str, str]:
+    """What Hydra would have written to .hydra/ (train.py writes it once the run directory is its own)."""
+    hc = HydraConfig.get()
+    return {"hydra.yaml": OmegaConf.to_yaml(hc), "overrides.yaml": OmegaConf.to_yaml(list(hc.overrides.task))}
+
+
+def _fail(message: str, run_dir: Path) -> None:
+    """Exit with a message; a run directory Hydra just made and nobody used is removed again."""
+    if run_dir.is_dir() and not any(run_dir.iterdir()):
+        run_dir.rmdir()
+    sys.exit(f"error: {message}")
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
+def main(cfg: DictConfig) -> dict:
+    if OmegaConf.is_missing(cfg, "domain"):
+        no_domain("train.py")
+    from cskill.checkpoint import CheckpointError
+    from cskill.config import ConfigError
+    from cskill.evaluation import EvaluatorError
+    from cskill.run import RunDirBusy
+    from cskill.trainer import Trainer
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
+    try:
+        given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
+        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
+    except (ConfigError, CheckpointError, RunDirBusy, EvaluatorError) as err:
+        _fail(str(err), run_dir)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    rule = f"met at generation {summary['rule_met_at']}" if summary["rule_met"] else "not met"
+    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}  (stopping rule {rule})")
+    print(
+        f"validation on {summary['validation']['episodes']} fresh episodes: "
+        + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary["validation"]["scores"].items())
+    )
+    print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
+    return summary
+
+
+def entry() -> None:
+    """The command's entry point (also the console script)."""
+    launch(main, "train.py")
+
+
+if __name__ == "__main__":
+    entry()

@@ -1,0 +1,6 @@
+# evaluator=auto
+defaults:
+  - /evaluator_schema@_here_
+  - _self_
+
+kind: auto

@@ -1,0 +1,6 @@
+# evaluator=local
+defaults:
+  - /evaluator_schema@_here_
+  - _self_
+
+kind: local

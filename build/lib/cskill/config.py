@@ -1,0 +1,374 @@
+"""Typed configuration: Hydra structured schemas, enums for every choice, and value checks.
+
+A misspelt key or a wrong type is refused by Hydra with its name; a value outside
+what it may be (``evolution.population=-4``) is refused by :func:`check_train`
+before any work or file is made. The typed objects travel past ``train.py``:
+the trainer, the evolution and the study read attributes, not string keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parent / "conf"  # conf/ ships inside the package (a link in a checkout)
+
+
+class ConfigError(ValueError):
+    """A setting with a value it may not have; the message names the key, the value and what is allowed."""
+
+
+class Choice(Enum):
+    """An enum whose text is its value (so ``${arch}`` in a path reads ``cs``, not ``Arch.cs``)."""
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+class Sense(Choice):
+    """Whether an objective is minimised or maximised (its natural sense)."""
+
+    min = "min"
+    max = "max"
+
+
+Op = Choice("Op", {"<=": "<=", ">=": ">=", "<": "<", ">": ">"})
+Op.__doc__ = "Comparison of a rule: objective OP value."
+
+
+class Selection(Choice):
+    """How the final network is picked from the last population."""
+
+    best_performance_among_safe = "best_performance_among_safe"
+    nearest_origin = "nearest_origin"
+    weighted_squares = "weighted_squares"  # argmin sum_j w_j f_j^2 on raw minimised values (selection_weights)
+
+
+class MemoryReset(Choice):
+    """When the context memory is zeroed: at each task's start (the paper) or at each episode's."""
+
+    task = "task"
+    episode = "episode"
+
+
+class Arch(Choice):
+    """Network architectures: Context+Skill, Context only, Skill only, Skill only with about CS's size."""
+
+    cs = "cs"
+    c = "c"
+    s = "s"
+    s_large = "s_large"
+
+
+class Protocol(Choice):
+    """``paper``: only offspring are evaluated, parents keep their scores; ``fair``: parents replayed too."""
+
+    paper = "paper"
+    fair = "fair"
+
+
+class Sampling(Choice):
+    """``per_episode``: a fresh parameter value per episode (the paper); ``per_task``: one per task."""
+
+    per_episode = "per_episode"
+    per_task = "per_task"
+
+
+class EvaluatorKind(Choice):
+    """Where rollouts run: ``auto`` (``workers`` decides: 1 = in-process, else processes), or one named."""
+
+    auto = "auto"
+    local = "local"
+    process = "process"
+    ray = "ray"
+
+
+@dataclass
+class EvaluatorConfig:
+    """``evaluator=auto|local|process|ray`` (conf/evaluator/); the Ray settings matter only for ``ray``."""
+
+    kind: EvaluatorKind = EvaluatorKind.auto
+    address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
+    num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
+    cpus_per_actor: float = 1.0
+    # worker processes / Ray actors are replaced after this many evaluations (0: never): a simulator's bindings may leak
+    # memory at every reset (one does: README, evaluator.recycle_after), which a long run would pile up
+    recycle_after: int = 500  # = cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
+
+
+@dataclass
+class ParameterConfig:
+    """A physical parameter's ranges (its nominal value and physical bounds come from the env)."""
+
+    train: List[float] = MISSING  # [low, high]
+    general: List[float] = MISSING  # [low, high]
+    grid_steps: int = 10
+
+
+@dataclass
+class ObjectiveConfig:
+    """One objective: where its per-episode value comes from and its sense."""
+
+    name: str = MISSING
+    source: str = MISSING  # "return", "length" or "info:KEY" (the episode's final info)
+    sense: Sense = MISSING
+    hv_ref: float = MISSING  # hypervolume reference value (worst value that still counts)
+
+
+@dataclass
+class MetricConfig:
+    """An extra per-episode column of the tables (not optimised), e.g. a part of an objective."""
+
+    name: str = MISSING
+    source: str = MISSING  # as ObjectiveConfig.source
+
+
+@dataclass
+class RuleConfig:
+    """objective OP value, e.g. hits <= 0.01, on an individual's mean scores."""
+
+    objective: str = MISSING
+    op: Op = MISSING
+    value: float = MISSING
+
+
+@dataclass
+class BehaviourConfig:
+    """The behaviour analysis: its task, and which info keys hold positions and obstacles (if any)."""
+
+    task: Dict[str, float] = field(default_factory=dict)
+    position_key: Optional[str] = None  # info[KEY] each step: (x, y)
+    obstacles_key: Optional[str] = None  # reset info[KEY]: rectangles (x0, y0, x1, y1)
+    y_down: bool = False  # screen coordinates (y grows downwards)
+
+
+@dataclass
+class DomainConfig:
+    """Everything about a domain as data (see conf/domain/*.yaml); the env supplies spaces and nominal values."""
+
+    name: str = MISSING
+    env_id: str = MISSING
+    env_kwargs: Dict[str, Any] = field(default_factory=dict)
+    action_labels: List[str] = field(default_factory=list)  # names of the outputs / discrete actions
+    parameters: Dict[str, ParameterConfig] = MISSING
+    objectives: List[ObjectiveConfig] = MISSING  # [f0 safety, f1 performance]
+    metrics: List[MetricConfig] = field(default_factory=list)
+    episodes_per_task: int = 5
+    tasks_per_parameter: int = 1  # training tasks per parameter and generation (each varies it alone)
+    # Each drawn episode is played once per value of these reset options (e.g. {track: [A, A_rev]}), with the
+    # same physics and seed; the individual's score per drawn episode is the SUM over its plays (the paper's
+    # two-track costs). Lists are zipped; empty: one play per episode.
+    episode_variants: Dict[str, List[str]] = field(default_factory=dict)
+    memory_reset: MemoryReset = MemoryReset.task
+    general_episodes: int = 3  # episodes per generalization grid point
+    # The study is run once per entry, with these reset options (e.g. {A: {track: A}, B: {track: B}}).
+    study_variants: Dict[str, Dict[str, str]] = field(default_factory=dict)
+    stop: List[RuleConfig] = field(default_factory=list)  # all must hold for one individual
+    safety: List[RuleConfig] = field(default_factory=list)
+    # The study's feasible part of the grid: the points where the planner's mean scores meet this rule (default:
+    # the safety rule), e.g. driving's "the planner reaches the target"
+    feasible: List[RuleConfig] = field(default_factory=list)
+    selection: Selection = Selection.best_performance_among_safe
+    selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
+    # Reference controllers played on the study's episodes: name -> "module:function" (cskill/study/references.py)
+    references: Dict[str, str] = field(default_factory=dict)
+    # the references play only the points of a coarser grid with this many steps per axis (each a point of the
+    # study's grid), when playing them everywhere costs too much (a planner that replays its copies)
+    reference_grid_steps: Optional[int] = None
+    # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
+    # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
+    evolution: Dict[str, Any] = field(default_factory=dict)
+    # The domain's own gradient-RL settings (keys of AlgoConfig, e.g. a shorter discount): they replace the
+    # algo.* values of a baseline run; change them as domain.baseline.KEY=VALUE.
+    baseline: Dict[str, Any] = field(default_factory=dict)
+    behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
+
+
+@dataclass
+class EvolutionConfig:
+    """NSGA-II settings (defaults: the authors' published settings)."""
+
+    population: int = 96  # mu, even and >= 4; each generation evaluates mu offspring (and mu parents with fair)
+    generations: int = 2500  # the limit; the domain's stopping rule usually ends a run earlier
+    crossover_prob: float = 0.9  # SBX on a mating's pair
+    crossover_eta: float = 20.0  # SBX distribution index
+    crossover_prob_var: float = 0.5  # SBX on each gene; its two children then swapped with prob 0.5 (DEAP's)
+    mutation_eta: float = 20.0  # polynomial mutation on every child, per-gene probability 1/n_params
+    gene_bound: float = 5.0  # genes live in [-bound, bound]
+    init_std: float = 1.0  # initial genes N(0, std), unclipped (the authors')
+
+
+@dataclass
+class TasksConfig:
+    """How each generation's training tasks are drawn."""
+
+    sampling: Sampling = Sampling.per_episode  # per_episode: a fresh value per episode (the paper); per_task: one
+
+
+@dataclass
+class LogConfig:
+    """What is written and how often (in generations)."""
+
+    checkpoint_every: int = 5  # a checkpoint every this many generations (and on Ctrl-C / SIGTERM)
+    pareto_image_every: int = 25  # the population's Pareto plot in TensorBoard
+    tables_every: int = 1  # the per-episode table tables/gen_NNNNN.npz
+    progress: bool = True  # a progress bar on a terminal; a plain line every print_every generations otherwise
+    print_every: int = 10  # a progress line when the output is a file
+
+
+@dataclass
+class TrainConfig:
+    """`python train.py +domain=NAME [arch=cs] [protocol=paper] [seed=0] [evolution.*=...]`."""
+
+    domain: DomainConfig = MISSING  # +domain=NAME: conf/domain/NAME.yaml (fb, ll, llc, drive)
+    arch: Arch = Arch.cs  # cs, c, s, or s_large (S with about as many parameters as CS)
+    protocol: Protocol = Protocol.paper  # paper: only offspring played, parents keep their scores; fair: replayed
+    tasks: TasksConfig = field(default_factory=TasksConfig)
+    evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    seed: int = 0  # every random draw of the run derives from it
+    workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
+    evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
+    stop_early: bool = True  # end the run when the domain's stopping rule is met
+    validation_episodes: int = 100  # fresh training-range episodes scoring the final network
+
+
+class Algo(Choice):
+    """A gradient-RL baseline algorithm (stable-baselines3 / sb3-contrib)."""
+
+    ppo = "ppo"  # PPO with an MLP policy (memory only through algo.n_stack stacked frames)
+    recurrent_ppo = "recurrent_ppo"  # sb3-contrib RecurrentPPO: an LSTM policy
+
+
+@dataclass
+class AlgoConfig:
+    """One baseline agent: its algorithm and hyperparameters (conf/algo/NAME.yaml)."""
+
+    name: str = MISSING  # its architecture label in a study (e.g. ppo_stack, recurrent_ppo)
+    kind: Algo = MISSING
+    n_stack: int = 1  # observations stacked (frame stack); 1 = the current one only
+    net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden layers of the actor and of the critic
+    lstm_hidden_size: int = 32  # recurrent_ppo only
+    enable_critic_lstm: bool = False  # recurrent_ppo only: a second LSTM for the value function
+    n_steps: int = 1024  # steps per env per update
+    batch_size: int = 64
+    n_epochs: int = 4
+    gamma: float = 0.999
+    gae_lambda: float = 0.98
+    ent_coef: float = 0.01
+    learning_rate: float = 3e-4
+    clip_range: float = 0.2
+    normalize_reward: bool = True  # SB3's VecNormalize on rewards only (a task's return runs to -1e4 and beyond)
+
+
+@dataclass
+class BaselineConfig:
+    """``baseline.py``: a gradient-RL agent trained with domain randomization over the training ranges."""
+
+    domain: DomainConfig = MISSING
+    algo: AlgoConfig = MISSING
+    seed: int = 0
+    n_envs: int = 8  # envs stepped together (one process)
+    total_timesteps: int = 3_000_000  # env steps of training
+    check_every: int = 50_000  # env steps between checks of the stopping rule on one fresh generation's tasks
+    stop_early: bool = True  # stop once a check meets the domain's stopping rule
+    checkpoint_every: int = 100_000  # env steps between checkpoints
+    validation_episodes: int = 100
+    progress: bool = True
+
+
+@dataclass
+class StudyConfig:
+    """`python generalize.py runs=[DIR,...]` (globs allowed); the domain comes from the runs or +domain=."""
+
+    runs: Any = MISSING  # a list of run directories, or one glob pattern
+    domain: Optional[DomainConfig] = None  # default: the domain the runs were trained on
+    out: str = MISSING
+    seed: int = 12345  # seeds of the test episodes: every network meets the same ones
+    workers: int = 0  # processes (0 = one per core)
+    evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
+    grid_steps: Optional[int] = None  # override the domain's steps per axis (e.g. 3 for a quick look)
+    episodes: Optional[int] = None  # override the domain's episodes per grid point
+    include_unfinished: bool = False  # also study runs whose stopping rule was not met (reported apart)
+    behaviour: bool = True  # behaviour analysis when the domain has a behaviour task
+    animate: bool = True  # GIF of each network on the behaviour task
+    progress: bool = True
+    bootstrap: int = 10000  # resamples of the seed-level bootstrap intervals
+    references: bool = True  # play the domain's reference controllers (planner, heuristic) on the same episodes
+    reference_cache: str = "runs/cache/references"  # their results, kept per domain and episode set
+    episode_cache: Optional[str] = "runs/cache/episodes"  # each network's episodes once played (resume; null: off)
+
+
+def register() -> None:
+    """Register the schemas in Hydra's ConfigStore (outside the groups, so they are no choices)."""
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainConfig)
+    cs.store(name="study_schema", node=StudyConfig)
+    cs.store(name="baseline_schema", node=BaselineConfig)
+    cs.store(name="algo_schema", node=AlgoConfig)
+    cs.store(name="domain_schema", node=DomainConfig)
+    cs.store(name="evaluator_schema", node=EvaluatorConfig)
+
+
+def available(group: str, conf_dir: str | Path = CONF_DIR) -> list[str]:
+    """Names of the YAML files of a config group."""
+    return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
+
+
+# ------------------------------------------------------------------ plain forms
+def plain(obj: Any) -> Any:
+    """A config object (dataclass, enum, containers) as plain Python: dicts, lists, strings, numbers."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Enum):
+        return obj.value
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [plain(v) for v in obj]
+    return obj
+
+
+def typed(schema: type, data: Any) -> Any:
+    """A plain dict (e.g. from a file) checked against a schema and turned into its typed object."""
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), data))
+
+
+def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
+    """A domain's YAML (conf/domain/NAME.yaml, with the domains it extends) as a typed config, without Hydra."""
+    return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
+
+
+def load_algo(name: str, conf_dir: str | Path = CONF_DIR) -> AlgoConfig:
+    """A baseline agent's YAML (conf/algo/NAME.yaml) as a typed config, without Hydra."""
+    import yaml
+
+    path = Path(conf_dir) / "algo" / f"{name}.yaml"
+    if not path.exists():
+        raise ValueError(f"unknown algo {name!r}; available: {available('algo', conf_dir)}")
+    data = yaml.safe_load(path.read_text()) or {}
+    data.pop("defaults", None)
+    return typed(AlgoConfig, data)
+
+
+def _domain_yaml(name: str, conf_dir: Path) -> dict:
+    import yaml
+
+    path = conf_dir / "domain" / f"{name}.yaml"
+    if not path.exists():
+        raise ValueError(f"unknown domain {name!r}; available: {available('domain', conf_dir)}")
+    data = yaml.safe_load(path.read_text()) or {}
+    merged: dict = {}
+    for parent in data.pop("defaults", []):
+        if isinstance(parent, str) and not parent.startswith(("/", "_self_")):
+            merged = OmegaConf.to_container(OmegaConf.merge(merged, _domain_yaml(parent, conf_dir)))
+    return OmegaConf.to_container(OmegaConf.merge(merged, data))
+
+
+# ---------------------------------------------------------------- value checks

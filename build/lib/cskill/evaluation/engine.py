@@ -1,0 +1,189 @@
+"""The rollout engine: a whole population on all tasks through one vector env.
+
+Slot ``p * T + t`` of the vector env plays task t's episodes for individual p, so
+every individual meets exactly the same episodes. Context memory is zeroed at the
+first step of each task (``info["task_start"]``) and carried through its episodes, or
+zeroed at every episode's start when the domain says ``memory_reset: episode``.
+The result is the per-episode table: one row per (individual, task, episode).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium.vector import AutoresetMode
+
+from cskill.config import MemoryReset
+from cskill.domain import Domain, TaskSet, mean_scores  # noqa: F401  (mean_scores: re-exported)
+from cskill.fused import FusedPopulationNet
+from cskill.networks import PopulationNet
+from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
+
+Table = dict[str, np.ndarray]
+RESERVED = ("individual", "task", "episode", "f0", "f1", "length", "seed", "role", "network")
+
+
+def make_vector_env(domain: Domain, n: int):
+    """The domain's batched env (its vector_entry_point) with autoreset DISABLED."""
+    spec = gymnasium.spec(domain.env_id)
+    if spec.vector_entry_point is None:
+        raise ValueError(
+            f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
+            "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)"
+        )
+    return gymnasium.make_vec(
+        domain.env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.DISABLED,
+        **domain.cfg.env_kwargs,
+    )
+
+
+def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndarray:
+    """The per-episode value of an objective or metric source for the sub-envs ``idx`` that just finished."""
+    if source == "return":
+        return info["episode_return"][idx]
+    if source == "length":
+        return info["episode_length"][idx].astype(np.float64)
+    return np.asarray(info["final_info"][source[5:]])[idx].astype(np.float64)
+
+
+class Player(Protocol):
+    """What plays the slots of one rollout: ``reset`` zeroes the memory of the slots where mask (slots,) is
+    True (all when None); ``act`` maps observations (slots, n_obs) float32 to env actions (slots, ...)."""
+
+    def reset(self, mask: np.ndarray | None) -> None: ...
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+class PlayerSpec(Protocol):
+    """A picklable recipe for a :class:`Player` that is not a genome (e.g. a gradient-RL agent): it travels
+    to worker processes and Ray actors in place of an architecture name, with ``genomes`` of shape (1, 0)."""
+
+    label: str
+
+    def player(self, domain: Domain, n_individuals: int, n_tasks: int) -> Player: ...
+
+
+class TorchPopulationNet:
+    """The torch reference (``PopulationNet``, one batched step of about 20 torch calls) behind the slot
+    interface of :class:`~cskill.fused.FusedPopulationNet`: ``reset(mask (S,))``, ``act(obs (S, n_obs))``."""
+
+    def __init__(self, genomes: np.ndarray, arch: str, n_obs: int, n_act: int, n_tasks: int):
+        self.net = PopulationNet(torch.as_tensor(genomes), arch, n_obs, n_act)
+        self.P, self.T, self.n_act = len(genomes), n_tasks, n_act
+
+    def reset(self, mask: np.ndarray | None) -> None:
+        self.net.reset(None if mask is None else torch.from_numpy(mask).reshape(self.P, self.T), self.T)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        out = self.net.step(torch.from_numpy(obs).reshape(self.P, self.T, -1))
+        return out["action"].numpy().reshape(self.P * self.T, self.n_act)
+
+
+BACKENDS = {"fused": FusedPopulationNet, "torch": TorchPopulationNet}
+
+
+class GenomePlayer:
+    """Evolved genomes of one architecture as a :class:`Player`: one compiled step of the whole population
+    (``backend="fused"``, the default) or the torch reference (``"torch"``)."""
+
+    def __init__(self, domain: Domain, arch: str, genomes: np.ndarray, n_tasks: int, backend: str = "fused"):
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown network backend {backend!r}; choose one of {tuple(BACKENDS)}")
+        self.domain, self.arch = domain, arch
+        self.net = BACKENDS[backend](genomes, arch, domain.n_obs, domain.n_act, n_tasks)
+
+    def reset(self, mask: np.ndarray | None) -> None:
+        self.net.reset(mask)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        action = self.net.act(obs)
+        if np.isnan(action).any():
+            raise FloatingPointError(
+                f"a network of architecture {self.arch!r} output NaN; "
+                "check the genomes and the observations for non-finite values"
+            )
+        return self.domain.map_actions(action)
+
+
+def rollout(
+    domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet, backend: str = "fused"
+) -> Table:
+    """Play every genome on every task; returns the per-episode table.
+
+    ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
+    :class:`PlayerSpec` (``genomes`` (1, 0): one individual). ``backend``: how genomes are
+    played (:class:`GenomePlayer`). Raises ``FloatingPointError`` if a network outputs NaN.
+    """
+    P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
+    slots = P * T
+    schedule = EpisodeSchedule(
+        tasks.names,
+        np.tile(tasks.params, (P, 1, 1)),
+        np.tile(tasks.seeds, (P, 1)),
+        np.tile(np.arange(T)[:, None], (P, E)),
+        options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()},
+    )
+    start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
+    env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
+    player = GenomePlayer(domain, arch, genomes, T, backend) if isinstance(arch, str) else arch.player(domain, P, T)
+    sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
+    columns = ["f0", "f1", *domain.metric_names]
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}
+    try:
+        obs, info = env.reset()
+        player.reset(None)
+        limit = E * domain.max_steps + 1
+        with torch.no_grad():
+            for _ in range(limit):
+                if info[start_key].any():
+                    player.reset(info[start_key])
+                obs, _, _, _, info = env.step(player.act(np.asarray(obs, dtype=np.float32)))
+                done = np.flatnonzero(info["episode_done"])
+                if len(done):
+                    rows["slot"].append(done)
+                    rows["episode"].append(env.cursor[done] - 1)
+                    rows["length"].append(info["episode_length"][done])
+                    for col, src in zip(columns, sources):
+                        rows[col].append(episode_values(info, src, done))
+                if env.all_done:
+                    break
+            else:
+                raise RuntimeError(
+                    f"episodes did not end within {limit} steps; is max_episode_steps "
+                    f"({domain.max_steps}) right for {domain.env_id}?"
+                )
+    finally:
+        env.close()
+    return _table(rows, tasks, T)
+
+
+def _table(rows: dict[str, list[np.ndarray]], tasks: TaskSet, T: int) -> Table:
+    cat = {k: np.concatenate(v) for k, v in rows.items()}
+    slot = cat.pop("slot")
+    table = {"individual": slot // T, "task": slot % T, **cat}
+    table = sort_table(table, "individual")
+    table["seed"] = tasks.seeds[table["task"], table["episode"]]
+    for j, name in enumerate(tasks.names):
+        table[name] = tasks.params[table["task"], table["episode"], j]
+    for name, value in tasks.options.items():
+        table[name] = value[table["task"], table["episode"]]
+    return table
+
+
+def sort_table(table: Table, by: str) -> Table:
+    """Rows ordered by (``by``, task, episode)."""
+    order = np.lexsort((table["episode"], table["task"], table[by]))
+    return {k: v[order] for k, v in table.items()}
+
+
+def concat_tables(parts: list[Table]) -> Table:
+    """Tables with the same columns, one after the other."""
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

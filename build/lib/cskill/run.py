@@ -1,0 +1,194 @@
+"""The run machinery both trainers share: one writer per run directory, the config written once the
+directory is ours, which settings may change on resume, signals, learning curves, validation on fresh
+episodes, the code's version, and the output-directory checks of the commands."""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cskill.config import Sampling
+from cskill.domain import Domain, TaskSet
+from cskill.evaluation import Evaluator
+
+_VALIDATION_STREAM = 0x7A11D
+
+
+class RunDirBusy(RuntimeError):
+    """Another live process holds the run directory."""
+
+
+class RunLock:
+    """``with RunLock(run_dir):`` holds ``run_dir/.lock`` (flock) for the block; a killed holder frees it.
+
+    The lock file stays (it records the last holder's pid); only the kernel lock matters.
+    """
+
+    def __init__(self, run_dir: Path, choose: str = "hydra.run.dir", remove: bool = False):
+        self.path = Path(run_dir) / ".lock"
+        self.choose, self.remove = choose, remove  # the setting to change; remove the file when released
+        self._fd: int | None = None
+
+    def __enter__(self) -> RunLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise RunDirBusy(
+                f"{self.path.parent} is in use by another running process (pid {holder}); wait for "
+                f"it to finish, or choose another {self.choose}"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            if self.remove:
+                self.path.unlink(missing_ok=True)
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+
+def write_config(run_dir: Path, plain: dict, hydra_files: dict[str, str]) -> None:
+    """The run's resolved ``config.yaml`` and, from a Hydra launch, ``.hydra/`` (written once the directory is ours)."""
+    import yaml
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(plain, sort_keys=False))
+    if hydra_files:
+        (run_dir / ".hydra").mkdir(exist_ok=True)
+        for name, text in hydra_files.items():
+            (run_dir / ".hydra" / name).write_text(text)
+
+
+def output_dir_problem(path: Path, key: str) -> str | None:
+    """Why ``path`` cannot hold a run's files (None when it can): a name too long for the file system, a place
+    that cannot be created or written. Checked before Hydra or a run creates anything there."""
+    from cskill.checkpoint import fix_for
+
+    path = Path(path)
+    long = [p for p in path.parts if len(os.fsencode(p)) > 255]
+    if long:
+        return (
+            f"{key}={path}: the name {long[0][:40]}... has {len(os.fsencode(long[0]))} bytes, more than the "
+            "255 a file system allows; choose a shorter one"
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".cskill-probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        return f"{key}={path}: cannot write there ({err.strerror or err}). {fix_for(err)}"
+    return None
+
+
+def check_output_args(argv: list[str], default: str = "runs") -> None:
+    """Exit with a one-line message when a command line's run or sweep directory cannot be written."""
+    import sys
+
+    given = [a.split("=", 1) for a in argv if a.split("=", 1)[0] in ("hydra.run.dir", "hydra.sweep.dir")]
+    for key, value in given or [("the default output directory", default)]:
+        if "${" in value:
+            continue  # resolved by Hydra; its parent is checked as it is created
+        problem = output_dir_problem(Path(value), key)
+        if problem:
+            sys.exit(f"error: {problem}")
+
+
+def study_only(key: str) -> bool:
+    """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
+    return (
+        key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps", "domain.feasible")
+        or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
+        or key.endswith((".general", ".grid_steps"))
+    )
+
+
+def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    """{'a': {'b': 1}} -> {'a.b': 1}."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        out.update(flatten(v, key + ".") if isinstance(v, dict) else {key: v})
+    return out
+
+
+def interrupt(signum, frame):
+    """A SIGTERM handler: stop as Ctrl-C does (the last finished step is kept)."""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:
+    """The run's validation episodes: at least ``episodes`` fresh training-range episodes from the validation
+    stream of the run's seed (the same for every network validated with that seed)."""
+    return d.validation_tasks(np.random.default_rng([seed, _VALIDATION_STREAM]), episodes, sampling)
+
+
+def validate(
+    d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int, sampling: Sampling
+) -> dict[str, Any]:
+    """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
+    training (new seeds, the validation stream of the run's seed)."""
+    tasks = validation_tasks(d, seed, episodes, sampling)
+    table = evaluator.evaluate(arch, genomes, tasks)
+    means = d.scores(table, 1)[0]
+    cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
+    cols.update({m: table[m] for m in d.metric_names})
+    cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
+    return {
+        "episodes": int(len(table["f0"])),
+        "seed_stream": [seed, _VALIDATION_STREAM],
+        "env_steps": int(table["length"].sum()),
+        "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
+        "is_safe": bool(d.safe(means[None])[0]),
+        "meets_stop": bool(d.meets_stop(means[None])[0]),
+    }
+
+
+def code_version() -> dict[str, Any]:
+    """The package version and, in a git checkout, the commit and whether the tree had changes."""
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        out = {"version": version("cskill")}
+    except PackageNotFoundError:
+        out = {"version": None}
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+        if head.returncode == 0:
+            out.update(git=head.stdout.strip(), dirty=bool(dirty.stdout.strip()))
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def write_curve(path: Path, history: list[dict]) -> None:
+    """The per-generation numbers as a small CSV (a learning curve)."""
+    if not history:
+        return
+    keys = list(history[0])
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([k.replace("/", "_") for k in keys])
+        for h in history:
+            w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])

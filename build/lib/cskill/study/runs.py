@@ -1,0 +1,90 @@
+"""The networks a study tests: run directories (or globs) -> final networks with their run summaries."""
+
+from __future__ import annotations
+
+import glob
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from cskill.network_file import Network, read_final, run_files
+
+UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
+
+
+def find_runs(patterns: Sequence[str | Path]) -> list[str]:
+    """Run directories from paths or glob patterns (keeping the finished runs a pattern matches), each once.
+
+    A path is taken literally when it exists (a directory may be named ``run[1]``); only a path that does not
+    exist is read as a glob pattern, and then it says so when nothing matches."""
+    out: list[str] = []
+    for p in map(str, patterns):
+        if glob.has_magic(p) and not Path(p).exists():
+            hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
+            if not hits:
+                raise FileNotFoundError(
+                    f"{p!r} is no existing path, and read as a glob pattern it matches no "
+                    "finished run (with final/network.pt or final/agent.pt)"
+                )
+        else:
+            hits = [p]
+        out += [h for h in hits if h not in out]
+    return out
+
+
+def rule_met(net: Network) -> bool:
+    """Did the network's run meet its stopping rule (from its final/summary.json)?"""
+    return bool(net.summary.get("rule_met", False))
+
+
+def is_agent(net) -> bool:
+    """A gradient-RL baseline agent (no genome, no Context/Skill modules) rather than an evolved network."""
+    return not hasattr(net, "module")
+
+
+def finished(net) -> bool:
+    """An evolved run is finished when it met its stopping rule; a baseline run when it has trained to its end
+    (its budget, or the rule): what it learned in that budget is its result either way."""
+    return bool(net.summary) if is_agent(net) else rule_met(net)
+
+
+def training_cost(summary: dict) -> tuple[int, float] | None:
+    """(env steps, wall seconds) a run spent to be trained and stopped, from its summary.json, or None when it
+    records neither. An evolved run: all individuals of all generations (its stopping rule reads those
+    episodes). A baseline: its SB3 steps plus its rule checks' (``eval_env_steps`` less the validation's,
+    ``check_seconds``), which are extra episodes it played only to decide when to stop. Validation is
+    counted for neither."""
+    if "env_steps" not in summary or "wall_time_s" not in summary:
+        return None
+    steps, seconds = int(summary["env_steps"]), float(summary["wall_time_s"])
+    if "eval_env_steps" in summary:  # a baseline
+        steps += int(summary["eval_env_steps"]) - int(summary.get("validation", {}).get("env_steps", 0))
+        seconds += float(summary.get("check_seconds", 0.0))
+    return steps, seconds
+
+
+def group(net: Network) -> str:
+    """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its run is not
+    :func:`finished` (an evolved run that did not meet its stopping rule)."""
+    return net.arch if finished(net) else net.arch + UNFINISHED
+
+
+def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:
+    """The final network (or baseline agent) of each run; runs whose stopping rule was not met are refused
+    unless asked for."""
+    nets = []
+    for run in find_runs(patterns):
+        summary_path = run_files(run)[1]
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+        nets.append(read_final(run, summary))
+    names = {n.domain.name for n in nets}
+    if len(names) > 1:
+        raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")
+    unfinished = [n.run for n in nets if not finished(n)]
+    if unfinished and not include_unfinished:
+        raise ValueError(
+            f"{len(unfinished)} run(s) did not meet their stopping rule: {', '.join(unfinished)}. "
+            "The study uses finished runs only; pass include_unfinished=true to study them too "
+            "(they are then reported as their own groups, never pooled with finished ones)"
+        )
+    return nets

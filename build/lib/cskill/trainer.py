@@ -1,0 +1,347 @@
+"""One training run: generations, logs, tables, checkpoints, resume, the final network and its validation."""
+
+from __future__ import annotations
+
+import io
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from cskill import checkpoint
+from cskill.checks import check_train
+from cskill.config import EvaluatorKind, TrainConfig, plain
+from cskill.dashboard import Dashboard, pareto_figure
+from cskill.domain import Domain
+from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
+from cskill.evolution import Evolution, Generation, ReplayError
+from cskill.metrics import generation_stats
+from cskill.network_file import save_network
+from cskill.networks import count_params
+from cskill.run import (
+    RunLock,
+    code_version,
+    flatten,
+    interrupt,
+    study_only,
+    validate,
+    write_config,
+    write_curve,
+)
+
+# settings that may change between a checkpoint and its resumption: they do not change the evolution
+FREE_KEYS = {
+    "evolution.generations",
+    "workers",
+    "evaluator.kind",
+    "evaluator.address",
+    "evaluator.num_actors",
+    "evaluator.cpus_per_actor",
+    "stop_early",
+    "validation_episodes",
+}
+_RECHECK_STREAM = 0x2EC4EC  # the fresh episode sets on which the individual that met the rule is checked again
+RECHECK_SETS = 5
+
+
+def is_free(key: str) -> bool:
+    """True for a setting that only affects logging, the study, or how long the run goes on."""
+    return key in FREE_KEYS or key.startswith(("log.", "domain.baseline")) or study_only(key)
+
+
+class Trainer:
+    """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.npz``.
+
+    The config is checked and the checkpoint read before anything is written; the run
+    directory is then locked (one writer) for the whole run.
+    """
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: Path,
+        hydra_files: dict[str, str] | None = None,
+        given: frozenset[str] = frozenset(),
+    ):
+        check_train(cfg, given)  # given: the keys the command line set (they win over the domain's own)
+        self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
+        self.plain = plain(cfg)
+        self.domain = Domain(cfg.domain)
+        self.arch = cfg.arch.value
+        self.n_params = count_params(self.arch, self.domain.n_obs, self.domain.n_act)
+        self.ckpt = self.run_dir / "checkpoint.npz"
+
+    # ------------------------------------------------------------------ run
+    def run(self) -> dict[str, Any]:
+        """Evolve to the stopping rule or the generation limit; save and return the final summary."""
+        state = self._read_checkpoint()
+        with RunLock(self.run_dir):
+            self._remove_stale_temp_files()
+            self._write_config()
+            return self._run(state)
+
+    def _remove_stale_temp_files(self) -> None:
+        """Temp files of a writer that was killed mid-write (SIGKILL, power cut): ours now, as we hold the lock."""
+        for folder in (self.run_dir, self.run_dir / "tables", self.run_dir / "final"):
+            for tmp in folder.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
+
+    def _read_checkpoint(self) -> dict[str, Any] | None:
+        old = self.run_dir / "checkpoint.pkl"
+        if old.exists() and not self.ckpt.exists():
+            raise checkpoint.CheckpointError(
+                f"{old} is a pickled checkpoint of an older cskill, which this one never loads (a pickle can run "
+                "code); it was left untouched. Finish that run with the cskill that wrote it, or use another "
+                "hydra.run.dir"
+            )
+        if not self.ckpt.exists():
+            return None
+        meta, arrays = checkpoint.load(self.ckpt)
+        try:
+            checkpoint.check_compatible(flatten(meta["config"]), flatten(self.plain), is_free)
+            evo = Evolution.restore(
+                self.cfg.evolution,
+                self.n_params,
+                self.cfg.seed,
+                self.cfg.protocol,
+                meta["evolution"],
+                {k[4:]: v for k, v in arrays.items() if k.startswith("evo_")},
+            )
+            genome = arrays.get("stop_genome")
+            return {
+                "evolution": evo,
+                "history": list(meta["history"]),
+                "stop_generation": meta["stop_generation"],
+                "stop_genome": None if genome is None else genome.astype(np.float32),
+            }
+        except (KeyError, TypeError, ValueError, ReplayError) as err:
+            raise checkpoint.CheckpointError(
+                f"{self.ckpt} cannot be resumed ({type(err).__name__}: {err}); it was "
+                "left untouched. Move it away to start afresh"
+            ) from None
+
+    def _write_config(self) -> None:
+        (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
+        write_config(self.run_dir, self.plain, self.hydra_files)
+
+    def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
+        cfg = self.cfg
+        if state is None:
+            evo, history, stop_at = Evolution(cfg.evolution, self.n_params, cfg.seed), [], None
+            self.stop_genome = None
+        else:
+            evo, history, stop_at = state["evolution"], state["history"], state["stop_generation"]
+            self.stop_genome = state.get("stop_genome")
+        print(
+            f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
+            f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
+            "run the same command again to resume)",
+            flush=True,
+        )
+        board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if state else None)
+        if state is None:
+            board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
+            board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
+        evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
+        remote = cfg.evaluator.kind is EvaluatorKind.ray  # a cluster may vanish with the process: save every generation
+        progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
+        finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
+        snapshot, saved, interrupted = None, True, False
+        previous = signal.signal(signal.SIGTERM, interrupt)
+        try:
+            while evo.generation < cfg.evolution.generations and not finished():
+                gen, stats = self._generation(evo, evaluator, board)
+                history.append(stats)
+                if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
+                    stop_at = gen.index
+                    met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
+                    self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
+                snapshot, saved = self._state(evo, history, stop_at), False
+                if (
+                    finished()
+                    or evo.generation % cfg.log.checkpoint_every == 0
+                    or remote
+                    or evo.generation == cfg.evolution.generations
+                ):
+                    checkpoint.write_atomic(self.ckpt, snapshot)
+                    saved = True
+                progress.update(stats)
+        except (KeyboardInterrupt, EvaluatorError) as err:
+            interrupted = True
+            if not saved:  # keep every finished generation; never a half-done one
+                checkpoint.write_atomic(self.ckpt, snapshot)
+            what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
+            print(
+                f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
+                "run the same command again to resume",
+                file=sys.stderr,
+            )
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            progress.close()
+            if interrupted:
+                evaluator.close(force=True)
+        try:
+            summary = self._finish(evo, history, stop_at, board, evaluator)
+        finally:
+            evaluator.close()
+            board.close()
+        return summary
+
+    def _generation(self, evo: Evolution, evaluator: Evaluator, board: Dashboard) -> tuple[Generation, dict]:
+        cfg, start = self.cfg, time.perf_counter()
+        gen = evo.step(evaluator, self.domain, self.arch, cfg.protocol, cfg.tasks.sampling)
+        seconds = time.perf_counter() - start
+        stats = generation_stats(self.domain, gen.scores, gen.evaluated)
+        stats["time/generation_s"] = seconds
+        stats["time/rollout_steps_per_s"] = gen.steps / seconds
+        stats["time/env_steps"] = gen.steps
+        board.scalars(stats, gen.index)
+        if gen.index % cfg.log.pareto_image_every == 0:
+            board.figure("pareto/population", pareto_figure(self.domain, gen.scores, gen.index), gen.index)
+        if gen.index % cfg.log.tables_every == 0:
+            buf = io.BytesIO()
+            np.savez_compressed(buf, **gen.table, protocol=cfg.protocol.value, sampling=cfg.tasks.sampling.value)
+            checkpoint.write_atomic(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", buf.getvalue(), "table")
+        return gen, {"generation": gen.index, **stats}
+
+    def _state(self, evo: Evolution, history: list, stop_at: int | None) -> bytes:
+        """The checkpoint's bytes: plain data and number arrays (the evolution as its record of tells)."""
+        meta, arrays = evo.state()
+        arrays = {f"evo_{k}": v for k, v in arrays.items()}
+        if self.stop_genome is not None:
+            arrays["stop_genome"] = np.asarray(self.stop_genome, dtype=np.float32)
+        return checkpoint.dumps(
+            {"config": self.plain, "evolution": meta, "history": history, "stop_generation": stop_at}, arrays
+        )
+
+    # --------------------------------------------------------------- final
+    def _finish(
+        self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard, evaluator: Evaluator
+    ) -> dict[str, Any]:
+        cfg, d = self.cfg, self.domain
+        X, scores = evo.genomes(), evo.scores(d)
+        best = d.select_final(scores)
+        final = self.run_dir / "final"
+        final.mkdir(exist_ok=True)
+        result = {name: float(scores[best, j]) for j, name in enumerate(d.obj_names)}
+        save_network(
+            final / "network.pt", X[best], self.arch, d.n_obs, d.n_act, cfg.domain, cfg.seed, evo.generation, result
+        )
+        front_X, front_scores = evo.pareto_front(d)
+        names = np.array(d.obj_names)
+        np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=names)
+        np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=names)
+        validation = self._validate(X[best], evaluator)
+        recheck = self._recheck(evaluator) if self.stop_genome is not None else None
+        summary = {
+            "domain": d.name,
+            "arch": self.arch,
+            "seed": cfg.seed,
+            "protocol": cfg.protocol.value,
+            "sampling": cfg.tasks.sampling.value,
+            "n_params": self.n_params,
+            "generations": evo.generation,
+            "rule_met": stop_at is not None,
+            "rule_met_at": stop_at,
+            "stopped_by_rule": stop_at is not None and cfg.stop_early,
+            "final": result,
+            "final_scores_are": _scores_are(cfg),
+            "final_is_safe": bool(d.safe(scores[best : best + 1])[0]),
+            "validation": validation,
+            "rule_recheck": recheck,
+            "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
+            "env_steps": int(sum(h["time/env_steps"] for h in history)),
+            "code": code_version(),
+        }
+        (final / "summary.json").write_text(json.dumps(summary, indent=2))
+        write_curve(final / "curve.csv", history)
+        board.hparams(
+            {
+                "domain": d.name,
+                "arch": self.arch,
+                "seed": cfg.seed,
+                "protocol": cfg.protocol.value,
+                "sampling": cfg.tasks.sampling.value,
+            },
+            {
+                **{f"final/{k}": v for k, v in result.items()},
+                **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
+            },
+        )
+        return summary
+
+    def _recheck(self, evaluator: Evaluator) -> dict[str, Any]:
+        """The luck of the rule: the individual that met it, played on ``RECHECK_SETS`` fresh generations' worth
+        of training episodes (each drawn as a generation's are, from a stream of the run's seed no generation
+        uses); on how many of them its means meet the rule again."""
+        d, cfg = self.domain, self.cfg
+        sets = []
+        for k in range(RECHECK_SETS):
+            tasks = d.training_tasks(np.random.default_rng([cfg.seed, _RECHECK_STREAM, k]), cfg.tasks.sampling)
+            means = d.scores(evaluator.evaluate(self.arch, self.stop_genome[None], tasks), 1)[0]
+            sets.append(
+                {"scores": dict(zip(d.obj_names, map(float, means))), "meets_stop": bool(d.meets_stop(means[None])[0])}
+            )
+        met = sum(s["meets_stop"] for s in sets)
+        return {
+            "sets": RECHECK_SETS,
+            "met": met,
+            "share": met / RECHECK_SETS,
+            "seed_stream": [cfg.seed, _RECHECK_STREAM],
+            "per_set": sets,
+        }
+
+    def _validate(self, genome: np.ndarray, evaluator: Evaluator) -> dict[str, Any]:
+        return validate(
+            self.domain,
+            evaluator,
+            self.arch,
+            genome[None],
+            self.cfg.seed,
+            self.cfg.validation_episodes,
+            self.cfg.tasks.sampling,
+        )
+
+
+def _scores_are(cfg: TrainConfig) -> str:
+    if cfg.protocol.value == "paper":
+        return "means over the episodes each individual was evaluated on when born (paper protocol)"
+    return "means over the last generation's episodes, parents replayed (fair protocol)"
+
+
+class _Progress:
+    """A progress bar on a terminal; a plain line every ``log.print_every`` generations when output is a file."""
+
+    def __init__(self, cfg: TrainConfig, start: int, label: str):
+        self.total, self.every, self.label, self.start = cfg.evolution.generations, cfg.log.print_every, label, start
+        self.bar = None
+        self.lines = cfg.log.progress and not sys.stderr.isatty()
+        if cfg.log.progress and sys.stderr.isatty():
+            self.bar = tqdm(total=self.total, initial=start, desc=label, unit="gen", dynamic_ncols=True)
+
+    def update(self, stats: dict) -> None:
+        best = {
+            k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")
+        }
+        if self.bar is not None:
+            self.bar.set_postfix(best)
+            self.bar.update(1)
+        elif self.lines and (stats["generation"] % self.every == 0 or stats["generation"] + 1 == self.total):
+            text = ", ".join(f"{k} {v}" for k, v in best.items())
+            print(
+                f"{self.label} generation {stats['generation'] + 1}/{self.total}: {text} "
+                f"({stats['time/generation_s']:.2f} s)",
+                flush=True,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
