@@ -40,22 +40,31 @@ def play_differences(embedded: DomainConfig, installed: DomainConfig) -> list[st
 
 
 def trusted_domain(embedded: DomainConfig, given: DomainConfig | None = None, source: str = "the file") -> DomainConfig:
-    """The domain a network or agent file is played in, from the installed domain files, never from the file.
+    """The domain a network or agent file is played in: nothing in it that runs or imports code comes from the file.
 
-    ``given`` (e.g. the study's ``+domain=NAME`` with its overrides) or else the installed domain of the file's
-    name with the file's env kwargs (arguments to the installed env, such as a game variant). Refused, with the
-    differences named, when the file's domain differs from it in anything that decides play (``PLAY_KEYS``).
+    ``given`` (e.g. the study's ``+domain=NAME`` with its overrides) is used as it is. Without one, the file's own
+    settings (plain data: its training ranges, episodes per task, ...) with the installed domain's references
+    (import paths, never the file's). Either way it is refused, with the differences named, when the file's
+    domain differs from the installed one (with the file's env kwargs: arguments to the installed env, such as a
+    game variant) or from ``given`` in anything that decides play (``PLAY_KEYS``, the env id among them).
     """
     if given is None:
-        given = dataclasses.replace(load_domain(embedded.name), env_kwargs=dict(embedded.env_kwargs))
+        installed = load_domain(embedded.name)
+        check = dataclasses.replace(installed, env_kwargs=dict(embedded.env_kwargs))
+        _refuse_differences(embedded, check, source)
+        return dataclasses.replace(embedded, references=dict(installed.references))
     if given.name != embedded.name:
         raise ValueError(f"{source} was trained on {embedded.name!r}, not {given.name!r}")
-    diffs = play_differences(embedded, given)
+    _refuse_differences(embedded, given, source)
+    return given
+
+
+def _refuse_differences(embedded: DomainConfig, against: DomainConfig, source: str) -> None:
+    diffs = play_differences(embedded, against)
     if diffs:
         raise ValueError(
-            f"{source} was made with other settings than the installed domain {given.name!r}: "
+            f"{source} was made with other settings than the installed domain {against.name!r}: "
             + "; ".join(diffs)
             + ". Pass the file's settings on the command line (for example "
             "domain.env_kwargs.KEY=VALUE) if they are what you mean to play"
         )
-    return given

@@ -328,7 +328,7 @@ def test_a_report_without_comparable_groups_says_which_runs_it_lacks(fb_domain):
 
 
 def test_the_seed_figure_draws_every_seed_of_every_group_with_its_mean(fb_domain):
-    from cskill.study.report import seed_plot
+    from cskill.study.figures import seed_plot
 
     table = _table([([1, 3], [20, 20]), ([5, 5], [10, 12]), ([9, 9], [1, 1]), ([0, 2], [24, 22])])
     nets = [
