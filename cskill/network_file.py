@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -29,9 +29,29 @@ class NetworkFileError(ValueError):
     """A file that is not a readable cskill network; the message names it."""
 
 
+class TrainedPolicy(Protocol):
+    """What a study, an evaluation or a recording needs of a trained policy, evolved or a baseline: its run, its
+    group (``arch``: an architecture, or a baseline's algo name), seed, domain, run summary, a label, its kind,
+    and what the rollout engine plays (:meth:`playable`). :func:`read_final` reads either from a run."""
+
+    run: str
+    arch: str
+    seed: int
+    domain: DomainConfig
+    summary: dict[str, Any]
+    kind: str  # "evolved" or "baseline"
+
+    @property
+    def label(self) -> str: ...
+
+    def playable(self) -> tuple[Any, np.ndarray]: ...
+
+
 @dataclass
 class Network:
-    """A frozen final network of one run, with where it came from."""
+    """A frozen final network of one run, with where it came from (a :class:`TrainedPolicy`)."""
+
+    kind = "evolved"
 
     run: str
     arch: str
@@ -51,6 +71,10 @@ class Network:
     def module(self) -> ContextSkillNet:
         """The network as a plain ``nn.Module``."""
         return genome_to_module(self.genome, self.arch, self.n_obs, self.n_act)
+
+    def playable(self) -> tuple[str, np.ndarray]:
+        """(architecture, genomes (1, n)): what the rollout engine plays."""
+        return self.arch, self.genome[None]
 
 
 def save_network(
@@ -166,7 +190,7 @@ def policy_from_run(path: str | Path):
     p = Path(path)
     net = read_final(p) if p.is_dir() else read_network(p)
     domain = Domain(trusted_domain(net.domain, source=str(p)))
-    if not hasattr(net, "module"):  # a baseline agent: its player on one slot
+    if net.kind == "baseline":  # a baseline agent: its player on one slot
         player = net.spec().player(domain, 1, 1)
 
         def play(obs, first: bool):

@@ -23,11 +23,13 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from cskill.config import Arch
+
 CONTEXT_SIZE = 10
 SKILL_HIDDEN = 10
 SKILL_OUT = 5
 CONTROLLER_HIDDEN = 20
-ARCHS = ("cs", "c", "s", "s_large")
+ARCHS = tuple(a.value for a in Arch)  # the one list of architectures (cskill.config.Arch), in report order
 
 
 def _skill_hidden(arch: str, n_obs: int, n_act: int) -> int:

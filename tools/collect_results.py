@@ -65,7 +65,9 @@ def costs(summaries: list[dict]) -> list[str]:
         "processes (mean; min-max) |",
         "|---|---|---|---|---|---|---|",
     ]
-    order = ["cs", "c", "s", "s_large"]
+    from cskill.networks import ARCHS
+
+    order = list(ARCHS)
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
         cost = [training_cost(r) for r in runs]  # a baseline's rule checks are extra steps and seconds
         steps = [c[0] for c in cost]

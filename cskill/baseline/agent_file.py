@@ -49,7 +49,10 @@ class AgentSpec:
 
 @dataclass
 class Agent:
-    """A trained baseline agent of one run, in the study's place of a :class:`~cskill.network_file.Network`."""
+    """A trained baseline agent of one run (a :class:`~cskill.network_file.TrainedPolicy`, as a
+    :class:`~cskill.network_file.Network` is)."""
+
+    kind = "baseline"
 
     run: str
     arch: str  # the algo's name (its group in a study)
@@ -59,7 +62,6 @@ class Agent:
     domain: DomainConfig
     timesteps: int = 0
     summary: dict[str, Any] = field(default_factory=dict)
-    genome: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))  # none: not evolved
 
     @property
     def label(self) -> str:
@@ -67,6 +69,10 @@ class Agent:
 
     def spec(self) -> AgentSpec:
         return AgentSpec(self.label, self.algo, self.state_dict)
+
+    def playable(self) -> tuple[AgentSpec, np.ndarray]:
+        """(player spec, genomes (1, 0)): what the rollout engine plays (one individual, no genome)."""
+        return self.spec(), np.zeros((1, 0), dtype=np.float32)
 
 
 def save_agent(path: Path, policy, algo: AlgoConfig, domain: DomainConfig, seed: int, timesteps: int) -> None:

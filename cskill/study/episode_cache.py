@@ -84,7 +84,7 @@ def code_fingerprint(domain: Domain) -> str:
 
 
 def _network_digest(h, net) -> None:
-    if hasattr(net, "module"):  # an evolved network
+    if net.kind == "evolved":
         h.update(json.dumps(["network", net.arch, int(net.n_obs), int(net.n_act)]).encode())
         h.update(np.ascontiguousarray(net.genome, dtype=np.float32).tobytes())
     else:  # a baseline agent

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from cskill.domain import Domain  # noqa: E402
 from cskill.network_file import Network  # noqa: E402
+from cskill.networks import ARCHS  # noqa: E402
 from cskill.study.runs import UNFINISHED  # noqa: E402
 from cskill.study.stats import groups_of, paired  # noqa: E402
 
@@ -96,7 +97,7 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
 
 def _arch_order(archs) -> list[str]:
     """The paper's architectures first, in its order, then the others (the baselines) by name."""
-    order = ["cs", "c", "s", "s_large"]
+    order = list(ARCHS)
     return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
 
 

@@ -39,7 +39,7 @@ def rule_met(net: Network) -> bool:
 
 def is_agent(net) -> bool:
     """A gradient-RL baseline agent (no genome, no Context/Skill modules) rather than an evolved network."""
-    return not hasattr(net, "module")
+    return net.kind == "baseline"
 
 
 def finished(net) -> bool:

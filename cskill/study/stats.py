@@ -97,7 +97,7 @@ def evaluate_networks(
             played(idx, evaluator.evaluate(arch, genomes, tasks, progress))
     for i, n in enumerate(nets):  # baseline agents: one player each, on the same episodes
         if is_agent(n) and i not in cached:
-            played(np.array([i]), evaluator.evaluate(n.spec(), np.zeros((1, 0), np.float32), tasks, progress))
+            played(np.array([i]), evaluator.evaluate(*n.playable(), tasks, progress))
     return sort_table(concat_tables(parts), "network")
 
 
