@@ -119,6 +119,24 @@ def _ray_generation(domain: Domain, genomes: np.ndarray, tasks, actors: int) -> 
         ev.close()
 
 
+def trainer_generation(protocol: str, generations: int = 10, workers: int = 0) -> float:
+    """A whole training generation as ``train.py`` runs it (ask, evaluate, tell, the per-episode table,
+    TensorBoard, the checkpoint): a real run of the Trainer, the median gap between its per-generation tables
+    (written once per generation), its first gap left out (workers starting)."""
+    import tempfile
+    from pathlib import Path
+
+    from cskill.config import Protocol, TrainConfig
+    from cskill.trainer import Trainer
+
+    cfg = TrainConfig(domain=load_domain("fb"), protocol=Protocol(protocol), workers=workers, validation_episodes=4)
+    cfg.evolution.generations, cfg.stop_early, cfg.log.progress = generations, False, False
+    with tempfile.TemporaryDirectory() as d:
+        Trainer(cfg, Path(d) / "run").run()
+        times = sorted(f.stat().st_mtime for f in (Path(d) / "run" / "tables").glob("gen_*.npz"))
+    return float(np.median(np.diff(times)[1:]))
+
+
 def bench_flappy_ball(naive_sample: int = 6) -> None:
     torch.set_num_threads(1)
     domain = Domain(load_domain("fb"))
@@ -152,6 +170,14 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
         f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts, fastest of 3): "
         f"{slow:>8,.0f} rollout-steps/s"
     )
+    for protocol in ("paper", "fair"):
+        n = rows[next(k for k in rows if k.startswith(protocol))][1]
+        whole = trainer_generation(protocol)
+        print(
+            f"  the whole training generation as train.py runs it, {protocol} protocol (ask, evaluate, tell, table, "
+            f"TensorBoard, checkpoint; median of 9): {whole:.2f} s, {n / whole:,.0f} rollout-steps/s, "
+            f"{n / whole / slow:.0f}x the authors' loop (target >= 1000x)"
+        )
     share = genomes[: 96 // workers]
     _share(domain, share[:2], tasks, "torch", 1)  # load the compiled kernels in this process too
     _share(domain, share[:2], tasks, "fused", 1)
