@@ -126,11 +126,15 @@ class Evolution:
         self.generation += 1
         return gen
 
-    def state(self) -> tuple[dict, dict[str, np.ndarray]]:
-        """The checkpoint of this evolution: plain data and number arrays only."""
-        counts = np.array([len(f) for f in self.told], dtype=np.int64)
-        told = np.concatenate(self.told) if self.told else np.zeros((0, 2))
-        return {"generation": self.generation, "digests": list(self.digests)}, {"told": told, "told_counts": counts}
+    def state(self, upto: int | None = None) -> tuple[dict, dict[str, np.ndarray]]:
+        """The checkpoint of this evolution after its first ``upto`` generations (default: all it has told):
+        plain data and number arrays only."""
+        n = len(self.told) if upto is None else upto
+        if n > min(len(self.told), len(self.digests)):
+            raise ValueError(f"the evolution has told {len(self.told)} generations, not {n}")
+        counts = np.array([len(f) for f in self.told[:n]], dtype=np.int64)
+        told = np.concatenate(self.told[:n]) if n else np.zeros((0, 2))
+        return {"generation": n, "digests": list(self.digests[:n])}, {"told": told, "told_counts": counts}
 
     @classmethod
     def restore(

@@ -152,30 +152,29 @@ class Trainer:
         remote = cfg.evaluator.kind is EvaluatorKind.ray  # a cluster may vanish with the process: save every generation
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
-        snapshot, saved, interrupted = None, True, False
+        saved_at, interrupted = len(history), False
         previous = signal.signal(signal.SIGTERM, interrupt)
         try:
             while evo.generation < cfg.evolution.generations and not finished():
                 gen, stats = self._generation(evo, evaluator, board)
-                history.append(stats)
                 if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
-                    stop_at = gen.index
                     met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
                     self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
-                snapshot, saved = self._state(evo, history, stop_at), False
+                    stop_at = gen.index
+                history.append(stats)  # the generation is finished once it is in the history
                 if (
                     finished()
                     or evo.generation % cfg.log.checkpoint_every == 0
                     or remote
                     or evo.generation == cfg.evolution.generations
                 ):
-                    checkpoint.write_atomic(self.ckpt, snapshot)
-                    saved = True
+                    checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
+                    saved_at = len(history)
                 progress.update(stats)
         except (KeyboardInterrupt, EvaluatorError) as err:
             interrupted = True
-            if not saved:  # keep every finished generation; never a half-done one
-                checkpoint.write_atomic(self.ckpt, snapshot)
+            if saved_at != len(history):  # keep every finished generation; never a half-done one
+                checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
             what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
             print(
                 f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
@@ -213,10 +212,16 @@ class Trainer:
         return gen, {"generation": gen.index, **stats}
 
     def _state(self, evo: Evolution, history: list, stop_at: int | None) -> bytes:
-        """The checkpoint's bytes: plain data and number arrays (the evolution as its record of tells)."""
-        meta, arrays = evo.state()
+        """The checkpoint's bytes after the generations in ``history`` (the finished ones: an interruption may
+        come while the next is half told): plain data and number arrays, the evolution as its record of tells.
+        Built only when written (every ``log.checkpoint_every`` generations, or on an interruption), so a
+        generation does not pay for serializing a history that grows with the run."""
+        n = len(history)
+        meta, arrays = evo.state(n)
         arrays = {f"evo_{k}": v for k, v in arrays.items()}
-        if self.stop_genome is not None:
+        if stop_at is not None and stop_at >= n:  # met in a generation not finished: it is played again
+            stop_at = None
+        if stop_at is not None and self.stop_genome is not None:
             arrays["stop_genome"] = np.asarray(self.stop_genome, dtype=np.float32)
         return checkpoint.dumps(
             {"config": self.plain, "evolution": meta, "history": history, "stop_generation": stop_at}, arrays
