@@ -108,6 +108,7 @@ def test_fused_engine_equals_the_pymunk_engine_ball_for_ball(rules):
     np.testing.assert_array_equal(sf.n_removed, sp.n_removed)
     if rules == "authors":
         np.testing.assert_array_equal(sf.px, sp.px)  # every pipe's x, the removal quirk's delays included
+        np.testing.assert_array_equal(sf.removed_track, sp.removed_track)  # where each pipe left the list
         assert sf.n_removed.sum() > 5 * n
 
 

@@ -81,7 +81,7 @@ def test_distance_from_the_training_ranges_by_hand():
         "f0": np.arange(2 * n, dtype=float),
         "f1": np.zeros(2 * n),
     }
-    nets = [SimpleNamespace(arch="cs", seed=0), SimpleNamespace(arch="cs", seed=1)]
+    nets = [SimpleNamespace(arch="cs", seed=0, kind="evolved"), SimpleNamespace(arch="cs", seed=1, kind="evolved")]
     bd = by_distance(table, nets, domain)
     assert bd["points"] == dict(zip(SHELLS, [2, 1, 2, 2]))
     reward = bd["groups"]["cs"]["reward"]

@@ -62,7 +62,6 @@ class FlappyBallEnv(gym.Env):
         self.observation_space = OBS_SPACE
         self.action_space = ACTION_SPACE
         self.sim = fb.FlappyBallSim(1, rules)
-        self._course_x = np.full(fb.MAX_PIPES, np.nan)
         self._all = np.ones(1, dtype=bool)
         self._renderer = None
         self._started = False
@@ -72,7 +71,6 @@ class FlappyBallEnv(gym.Env):
         params = resolve_params(fb.PARAMETERS, single_reset_params(options), 1)
         self.sim.reset(self._all, [self.np_random], params)
         self._started = True
-        self._course_x[:] = np.nan
         if self.render_mode == "human":
             self.render()
         return self.sim.observe()[0], {**self._info(), "obstacles": self._obstacles()}
@@ -83,17 +81,13 @@ class FlappyBallEnv(gym.Env):
         if self.rules == "corrected":
             x0 = (fb.SCREEN + fb.PIPE_PERIOD * np.arange(fb.MAX_PIPES)).astype(np.float64)
         else:
-            self._note_course()
-            x0 = self._course_x.copy()  # NaN where no pipe has spawned yet
+            x0 = np.full(fb.MAX_PIPES, np.nan)  # NaN where no pipe has spawned yet
+            placed = self.sim.course_x(0)
+            x0[: len(placed)] = placed
         top = np.where(np.isnan(x0), np.nan, self.sim.gaps[0] - fb.PIPE_GAP / 2)
         upper = np.stack([x0, np.zeros_like(top), x0 + fb.PIPE_WIDTH, top], 1)
         lower = np.stack([x0, top + fb.PIPE_GAP, x0 + fb.PIPE_WIDTH, np.full_like(top, fb.SCREEN)], 1)
         return np.concatenate([upper, lower]).astype(np.float64)
-
-    def _note_course(self) -> None:
-        """Record where the pipes now in the list lie along the course (a removed pipe keeps its last place)."""
-        ks, xs = self.sim.listed_course_x(0)
-        self._course_x[ks] = xs
 
     def step(self, action):
         if not self._started:
@@ -101,8 +95,6 @@ class FlappyBallEnv(gym.Env):
         a = check_actions.binary(action, (2,)).reshape(1, 2)
         reward = float(self.sim.step(a, self._all)[0])
         truncated = bool(self.sim.t[0] >= fb.EPISODE_STEPS)
-        if self.rules == "authors":
-            self._note_course()
         if self.render_mode == "human":
             self.render()
         info = self._info()

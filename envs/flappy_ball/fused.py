@@ -184,6 +184,8 @@ def step_observe_authors(
     vx,
     last_dy,
     px,
+    track,
+    removed_track,
     gaps,
     hit,
     n_spawned,
@@ -220,6 +222,7 @@ def step_observe_authors(
                 hit[i, k] = True
             if px[i, k] + fb.PIPE_WIDTH <= 0:  # only the list's first pipe gets here (the others lie 220 px on)
                 n_removed[i] = k + 1
+                removed_track[i, k] = track[i] + u  # the track after this step (step() adds u to it)
                 skip = True
         # sub-step 7
         if n_passed[i] < n_spawned[i] and fb.BALL_X - fb.RADIUS > px[i, min(n_passed[i], last)] + fb.PIPE_WIDTH:
@@ -269,6 +272,8 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
                 self.vx,
                 self.last_dy,
                 self.px,
+                self.track,
+                self.removed_track,
                 self.gaps,
                 self.hit,
                 self.n_spawned,

@@ -109,6 +109,7 @@ class FlappyBallSim:
         self.track = np.zeros(n)  # distance the pipes have moved left so far
         self.gaps = np.zeros((n, MAX_PIPES))
         self.px = np.zeros((n, MAX_PIPES))  # screen x of each pipe's left edge (the authors' game only)
+        self.removed_track = np.zeros((n, MAX_PIPES))  # the track when each pipe left the list (the authors' game)
         self.hit = np.zeros((n, MAX_PIPES), dtype=bool)
         self.n_spawned = np.zeros(n, dtype=np.int64)
         self.n_passed = np.zeros(n, dtype=np.int64)
@@ -180,6 +181,7 @@ class FlappyBallSim:
         for arr, value in ((self.vy, -5.0), (self.vx, 5.0), (self.last_dy, 0.0), (self.track, 0.0)):
             arr[idx] = value
         self.px[idx] = 0.0
+        self.removed_track[idx] = 0.0
         for arr in (
             self.n_spawned,
             self.n_passed,
@@ -259,6 +261,7 @@ class FlappyBallSim:
         # the one pipe a ball can reach: the first moved pipe whose right edge is not left of the ball
         cand = move & (self.px + PIPE_WIDTH >= BALL_X - RADIUS)
         self._collide(m, np.argmax(cand, axis=1), m & cand.any(axis=1))
+        self.removed_track[self._rows[removed], first[removed]] = self.track[removed]
         self.n_removed += removed
 
     def _reachable_corrected(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -320,11 +323,13 @@ class FlappyBallSim:
         xs = self._pipe_x_of(i, ks)
         return [(float(x), float(self.gaps[i, k] - PIPE_GAP / 2), bool(self.hit[i, k])) for x, k in zip(xs, ks)]
 
-    def listed_course_x(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """(indices, left edges in the course frame, where ``position[0]`` = 86 + track) of ball i's pipes now
-        in its list."""
-        ks = np.arange(int(self.n_removed[i]), int(self.n_spawned[i]))
-        return ks, self._pipe_x_of(i, ks) + self.track[i]
+    def course_x(self, i: int) -> np.ndarray:
+        """Left edges, in the course frame (``position[0]`` = 86 + track), of ball i's spawned pipes: a pipe's
+        screen x plus the track, frozen when it left the list."""
+        ks = np.arange(int(self.n_spawned[i]))
+        if not self.authors:
+            return (SCREEN + PIPE_PERIOD * ks).astype(np.float64)
+        return self.px[i, ks] + np.where(ks < self.n_removed[i], self.removed_track[i, ks], self.track[i])
 
     def _pipe_x_of(self, i: int, ks: np.ndarray) -> np.ndarray:
         return self.px[i, ks] if self.authors else SCREEN + PIPE_PERIOD * ks - self.track[i]
