@@ -19,7 +19,6 @@ import os
 import resource
 import time
 
-import gymnasium
 import numpy as np
 import torch
 
@@ -33,21 +32,32 @@ from cskill.networks import count_params, genome_to_module
 
 
 def naive_rollouts(genomes: np.ndarray, domain: Domain, tasks, n: int) -> int:
-    """The authors' way: one env and one torch module per rollout, Python loops; returns steps."""
-    env = gymnasium.make(domain.env_id)
+    """The authors' loop itself: their ``Game`` (``FlappyBird_4D.py``, ported line for line without pygame in
+    ``tests/fb_authors_game.py``) with one torch module per rollout, its forward pass in every step; returns
+    steps."""
+    from gymnasium.utils import seeding
+
+    from tests.fb_authors_game import game
+
     steps = 0
+    params = dict(zip(tasks.names, tasks.params[0, 0]))
     for p in range(n):
         net = genome_to_module(genomes[p], "cs", 6, 2)
         net.reset_memory()
-        params = dict(zip(tasks.names, tasks.params[0, 0]))
-        obs, _ = env.reset(seed=int(tasks.seeds[0, 0]), options={"params": params})
-        done = False
-        while not done:
+
+        def policy(obs, t, net=net):
             with torch.no_grad():
-                a = (net(torch.as_tensor(obs).reshape(1, -1))["action"][0] > 0).numpy().astype(np.int8)
-            obs, _, term, trunc, _ = env.step(a)
-            done = term or trunc
-            steps += 1
+                return net(torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1))["action"][0].numpy()
+
+        played = game(
+            policy,
+            seeding.np_random(int(tasks.seeds[0, 0]))[0],
+            lift=params["flap"],
+            gravity=params["gravity"],
+            fwd_flap=params["fwd"],
+            drag=params["drag"],
+        )
+        steps += len(played["obs"])
     return steps
 
 
@@ -167,7 +177,7 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
             f"{n / seconds / slow:.0f}x the authors' loop (target >= 1000x)"
         )
     print(
-        f"  authors' loop (1 env + 1 module per rollout, {naive_sample} rollouts, fastest of 3): "
+        f"  the authors' loop (their Game and one torch module per rollout, {naive_sample} rollouts, fastest of 3): "
         f"{slow:>8,.0f} rollout-steps/s"
     )
     for protocol in ("paper", "fair"):
