@@ -1,6 +1,0 @@
-# evaluator=auto
-defaults:
-  - /evaluator_schema@_here_
-  - _self_
-
-kind: auto
