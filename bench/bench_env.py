@@ -168,7 +168,7 @@ def _box2d_seconds(n: int, steps: int, acts: np.ndarray) -> float:
 def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
     """Lander-steps per second: the batched LunarLander vs ``SyncVectorEnv`` of single envs.
 
-    Baselines: the project's own single env (the issue's), and Gymnasium's LunarLander-v3
+    Baselines: the project's own single env, and Gymnasium's LunarLander-v3
     (same physics at nominal). ``box2d_floor`` is the rate if everything but Box2D's
     ``world.Step`` on the same episodes were free: the bound on any batched form.
     """

@@ -30,7 +30,20 @@ def test_the_docs_build_strictly(tmp_path):
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_a_page_names_no_machine_path_and_links_nowhere_outside(page):
     text = page.read_text()
-    assert "../shared" not in text and "/work/" not in text, page
+    outside = ("..", "shared"), ("", "work", "")  # a path outside the checkout, and this machine's work folder
+    for parts in outside:
+        assert "/".join(parts) not in text, f"{page} names {'/'.join(parts)}"
     assert not re.search(r"\bissue \d+\b", text), f"{page} names an issue number"
     for target in re.findall(r"\]\(([^)\s]+)\)", text):
         assert "://" not in target, f"{page} links outside the repository: {target}"
+
+
+def test_no_source_file_names_a_path_outside_the_checkout():
+    """Code, configs and tools are read by people who clone the repository too."""
+    outside = ["/".join(("..", "shared")), "/".join(("", "work", ""))]
+    for folder in ("cskill", "envs", "tests", "tools", "conf", "bench", "docs"):
+        for path in sorted((ROOT / folder).rglob("*")):
+            if path.is_file() and path.suffix in (".py", ".yaml", ".md", ".sh", ".txt"):
+                text = path.read_text()
+                for bad in outside:
+                    assert bad not in text, f"{path.relative_to(ROOT)} names {bad}"

@@ -86,7 +86,8 @@ def detectable_difference(
     relabellings for a p below ``alpha``)."""
     if n1 < 2 or n2 < 2 or not np.isfinite(sd):
         return float("nan")
-    if 2.0 / comb(n1 + n2, n1) >= alpha and which == "doubled" or 1.0 / comb(n1 + n2, n1) >= alpha:
+    smallest_p = (2.0 if which == "doubled" else 1.0) / comb(n1 + n2, n1)  # the most extreme relabelling's p
+    if smallest_p >= alpha:
         return float("inf")
     if sd == 0:
         return 0.0

@@ -1,6 +1,6 @@
 """The paper's CARLA driving task on highway-env: the single env (an ``AbstractEnv``) and the batched one.
 
-Episode (``../shared/spec/driving.md``, the issue's rules): the car starts at rest
+Episode (as the paper and the authors' driving code define it): the car starts at rest
 at the CARLA start pose of the chosen track; each step it acts, advances 1/30 s
 and adds the step's cost at its new pose; the episode terminates within
 sqrt(10) m of the target and is truncated after 600 steps.

@@ -4,7 +4,7 @@ Everything here works on numpy arrays (one value per car) or on floats, with the
 same operations in the same order either way, so a batch of cars and a single
 highway-env ``Vehicle`` compute the same doubles.
 
-Facts from the original (``../shared/spec/driving.md``): mass 2090 kg, wheel
+Facts from the paper's CARLA vehicle: mass 2090 kg, wheel
 radius 0.367 m, front wheels at most 70 deg; steering curve (speed km/h ->
 fraction of the maximum) (0, 1), (20, 0.9 alpha), (60, 0.8 alpha), (120, 0.7 alpha);
 torque curve (rpm -> Nm) (0, 400), (890, 500.76 beta), (5729.577, 400).

@@ -1,6 +1,6 @@
 """The paper's CARLA tracks as exact chains of straight and circular pieces, and their geometry.
 
-``data/tracks.json`` (from ``../shared/data/driving``) gives each track's start
+``data/tracks.json`` (the paper's CARLA tracks, fitted to CARLA's centre lines) gives each track's start
 point and heading and its pieces as (length, signed curvature); positive
 curvature increases the heading, which in CARLA's and highway-env's frame (x
 right, y down on screen) turns right. ``A_rev`` is A driven backwards. Every
