@@ -244,16 +244,20 @@ class Algo(Choice):
 
     ppo = "ppo"  # PPO with an MLP policy (memory only through algo.n_stack stacked frames)
     recurrent_ppo = "recurrent_ppo"  # sb3-contrib RecurrentPPO: an LSTM policy
+    ppo_arch = "ppo_arch"  # this package's Context/Skill/Controller as the actor (algo.arch), trained by PPO
 
 
 @dataclass
 class AlgoConfig:
     """One baseline agent: its algorithm and hyperparameters (conf/algo/NAME.yaml)."""
 
-    name: str = MISSING  # its architecture label in a study (e.g. ppo_stack, recurrent_ppo)
+    name: str = MISSING  # its architecture label in a study (e.g. ppo_stack, recurrent_ppo, ppo-cs)
     kind: Algo = MISSING
+    arch: str = ""  # ppo_arch only: the evolved architecture its actor is (cs, c, s, s_large)
     n_stack: int = 1  # observations stacked (frame stack); 1 = the current one only
-    net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden layers of the actor and of the critic
+    net_arch: List[int] = field(
+        default_factory=lambda: [64, 64]
+    )  # actor's and critic's hidden layers (ppo_arch: critic's)
     lstm_hidden_size: int = 32  # recurrent_ppo only
     enable_critic_lstm: bool = False  # recurrent_ppo only: a second LSTM for the value function
     n_steps: int = 1024  # steps per env per update
@@ -273,6 +277,7 @@ class BaselineConfig:
 
     domain: DomainConfig = MISSING
     algo: AlgoConfig = MISSING
+    arch: Optional[str] = None  # algo=ppo_arch: the architecture of its actor (cs, c, s, s_large; default cs)
     seed: int = 0
     n_envs: int = 8  # envs stepped together (one process)
     total_timesteps: int = 3_000_000  # env steps of training
@@ -307,6 +312,8 @@ class StudyConfig:
 
 def register() -> None:
     """Register the schemas in Hydra's ConfigStore (outside the groups, so they are no choices)."""
+    if not OmegaConf.has_resolver("cskill.default"):  # ${cskill.default:${key},value}: value where key is null
+        OmegaConf.register_new_resolver("cskill.default", lambda value, default: default if value is None else value)
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(name="study_schema", node=StudyConfig)
@@ -345,8 +352,9 @@ def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
     return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
 
 
-def load_algo(name: str, conf_dir: str | Path = CONF_DIR) -> AlgoConfig:
-    """A baseline agent's YAML (conf/algo/NAME.yaml) as a typed config, without Hydra."""
+def load_algo(name: str, conf_dir: str | Path = CONF_DIR, arch: str | None = None) -> AlgoConfig:
+    """A baseline agent's YAML (conf/algo/NAME.yaml) as a typed config, without Hydra (``arch``: ppo_arch's
+    architecture, as the command line's ``arch=``; default cs)."""
     import yaml
 
     path = Path(conf_dir) / "algo" / f"{name}.yaml"
@@ -354,6 +362,11 @@ def load_algo(name: str, conf_dir: str | Path = CONF_DIR) -> AlgoConfig:
         raise ValueError(f"unknown algo {name!r}; available: {available('algo', conf_dir)}")
     data = yaml.safe_load(path.read_text()) or {}
     data.pop("defaults", None)
+    if data.get("kind") == Algo.ppo_arch.value:  # what its interpolations give under Hydra
+        data["arch"] = arch or "cs"
+        data["name"] = f"ppo-{data['arch']}"
+    elif arch is not None:
+        raise ValueError(f"arch={arch} is for algo=ppo_arch, not {name}")
     return typed(AlgoConfig, data)
 
 

@@ -32,6 +32,11 @@ CONTROLLER_HIDDEN = 20
 ARCHS = tuple(a.value for a in Arch)  # the one list of architectures (cskill.config.Arch), in report order
 
 
+def has_context(arch: str) -> bool:
+    """True for the architectures with a context module (``cs``, ``c``)."""
+    return arch in ("cs", "c")
+
+
 def _skill_hidden(arch: str, n_obs: int, n_act: int) -> int:
     if arch != "s_large":
         return SKILL_HIDDEN
@@ -55,7 +60,7 @@ class ContextSkillNet(nn.Module):
         if arch not in ARCHS:
             raise ValueError(f"unknown architecture {arch!r}; choose one of {ARCHS}")
         self.arch, self.n_obs, self.n_act = arch, n_obs, n_act
-        self.has_context = arch in ("cs", "c")
+        self.has_context = has_context(arch)
         self.has_skill = arch != "c"
         k = (CONTEXT_SIZE if self.has_context else 0) + (SKILL_OUT if self.has_skill else 0)
         if self.has_context:

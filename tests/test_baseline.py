@@ -51,14 +51,14 @@ def _sb3_reference(domain: Domain, algo, policy, tasks: TaskSet) -> list[dict]:
         eps.append(Episode({}, 0))  # what DummyVecEnv's own reset after the task's end plays
 
         def make(eps=eps):
-            env = TaskAsEpisode(GroupEpisodesByTask(gymnasium.make(domain.env_id), [eps]), E)
+            env = TaskAsEpisode(GroupEpisodesByTask(gymnasium.make(domain.env_id, **domain.cfg.env_kwargs), [eps]), E)
             return MultiBinaryAsDiscrete(env) if isinstance(env.action_space, gymnasium.spaces.MultiBinary) else env
 
         venv = DummyVecEnv([make])
         venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
         obs, state, start = venv.reset(), None, np.ones(1, dtype=bool)
         while True:
-            if algo.kind.value == "recurrent_ppo":
+            if agents.is_recurrent(algo):
                 action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
             else:
                 action, _ = policy.predict(obs, deterministic=True)

@@ -255,6 +255,15 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
     # CS vs S: one S seed met the rule, so the paper's grouping has no test
     assert got["cs-s", "hits"]["verdict"] == "not testable" and got["cs-s", "hits"]["seeds"] == [4, 1]
     assert c["primary"]["tests"] == 2
+    assert {r["pair"] for r in c["primary"]["rows"]} == {"cs-c", "cs-s"}  # no PPO-trained groups, no rows of theirs
+    # each verdict's power: the pooled per-seed spread, the smallest detectable difference, the other p
+    from cskill.study.power import detectable_difference
+
+    row = got["cs-c", "hits"]
+    assert row["pooled_sd"] == pytest.approx(np.sqrt(5 / 3))
+    assert row["detectable_80"] == detectable_difference(4, 4, np.sqrt(5 / 3)) and 0 < row["detectable_80"] < 10
+    assert row["perm_p_abs"] == pytest.approx(row["perm_p"])  # equal groups: both two-sided p agree
+    assert "detectable_80" not in got["cs-s", "hits"]  # 4 vs 1: no test, no power
     every_rows = {(r["pair"], r["objective"]): r for r in c["all_runs"]["rows"]}
     assert every_rows["cs-s", "hits"]["verdict"] == "not reproduced" and every_rows["cs-s", "hits"]["seeds"] == [4, 2]
     assert every_rows["cs-s", "hits"]["perm_p"] >= 0.05 and every_rows["cs-s", "pipes"]["verdict"] == "not reproduced"
@@ -267,8 +276,31 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
         ("not testable", [4, 0])
     ] * 2
     md = "\n".join(_claim({"claim": c}))
+    assert f"| {row['mean_diff']:.3f} [" in md and f"| {row['detectable_80']:.3f} |" in md
     assert "`primary`: runs that met their rule (the paper's grouping); 2 tests." in md
     assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md
+
+
+def test_the_claim_is_read_for_the_ppo_trained_architectures_when_a_study_has_them(fb_domain):
+    """algo=ppo_arch's groups (ppo-cs, ppo-c, ppo-s): the claim among them beside the evolved one, and the
+    seed tests of each architecture against its evolved twin; 2 vs 2 seeds can give no p below 0.05."""
+    rows = (
+        [("cs", i, 1.0 + i) for i in range(2)]
+        + [("ppo-cs", i, 1.0 + i) for i in range(4)]
+        + [("ppo-c", i, 5.0 + i) for i in range(4)]
+        + [("ppo-s", i, 2.0 + i) for i in range(2)]
+    )
+    table = _table([([h - 1, h + 1], [10, 10]) for _, _, h in rows])
+    nets = [net(f"{a}{i}", a, i, fb_domain) for a, i, _ in rows]
+    summary = seed_summary(table, nets, fb_domain, 0, 1000)
+    tests = seed_tests(summary, fb_domain, 0, 1000)
+    assert {"ppo-cs-ppo-c", "ppo-cs-ppo-s", "ppo-c-ppo-s", "cs-ppo-cs"} <= set(tests)
+    c = claim({"groups": summary, "seed_tests": tests}, fb_domain)
+    got = {(r["pair"], r["objective"]): r for r in c["primary"]["rows"]}
+    assert {p for p, _ in got} == {"cs-c", "cs-s", "ppo-cs-ppo-c", "ppo-cs-ppo-s"}
+    assert got["ppo-cs-ppo-c", "hits"]["verdict"] == "holds" and got["ppo-cs-ppo-c", "hits"]["seeds"] == [4, 4]
+    assert got["cs-c", "hits"]["verdict"] == "not testable"  # no evolved C here
+    assert got["ppo-cs-ppo-s", "hits"]["detectable_80"] == float("inf")  # 4 vs 2: smallest p 2/15 > 0.05
 
 
 def test_episode_pairing_and_descriptive_comparison(fb_domain):

@@ -37,6 +37,11 @@ def domains() -> list[str]:
     )
 
 
+def studied() -> list[str]:
+    """The folders of results/ with a committed study."""
+    return sorted({p.relative_to(RESULTS).parts[0] for p in RESULTS.glob("*/study*/**/stats.json")})
+
+
 def domain_of(folder: str) -> str:
     """The domain the runs in results/FOLDER were trained on (a folder may hold a variant, e.g. drive_long)."""
     first = sorted((RESULTS / folder).glob("*_seed*/summary.json"))[0]
@@ -109,7 +114,17 @@ def main(argv=None) -> None:
         help="where each network's study episodes are kept once played, so an interrupted rebuild "
         "resumes ('none': play everything again)",
     )
+    ap.add_argument(
+        "--claims-only",
+        action="store_true",
+        help="recompute only the claim tables (verdicts, power) of the committed studies from their stats.json",
+    )
     args = ap.parse_args(argv)
+    if args.claims_only:
+        for folder in args.domains or studied():
+            for path in refresh_claims(folder):
+                print(f"{path.relative_to(ROOT)}: claim tables recomputed")
+        return
     episodes = None if args.episode_cache.lower() == "none" else Path(args.episode_cache)
     for domain in args.domains or domains():
         study(domain, RESULTS / domain / "study_small", SMALL, Path(args.cache), episodes)
@@ -118,6 +133,36 @@ def main(argv=None) -> None:
         print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
         if not args.small_only and rescore(domain):
             print(f"{domain}: results/{domain}/rescored.md rebuilt")
+
+
+CLAIM_HEADING = "## The paper's claim"
+
+
+def refresh_claims(folder: str) -> list[Path]:
+    """Recompute the claim tables of every committed study of results/FOLDER from its own stats.json (they are a
+    function of its seed summaries and seed tests alone, :func:`cskill.study.stats.claim`), and put them into
+    its stats.json and report.md: what the whole study would write, without playing an episode."""
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.study.pipeline import dump_json
+    from cskill.study.report import _claim
+    from cskill.study.stats import claim
+
+    domain = Domain(load_domain(domain_of(folder)))
+    done = []
+    for path in sorted((RESULTS / folder).glob("study*/**/stats.json")):
+        st = json.loads(path.read_text())
+        st["claim"] = claim(st, domain)
+        dump_json(path, st)
+        md = path.with_name("report.md")
+        if md.exists():
+            text = md.read_text()
+            start = text.index(CLAIM_HEADING)
+            end = text.find("\n## ", start + len(CLAIM_HEADING))
+            section = "\n".join(_claim(st)).strip("\n")
+            md.write_text(text[:start] + section + ("\n" + text[end:] if end >= 0 else "\n"))
+        done.append(path)
+    return done
 
 
 def rescore(folder: str) -> bool:

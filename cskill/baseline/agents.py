@@ -18,6 +18,7 @@ import numpy as np
 
 from cskill.config import Algo, AlgoConfig, MemoryReset
 from cskill.domain import ActionMap, Domain
+from cskill.networks import has_context
 from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, bits, task_sampler
 
 _ENV_STREAM = 0xE57  # seed stream of the training envs' parameter draws
@@ -77,17 +78,28 @@ def spaces_of(domain: Domain, algo: AlgoConfig) -> tuple[gymnasium.Space, gymnas
         venv.close()
 
 
-def policy_kwargs(algo: AlgoConfig) -> dict[str, Any]:
-    """The policy's constructor arguments (plain values: they are stored in the agent file)."""
+def is_recurrent(algo: AlgoConfig) -> bool:
+    """True when the agent has an LSTM (RecurrentPPO): recurrent_ppo, and ppo_arch with a context module."""
+    return algo.kind is Algo.recurrent_ppo or (algo.kind is Algo.ppo_arch and has_context(algo.arch))
+
+
+def policy_kwargs(algo: AlgoConfig, domain: Domain) -> dict[str, Any]:
+    """The policy's constructor arguments (plain values, from the algo and the domain's action units)."""
+    if algo.kind is Algo.ppo_arch:
+        return {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch)}
     out: dict[str, Any] = {"net_arch": list(algo.net_arch)}
     if algo.kind is Algo.recurrent_ppo:
         out.update(lstm_hidden_size=int(algo.lstm_hidden_size), enable_critic_lstm=bool(algo.enable_critic_lstm))
     return out
 
 
-def policy_class(kind: Algo):
+def policy_class(algo: AlgoConfig):
     """The SB3 policy class of an algorithm."""
-    if kind is Algo.recurrent_ppo:
+    if algo.kind is Algo.ppo_arch:
+        from cskill.baseline.arch_policy import ArchPolicy, ArchRecurrentPolicy
+
+        return ArchRecurrentPolicy if has_context(algo.arch) else ArchPolicy
+    if algo.kind is Algo.recurrent_ppo:
         from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 
         return RecurrentActorCriticPolicy
@@ -96,9 +108,9 @@ def policy_class(kind: Algo):
     return ActorCriticPolicy
 
 
-def algorithm(kind: Algo):
-    """The SB3 algorithm class."""
-    if kind is Algo.recurrent_ppo:
+def algorithm(algo: AlgoConfig):
+    """The SB3 algorithm class (RecurrentPPO for an agent with an LSTM, else PPO)."""
+    if is_recurrent(algo):
         from sb3_contrib import RecurrentPPO
 
         return RecurrentPPO
@@ -109,9 +121,9 @@ def algorithm(kind: Algo):
 
 def new_model(domain: Domain, algo: AlgoConfig, venv, seed: int, tb_dir: str | None = None):
     """A fresh SB3 model of ``algo`` on ``venv`` (CPU, seeded)."""
-    cls = algorithm(algo.kind)
+    cls = algorithm(algo)
     return cls(
-        policy_class(algo.kind),
+        policy_class(algo),
         venv,
         learning_rate=algo.learning_rate,
         n_steps=algo.n_steps,
@@ -121,7 +133,7 @@ def new_model(domain: Domain, algo: AlgoConfig, venv, seed: int, tb_dir: str | N
         gae_lambda=algo.gae_lambda,
         ent_coef=algo.ent_coef,
         clip_range=algo.clip_range,
-        policy_kwargs=policy_kwargs(algo),
+        policy_kwargs=policy_kwargs(algo, domain),
         seed=seed,
         device="cpu",
         verbose=0,
@@ -131,7 +143,7 @@ def new_model(domain: Domain, algo: AlgoConfig, venv, seed: int, tb_dir: str | N
 def rebuild_policy(domain: Domain, algo: AlgoConfig, state_dict: dict):
     """The trained policy from its weights alone (no pickled code): built from the spaces and kwargs."""
     obs_space, act_space = spaces_of(domain, algo)
-    policy = policy_class(algo.kind)(obs_space, act_space, lambda _: 0.0, **policy_kwargs(algo))
+    policy = policy_class(algo)(obs_space, act_space, lambda _: 0.0, **policy_kwargs(algo, domain))
     policy.load_state_dict(state_dict)
     policy.set_training_mode(False)
     return policy
@@ -147,7 +159,7 @@ class AgentPlayer:
 
     def __init__(self, domain: Domain, algo: AlgoConfig, policy, slots: int):
         self.domain, self.algo, self.policy, self.slots = domain, algo, policy, slots
-        self.recurrent = algo.kind is Algo.recurrent_ppo
+        self.recurrent = is_recurrent(algo)
         self.n_obs = domain.n_obs
         self.stack = np.zeros((slots, algo.n_stack * self.n_obs), dtype=np.float32)
         self.state = None

@@ -233,24 +233,29 @@ def _claim(st: dict) -> list[str]:
         "multiple comparisons; each analysis says how many tests it has. Effect sizes: Hedges' g of the "
         "per-seed means (CS minus the other, in pooled standard deviations: negative when CS scores less) "
         "and the probability that a CS seed beats a seed of the other architecture in the objective's sense "
-        "(0.5 = no difference).",
+        "(0.5 = no difference). Power: the smallest difference of per-seed means the test detects with 80 % "
+        "power at p < 0.05, simulated for normal per-seed means with the pair's pooled spread (inf: with so "
+        "few seeds no p below 0.05 exists); a verdict of not reproduced says nothing about differences below "
+        "it. The p used is the doubled one-sided one; the |T| >= |t| one is given beside it (they differ only "
+        "for unequal groups).",
     ]
     for name, c in st["claim"].items():
         out += [
             "",
             f"`{name}`: {c['what']}; {c['tests']} test{'' if c['tests'] == 1 else 's'}.",
             "",
-            "| pair | objective | verdict | seeds | mean diff [95 % interval] | permutation p | Hedges' g | "
-            "P(CS seed better) |",
-            "|---|---|---|---|---|---|---|---|",
+            "| pair | objective | verdict | seeds | mean diff [95 % interval] | permutation p (\\|T\\| p) | "
+            "detectable at 80 % power | Hedges' g | P(CS seed better) |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in c["rows"]:
             ci = r.get("ci95", [float("nan")] * 2)
             diff = f"{r['mean_diff']:.3f} [{_f(ci[0])}, {_f(ci[1])}]" if "mean_diff" in r else "n/a"
             out.append(
                 f"| {r['pair']} | {r['objective']} ({r['sense']}) | **{r['verdict']}** | "
-                f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))} | "
-                f"{_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |"
+                f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))}"
+                f"{' (' + _p(r['perm_p_abs']) + ')' if 'perm_p_abs' in r else ''} | "
+                f"{_f(r.get('detectable_80'))} | {_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |"
             )
     return out
 

@@ -31,6 +31,7 @@ from cskill.evaluation.engine import concat_tables, sort_table
 from cskill.evaluation.evaluators import MAX_SLOTS
 from cskill.network_file import Network
 from cskill.study import episode_cache
+from cskill.study.power import detectable_difference, permutation_p
 from cskill.study.runs import UNFINISHED, group, is_agent
 
 PAIRS = (
@@ -45,6 +46,15 @@ PAIRS = (
     ("s", "recurrent_ppo"),
     ("s", "ppo_stack"),
     ("recurrent_ppo", "ppo_stack"),
+    # evolution's architectures trained by PPO (algo=ppo_arch): the claim among them, each against its evolved
+    # twin, and PPO-CS against the LSTM baseline of the same optimizer
+    ("ppo-cs", "ppo-c"),
+    ("ppo-cs", "ppo-s"),
+    ("ppo-c", "ppo-s"),
+    ("cs", "ppo-cs"),
+    ("c", "ppo-c"),
+    ("s", "ppo-s"),
+    ("ppo-cs", "recurrent_ppo"),
 )
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
@@ -319,7 +329,10 @@ def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: in
     }
 
 
-CLAIM_PAIRS = (("cs", "c"), ("cs", "s"))  # the paper's claim: Context+Skill beats each of its ablations
+# the paper's claim: Context+Skill beats each of its ablations; read for the evolved networks always, and for
+# the same architectures trained by PPO (ppo_arch) when a study has them
+CLAIM_PAIRS = (("cs", "c"), ("cs", "s"), ("ppo-cs", "ppo-c"), ("ppo-cs", "ppo-s"))
+OPTIONAL_CLAIM = "ppo-"  # the pairs of this prefix are read only when one of their groups is in the study
 ANALYSES = {  # name: (what it is, where its groups and seed tests are in a study's stats)
     "primary": ("runs that met their rule (the paper's grouping)", ("groups",), ("seed_tests",)),
     "all_runs": ("all runs of each architecture", ("all_runs", "groups"), ("all_runs", "seed_tests")),
@@ -348,12 +361,32 @@ def verdict(e: dict | None, sense: str) -> str:
     """One seed-level test's reading of the claim 'the first is better': ``holds`` (better, permutation
     p < 0.05), ``reversed`` (worse, p < 0.05), ``not reproduced`` (p >= 0.05) or ``not testable`` (no test:
     fewer than two seeds on a side)."""
-    if e is None or not np.isfinite(e.get("perm_p", float("nan"))):
+    p = None if e is None else e.get("perm_p")
+    if p is None or not np.isfinite(p):  # None: a NaN read back from a stats.json
         return "not testable"
     if e["perm_p"] >= 0.05:
         return "not reproduced"
     sign = -1 if sense == "min" else 1
     return "holds" if sign * e["mean_diff"] > 0 else "reversed"
+
+
+def verdict_power(first: dict, second: dict) -> dict:
+    """What a verdict's seed-level test could see, from the two groups' per-seed means: their pooled standard
+    deviation, the smallest difference of means the test detects with 80 % power at p < 0.05 (normal per-seed
+    means with that spread, :func:`cskill.study.power.detectable_difference`; ``inf`` when no p below 0.05 is
+    possible with so few seeds), and the other two-sided p (``perm_p_abs``: the share of relabellings with
+    ``|T| >= |t|``; ``perm_p``, which the verdict uses, is twice the smaller one-sided p). The two p agree for
+    equal groups."""
+    x, y = np.array(list(first.values()), float), np.array(list(second.values()), float)
+    n1, n2 = len(x), len(y)
+    if n1 < 2 or n2 < 2:
+        return {}
+    sd = float(np.sqrt(((n1 - 1) * x.var(ddof=1) + (n2 - 1) * y.var(ddof=1)) / (n1 + n2 - 2)))
+    return {
+        "pooled_sd": sd,
+        "detectable_80": detectable_difference(n1, n2, sd),
+        "perm_p_abs": permutation_p(x, y)["absolute"],
+    }
 
 
 def claim(st: dict, domain: Domain) -> dict:
@@ -368,6 +401,8 @@ def claim(st: dict, domain: Domain) -> dict:
             continue
         rows = []
         for a, b in CLAIM_PAIRS:
+            if a.startswith(OPTIONAL_CLAIM) and not ({a, b} & set(groups)):
+                continue
             for obj in domain.obj_names:
                 e = (tests or {}).get(f"{a}-{b}", {}).get(obj)
                 seeds = [len(groups[g][obj]["per_seed"]) if g in groups else 0 for g in (a, b)]
@@ -382,6 +417,7 @@ def claim(st: dict, domain: Domain) -> dict:
                     row.update(
                         {k: e[k] for k in ("mean_diff", "ci95", "perm_p", "hedges_g", "prob_first_better") if k in e}
                     )
+                    row.update(verdict_power(groups[a][obj]["per_seed"], groups[b][obj]["per_seed"]))
                 rows.append(row)
         out[name] = {"what": what, "rows": rows, "tests": sum(r["verdict"] != "not testable" for r in rows)}
     return out
