@@ -293,6 +293,9 @@ class StudyConfig:
     """`python generalize.py runs=[DIR,...]` (globs allowed); the domain comes from the runs or +domain=."""
 
     runs: Any = MISSING  # a list of run directories, or one glob pattern
+    # runs of ablations of the training protocol, by name ({public: [DIR, ...]} or {public: GLOB}): their groups
+    # are ARCH@NAME, tested among themselves (the claim) and against the paper protocol's ARCH
+    ablations: Any = None
     domain: Optional[DomainConfig] = None  # default: the domain the runs were trained on
     out: str = MISSING
     seed: int = 12345  # seeds of the test episodes: every network meets the same ones

@@ -40,6 +40,10 @@ class TrainedPolicy(Protocol):
     domain: DomainConfig
     summary: dict[str, Any]
     kind: str  # "evolved" or "baseline"
+    ablation: str  # a study's name for the training protocol its run ablates ("": the paper's)
+
+    @property
+    def family(self) -> str: ...  # arch, or arch@ablation: its group in a study
 
     @property
     def label(self) -> str: ...
@@ -63,10 +67,16 @@ class Network:
     scores: dict[str, float] = field(default_factory=dict)
     generation: int = 0
     summary: dict[str, Any] = field(default_factory=dict)  # the run's final/summary.json, when there is one
+    ablation: str = ""  # the study's name for the training protocol its run ablates ("": the paper's)
+
+    @property
+    def family(self) -> str:
+        """Its architecture, and the ablation it was trained under: ``cs``, ``cs@public``."""
+        return f"{self.arch}@{self.ablation}" if self.ablation else self.arch
 
     @property
     def label(self) -> str:
-        return f"{self.arch}/seed{self.seed}"
+        return f"{self.family}/seed{self.seed}"
 
     def module(self) -> ContextSkillNet:
         """The network as a plain ``nn.Module``."""

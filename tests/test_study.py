@@ -303,6 +303,17 @@ def test_the_claim_is_read_for_the_ppo_trained_architectures_when_a_study_has_th
     assert got["ppo-cs-ppo-s", "hits"]["detectable_80"] == float("inf")  # 4 vs 2: smallest p 2/15 > 0.05
 
 
+def test_the_pairs_of_a_study_with_ablations():
+    from cskill.study.stats import pairs_of
+
+    names = {"cs", "c", "s", "cs@public", "c@public", "s@public-unfinished", "recurrent_ppo"}
+    got = pairs_of(names)
+    assert ("cs@public", "c@public") in got and ("cs@public", "cs") in got and ("c@public", "c") in got
+    assert not any("unfinished" in a or "unfinished" in b for a, b in got)  # an unfinished group is no pair
+    assert ("cs@public", "recurrent_ppo") not in got  # an ablation is compared within itself and to its twin
+    assert pairs_of({"cs", "c", "s"}) == [("cs", "s"), ("cs", "c"), ("c", "s")]  # no ablation: as before
+
+
 def test_episode_pairing_and_descriptive_comparison(fb_domain):
     cs = ([0, 0, 1, 0, 2, 0, 0, 1], [20, 21, 19, 22, 18, 20, 21, 20])
     s = ([5, 3, 4, 6, 2, 8, 1, 9], [10, 12, 9, 8, 15, 7, 11, 6])
@@ -530,6 +541,39 @@ def test_a_small_study_end_to_end(tmp_path):
             evaluate([str(sweep / "fb_cs_seed0"), "--episodes", bad])
     missing = _study(f"runs=[{tmp_path}/nothing]", f"out={out}2")
     assert missing.returncode != 0 and "does not exist" in missing.stderr and not (tmp_path / "study2").exists()
+
+
+@pytest.mark.e2e
+def test_an_ablations_runs_are_their_own_groups_with_the_claim_and_the_paper_protocol_beside(tmp_path):
+    """Runs of the paper protocol and of an ablation (``protocol=fair``) in one study: the ablation's groups are
+    ARCH@fair, tested among themselves (the claim is read for them) and each against the paper's ARCH, on the
+    same episodes; a run given twice, or a bad ablation name, is refused in one line."""
+    rule = "domain.stop=[{objective:hits,op:'<=',value:1e9}]"  # met at generation 0
+    _sweep(tmp_path / "paper", "evolution.generations=1", rule)
+    _sweep(tmp_path / "fair", "evolution.generations=1", rule, "protocol=fair")
+    out = tmp_path / "study"
+    args = ["grid_steps=2", "episodes=1", "workers=1", "animate=false", "progress=false", "bootstrap=500"]
+    args += ["references=false", "episode_cache=null"]
+    proc = _study(f"runs={tmp_path}/paper/*", f"ablations={{fair: '{tmp_path}/fair/*'}}", f"out={out}", *args)
+    assert proc.returncode == 0, proc.stderr
+    st = json.loads((out / "stats.json").read_text())
+    assert set(st["groups"]) == {"cs", "c", "s", "cs@fair", "c@fair", "s@fair"}
+    assert sorted(st["protocols"]) == ["fair", "paper"]
+    assert {"cs-c", "cs@fair-c@fair", "cs@fair-s@fair", "c@fair-s@fair", "cs@fair-cs", "c@fair-c", "s@fair-s"} <= set(
+        st["seed_tests"]
+    )
+    pairs = {r["pair"] for r in st["claim"]["primary"]["rows"]}
+    assert pairs == {"cs-c", "cs-s", "cs@fair-c@fair", "cs@fair-s@fair"}
+    table = np.load(out / "episodes.npz")
+    fair = [i for i, n in enumerate(st["networks"]) if "@fair/" in n]
+    assert len(fair) == 6 and len(st["networks"]) == 12
+    a, b = table["network"] == 0, table["network"] == fair[0]
+    np.testing.assert_array_equal(table["seed"][a], table["seed"][b])  # the same episodes for both protocols
+    assert "| cs@fair/seed0 | cs@fair |" in (out / "report.md").read_text()
+    twice = _study(f"runs={tmp_path}/paper/*", f"ablations={{fair: '{tmp_path}/paper/*'}}", f"out={out}2", *args)
+    assert twice.returncode != 0 and "both in runs= and in ablations=" in twice.stderr
+    bad = _study(f"runs={tmp_path}/paper/*", f"ablations={{Fair-1: '{tmp_path}/fair/*'}}", f"out={out}3", *args)
+    assert bad.returncode != 0 and "ablation name 'Fair-1'" in bad.stderr and "Traceback" not in bad.stderr
 
 
 @pytest.mark.e2e

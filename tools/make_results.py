@@ -29,12 +29,30 @@ SMALL = ["grid_steps=3", "episodes=1", "bootstrap=1000", "workers=1"]  # one wor
 VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not results
 
 
+# folders of runs that ablate another folder's protocol: studied with it, as the groups ARCH@NAME
+ABLATIONS = {"fb": {"public": "fb_public", "fair": "fb_fair"}}
+
+
 def domains() -> list[str]:
+    """The folders of results/ that get a study of their own (an ablation's folder is studied with its main one)."""
+    inside = {f for ab in ABLATIONS.values() for f in ab.values()}
     return sorted(
         p.name
         for p in RESULTS.iterdir()
-        if p.is_dir() and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt")))
+        if p.is_dir()
+        and p.name not in inside
+        and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt")))
     )
+
+
+def ablations_of(folder: str) -> list[str]:
+    """The ``ablations=`` override of a folder's study: its ablation folders that hold runs."""
+    have = {
+        name: f"{RESULTS / sub}/*_seed*"
+        for name, sub in ABLATIONS.get(folder, {}).items()
+        if list((RESULTS / sub).glob("*_seed*/summary.json"))
+    }
+    return ["ablations={" + ", ".join(f"{k}: '{v}'" for k, v in have.items()) + "}"] if have else []
 
 
 def studied() -> list[str]:
@@ -72,6 +90,7 @@ def study(folder: str, out: Path, extra: list[str], cache: Path, episode_cache: 
         sys.executable,
         "generalize.py",
         f"runs={RESULTS / folder}/*_seed*",
+        *ablations_of(folder),
         f"+domain={domain_of(folder)}",
         *game_of(folder),
         f"out={tmp}",
@@ -131,8 +150,9 @@ def main(argv=None) -> None:
         if not args.small_only:
             study(domain, RESULTS / domain / "study", [], Path(args.cache), episodes)
         print(f"{domain}: results/{domain}/study{'_small' if args.small_only else ''} rebuilt")
-        if not args.small_only and rescore(domain):
-            print(f"{domain}: results/{domain}/rescored.md rebuilt")
+        for folder in [domain, *ABLATIONS.get(domain, {}).values()]:
+            if not args.small_only and rescore(folder):
+                print(f"{folder}: results/{folder}/rescored.md rebuilt")
 
 
 CLAIM_HEADING = "## The paper's claim"

@@ -62,10 +62,15 @@ class Agent:
     domain: DomainConfig
     timesteps: int = 0
     summary: dict[str, Any] = field(default_factory=dict)
+    ablation: str = ""  # as a Network's: the study's name for the protocol its run ablates
+
+    @property
+    def family(self) -> str:
+        return f"{self.arch}@{self.ablation}" if self.ablation else self.arch
 
     @property
     def label(self) -> str:
-        return f"{self.arch}/seed{self.seed}"
+        return f"{self.family}/seed{self.seed}"
 
     def spec(self) -> AgentSpec:
         return AgentSpec(self.label, self.algo, self.state_dict)

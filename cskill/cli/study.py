@@ -33,7 +33,7 @@ def prepare(cfg):
     from cskill.config import DomainConfig
     from cskill.domain import Domain
     from cskill.study.grid import study_tasks, study_variants
-    from cskill.study.runs import load_networks
+    from cskill.study.runs import load_ablations, load_networks
     from cskill.trust import trusted_domain
 
     check_study(cfg)
@@ -41,6 +41,11 @@ def prepare(cfg):
     nets = load_networks(runs, cfg.include_unfinished)
     if not nets:
         raise ValueError("no runs given; pass runs=[DIR,...] or a glob such as runs='runs/fb/*/seed*'")
+    more = load_ablations(cfg.ablations, cfg.include_unfinished)
+    twice = sorted({str(n.run) for n in nets} & {str(n.run) for n in more})
+    if twice:
+        raise ValueError(f"{twice[0]} is both in runs= and in ablations=; a run belongs to one protocol")
+    nets += more
     # what the study plays comes from the installed domain files (or the command line), never from a file
     given = (
         cfg.domain if isinstance(cfg.domain, DomainConfig) else OmegaConf.to_object(cfg.domain) if cfg.domain else None

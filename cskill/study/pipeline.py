@@ -62,7 +62,7 @@ def run(
     }
     st["groups"] = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap)
     st["seed_tests"] = seed_tests(st["groups"], domain, cfg.seed, cfg.bootstrap)
-    if any(group(n) != n.arch for n in nets):  # secondary analysis, fixed before the results: every run counts
+    if any(group(n) != n.family for n in nets):  # secondary analysis, fixed before the results: every run counts
         by_arch = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap, by_arch=True)
         st["all_runs"] = {
             "note": "secondary analysis: every run of an architecture in one group, whether or not "
@@ -127,12 +127,12 @@ def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: d
 def _histogram_pairs(nets: list[Network], domain: Domain, by_arch: bool = False) -> report.PairSet:
     """The paper's view (validation-chosen networks) when every run has validation scores, else seed pairs;
     ``by_arch``: the validation-chosen networks among all runs of each architecture, and nothing else."""
-    from cskill.study.stats import PAIRS
+    from cskill.study.stats import pairs_of
 
     chosen = validation_choice(nets, domain, by_arch)
     groups = groups_of(nets)
     out = []
-    for a, b in PAIRS:
+    for a, b in pairs_of(set(chosen) | set(groups)):
         if a in chosen and b in chosen:
             out.append(
                 (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import glob
 import json
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -64,9 +65,32 @@ def training_cost(summary: dict) -> tuple[int, float] | None:
 
 
 def group(net: Network) -> str:
-    """The group a network is reported in: its architecture, or ``ARCH-unfinished`` if its run is not
-    :func:`finished` (an evolved run that did not meet its stopping rule)."""
-    return net.arch if finished(net) else net.arch + UNFINISHED
+    """The group a network is reported in: its architecture (``ARCH@ABLATION`` for a run of an ablation), with
+    ``-unfinished`` if its run is not :func:`finished` (an evolved run that did not meet its stopping rule)."""
+    return net.family if finished(net) else net.family + UNFINISHED
+
+
+ABLATION_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+def load_ablations(ablations: dict, include_unfinished: bool = False) -> list[Network]:
+    """The networks of each ablation's runs (``{name: [DIR or glob, ...]}``), each marked with its name: their
+    groups are ``ARCH@NAME``, beside the paper protocol's ``ARCH``."""
+    if ablations and not isinstance(ablations, dict):
+        raise ValueError(
+            f"ablations= takes {{NAME: DIRS}}, e.g. ablations='{{fair: \"runs/fair/*\"}}', not {ablations!r}"
+        )
+    nets = []
+    for name, patterns in (ablations or {}).items():
+        if not ABLATION_NAME.match(str(name)):
+            raise ValueError(
+                f"ablation name {name!r}: use lower-case letters, digits and '_' (it becomes the group ARCH@{name})"
+            )
+        patterns = patterns if isinstance(patterns, (list, tuple)) else [patterns]
+        for net in load_networks(patterns, include_unfinished):
+            net.ablation = str(name)
+            nets.append(net)
+    return nets
 
 
 def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:

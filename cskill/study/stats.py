@@ -153,14 +153,33 @@ def better(diff_stat: dict[str, float], sense: str) -> bool:
     return diff_stat["p"] < 0.05 and sign * diff_stat["effect"] > 0
 
 
+def ablations_in(names) -> list[str]:
+    """The ablations among group names (``ARCH@NAME``, ``ARCH@NAME-unfinished``), sorted."""
+    return sorted({n.split("@", 1)[1].removesuffix(UNFINISHED) for n in names if "@" in n})
+
+
+def pairs_of(names) -> list[tuple[str, str]]:
+    """The pairs a study tests among the groups ``names``: :data:`PAIRS` among the paper protocol's groups and
+    among each ablation's (``ARCH@NAME``), then each ablation's group against the paper protocol's group of the
+    same architecture (``cs@NAME`` vs ``cs``)."""
+    names = set(names)
+    out = [(a, b) for a, b in PAIRS if a in names and b in names]
+    ablations = ablations_in(names)
+    for ab in ablations:
+        out += [(f"{a}@{ab}", f"{b}@{ab}") for a, b in PAIRS if {f"{a}@{ab}", f"{b}@{ab}"} <= names]
+    for ab in ablations:
+        out += [(g, g.split("@")[0]) for g in sorted(names) if g.endswith(f"@{ab}") and g.split("@")[0] in names]
+    return out
+
+
 def _pairs_present(groups: dict[str, list[int]]) -> list[tuple[str, str]]:
-    return [(a, b) for a, b in PAIRS if a in groups and b in groups]
+    return pairs_of(groups)
 
 
 def groups_of(nets: list[Network], by_arch: bool = False) -> dict[str, list[int]]:
     """Network indices per group (architecture, or ARCH-unfinished; ``by_arch``: architecture alone), in seed
     order."""
-    key = (lambda n: n.arch) if by_arch else group
+    key = (lambda n: n.family) if by_arch else group
     out: dict[str, list[int]] = {}
     for i in sorted(range(len(nets)), key=lambda i: (key(nets[i]), nets[i].seed)):
         out.setdefault(key(nets[i]), []).append(i)
@@ -250,9 +269,7 @@ def seed_tests(summary: dict, domain: Domain, seed: int, n_boot: int) -> dict:
     """Per pair of architectures and column: tests on the per-seed means (seeds as the unit)."""
     senses = {ob.name: ob.sense.value for ob in domain.objectives}
     result = {}
-    for a, b in PAIRS:
-        if a not in summary or b not in summary:
-            continue
+    for a, b in pairs_of(summary):
         entry = {}
         for _, name in columns(domain):
             x = np.array(list(summary[a][name]["per_seed"].values()))
@@ -400,8 +417,9 @@ def claim(st: dict, domain: Domain) -> dict:
         if groups is None:
             continue
         rows = []
-        for a, b in CLAIM_PAIRS:
-            if a.startswith(OPTIONAL_CLAIM) and not ({a, b} & set(groups)):
+        ablations = [(f"cs@{ab}", f"{o}@{ab}") for ab in ablations_in(groups) for o in ("c", "s")]
+        for a, b in [*CLAIM_PAIRS, *ablations]:
+            if (a.startswith(OPTIONAL_CLAIM) or "@" in a) and not ({a, b} & set(groups)):
                 continue
             for obj in domain.obj_names:
                 e = (tests or {}).get(f"{a}-{b}", {}).get(obj)
@@ -451,7 +469,7 @@ def paper_view(table: Table, nets: list[Network], domain: Domain, by_arch: bool 
     chosen among all runs of each architecture."""
     chosen = validation_choice(nets, domain, by_arch)
     out = {"chosen": {g: nets[i].label for g, i in chosen.items()}, "pairs": {}}
-    for a, b in PAIRS:
+    for a, b in pairs_of(chosen):
         if a in chosen and b in chosen:
             out["pairs"][f"{a}-{b}"] = {
                 ob.name: wilcoxon(paired(table, chosen[a], chosen[b], f"f{j}"))
