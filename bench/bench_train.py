@@ -71,14 +71,32 @@ def _generation(evaluator, genomes, tasks, repeat: int = 1) -> tuple[float, int]
     return best, int(table["length"].sum())
 
 
-def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int = 3) -> float:
+def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int = 3, compiled=None) -> float:
     """One worker's share in this process (``engine.rollout``), the fastest of ``repeat``."""
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
-        engine.rollout(domain, "cs", genomes, tasks, backend=backend)
+        engine.rollout(domain, "cs", genomes, tasks, backend=backend, compiled=compiled)
         best = min(best, time.perf_counter() - start)
     return best
+
+
+class _Loop:
+    """``with _Loop(on):`` the engine's compiled rollout loop on or off (``CSKILL_COMPILED_LOOP``), for this
+    process and the workers it starts."""
+
+    def __init__(self, on: bool):
+        self.on = on
+
+    def __enter__(self):
+        self.before = os.environ.get("CSKILL_COMPILED_LOOP")
+        os.environ["CSKILL_COMPILED_LOOP"] = "1" if self.on else "0"
+
+    def __exit__(self, *exc):
+        if self.before is None:
+            os.environ.pop("CSKILL_COMPILED_LOOP", None)
+        else:
+            os.environ["CSKILL_COMPILED_LOOP"] = self.before
 
 
 def _network_alone(genomes: np.ndarray, tasks, steps: int, backend: str = "fused") -> float:
@@ -153,12 +171,14 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     workers = os.cpu_count() or 1
     genomes = np.random.default_rng(0).normal(size=(192, count_params("cs", 6, 2))).astype(np.float32)
     tasks = domain.training_tasks(np.random.default_rng(0))
-    evaluator = make_evaluator(domain, 0)
-    evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels loaded
     rows = {}
-    for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
-        rows[name] = _generation(evaluator, genomes[:P], tasks, repeat=3)
-    evaluator.close()
+    for on in (True, False):  # the compiled rollout loop (the default), then step by step: the same numbers
+        with _Loop(on):
+            evaluator = make_evaluator(domain, 0)
+            evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels and loop loaded
+            for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
+                rows[name + ("" if on else ", step by step")] = _generation(evaluator, genomes[:P], tasks, repeat=3)
+            evaluator.close()
     ray_row = _ray_generation(domain, genomes[:96], tasks, workers)
     if ray_row:
         rows["paper on Ray (local cluster)"] = ray_row
@@ -180,18 +200,22 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
         f"  the authors' loop (their Game and one torch module per rollout, {naive_sample} rollouts, fastest of 3): "
         f"{slow:>8,.0f} rollout-steps/s"
     )
-    for protocol in ("paper", "fair"):
+    for protocol, on in (("paper", True), ("fair", True), ("paper", False)):
         n = rows[next(k for k in rows if k.startswith(protocol))][1]
-        whole = trainer_generation(protocol)
+        with _Loop(on):
+            whole = trainer_generation(protocol, generations=14 if on else 10)
         print(
-            f"  the whole training generation as train.py runs it, {protocol} protocol (ask, evaluate, tell, table, "
-            f"TensorBoard, checkpoint; median of 9): {whole:.2f} s, {n / whole:,.0f} rollout-steps/s, "
-            f"{n / whole / slow:.0f}x the authors' loop (target >= 1000x)"
+            f"  the whole training generation as train.py runs it, {protocol} protocol"
+            f"{'' if on else ', step by step'} (ask, evaluate, tell, table, TensorBoard, checkpoint; median gap): "
+            f"{whole:.2f} s, {n / whole:,.0f} rollout-steps/s, {n / whole / slow:.0f}x the authors' loop "
+            "(target >= 1000x)"
         )
     share = genomes[: 96 // workers]
     _share(domain, share[:2], tasks, "torch", 1)  # load the compiled kernels in this process too
-    _share(domain, share[:2], tasks, "fused", 1)
-    whole, whole_torch = _share(domain, share, tasks, "fused"), _share(domain, share, tasks, "torch")
+    _share(domain, share[:2], tasks, "fused", 1, compiled=True)
+    _share(domain, share[:2], tasks, "fused", 1, compiled=False)
+    stepwise, whole_torch = _share(domain, share, tasks, "fused", compiled=False), _share(domain, share, tasks, "torch")
+    whole = _share(domain, share, tasks, "fused", compiled=True)
     net_s, net_torch = _network_alone(share, tasks, 5 * 500), _network_alone(share, tasks, 5 * 500, "torch")
     env_s = _env_alone(domain, share, tasks)
     print(
@@ -199,12 +223,12 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
         "in this process):"
     )
     print(
-        f"    whole {whole:.2f} s = network math alone {net_s:.2f} s + env physics alone {env_s:.2f} s "
-        f"+ the rest {whole - net_s - env_s:.2f} s (engine bookkeeping, conversions, the table)"
+        f"    whole, compiled loop {whole:.2f} s; step by step {stepwise:.2f} s ({stepwise / whole:.1f}x); "
+        f"network math alone {net_s:.2f} s + env physics and episode wrapper alone {env_s:.2f} s (both step by step)"
     )
     print(
-        f"    the floor of this engine's design is the sum of the parts, {net_s + env_s:.2f} s: "
-        f"the whole is {whole / (net_s + env_s):.2f}x it"
+        f"    against the sum of those parts, {net_s + env_s:.2f} s: the compiled loop is "
+        f"{whole / (net_s + env_s):.2f}x it, step by step {stepwise / (net_s + env_s):.2f}x"
     )
     print(
         f"    with the torch network instead of the fused one (backend=torch): whole {whole_torch:.2f} s, "

@@ -149,6 +149,37 @@ def step_kernel(obs, h, c, w_in, b_in, w_s2, b_s2, w_c0, b_c0, w_c2, b_c2, pre, 
     _tanh_rows(act, 0, act.shape[0])
 
 
+@numba.njit(error_model="numpy")  # not cacheable: numba compiles it for the env step function it is given
+def run_threshold(
+    k, step, state, move, obs0, returns, active, h, c, w_in, b_in, w_s2, b_s2, w_c0, b_c0, w_c2, b_c2, pre, x, hid, act,
+    has_context, obs_t, bits,
+):  # fmt: skip
+    """k steps of the population and a ``MultiBinary`` env in one compiled loop: the network's step
+    (:func:`step_kernel`), an output > 0 fires (``threshold``, as ``Domain.map_actions``), then the env's compiled
+    ``step(bits, move, state)``, which writes its rewards to ``state[-2]`` and its observations to ``state[-1]``
+    (starting from ``obs0``); each step's reward of the active slots is added to ``returns``. Returns the steps
+    done: fewer than k when a network output NaN (that step is not taken)."""
+    obs = state[-1]
+    rewards = state[-2]
+    S, n_obs = obs.shape
+    obs[:, :] = obs0
+    for t in range(k):
+        for s in range(S):
+            for j in range(n_obs):
+                obs_t[j, s] = obs[s, j]
+        step_kernel(obs_t, h, c, w_in, b_in, w_s2, b_s2, w_c0, b_c0, w_c2, b_c2, pre, x, hid, act, has_context)
+        for s in range(S):
+            for j in range(act.shape[0]):
+                v = act[j, s]
+                if v != v:
+                    return t
+                bits[s, j] = 1 if v > 0 else 0
+        step(bits, move, state)
+        for s in range(S):
+            returns[s] += rewards[s] if active[s] else 0.0
+    return k
+
+
 def _per_slot(w: torch.Tensor, n_tasks: int) -> np.ndarray:
     """(P, in, out) -> (in, out, P * n_tasks): slot p * n_tasks + t holds individual p's copy."""
     return np.ascontiguousarray(np.repeat(w.numpy(), n_tasks, axis=0).transpose(1, 2, 0))
@@ -212,6 +243,21 @@ class FusedPopulationNet:
             self.has_context,
         )
         return self.out.T
+
+    def threshold_runner(self):
+        """A runner for ``envs.wrappers``' ``run_compiled``: k steps of these networks and a compiled
+        ``MultiBinary`` env (an output > 0 fires), in one compiled loop; returns the steps done."""
+        obs_t = np.zeros((self.n_obs, self.S), _F)
+        bits = np.zeros((self.S, self.out.shape[0]), np.int8)
+
+        def run(k, step, state, move, obs0, returns, active) -> int:
+            return run_threshold(
+                k, step, state, move, obs0, returns, active, self.h, self.c, self.w_in, self.b_in, self.w_s2,
+                self.b_s2, self.w_c0, self.b_c0, self.w_c2, self.b_c2, self.pre, self.x, self.hid, self.out,
+                self.has_context, obs_t, bits,
+            )  # fmt: skip
+
+        return run
 
     @property
     def context(self) -> np.ndarray:

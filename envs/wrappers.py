@@ -314,6 +314,24 @@ class _DriveEpisodes(VectorWrapper):
     def _no_start(self) -> dict:
         return {"episode_start": np.zeros(self.num_envs, dtype=bool)}
 
+    def run_compiled(self, runner, obs: np.ndarray) -> np.ndarray | None:
+        """Step the env with a compiled policy for as long as no episode can end (all but the last step before
+        the first end), when the env offers a compiled step (``env.unwrapped.compiled()``); returns the new
+        observations, or None when it offers none (then nothing happened).
+
+        ``runner(k, step_fn, state, moving, obs, returns, active) -> steps done`` plays k steps from ``obs``
+        (its policy and the env's step function, all compiled), adding each step's reward of the active
+        sub-envs to ``returns`` as :meth:`step` does; it stops early only when its policy cannot act (it
+        raises then). The next :meth:`step` is an ordinary one, which ends the episodes."""
+        offer = getattr(self.env.unwrapped, "compiled", None)
+        got = offer() if offer is not None else None
+        if got is None or got[3] < 2:
+            return None
+        fn, state, moving, steps = got
+        k = runner(steps - 1, fn, state, moving, np.ascontiguousarray(obs, dtype=np.float32), self._return, self.active)
+        self._length += k * self.active
+        return state[-1].copy()
+
 
 class PerturbParametersVector(_DriveEpisodes):
     """Vector form of :class:`PerturbParameters`: every sub-env's new episode draws its own parameters."""

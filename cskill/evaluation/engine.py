@@ -9,6 +9,7 @@ The result is the per-episode table: one row per (individual, task, episode).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from typing import Any, Protocol
 
@@ -18,7 +19,7 @@ import torch
 from gymnasium.vector import AutoresetMode
 
 from cskill.config import MemoryReset
-from cskill.domain import Domain, TaskSet, mean_scores  # noqa: F401  (mean_scores: re-exported)
+from cskill.domain import ActionMap, Domain, TaskSet, mean_scores  # noqa: F401  (mean_scores: re-exported)
 from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
@@ -103,6 +104,24 @@ class GenomePlayer:
     def reset(self, mask: np.ndarray | None) -> None:
         self.net.reset(mask)
 
+    def compiled_runner(self):
+        """The network and the env's steps in one compiled loop (``run_compiled`` of the episode wrappers), when
+        the backend is compiled and the action space is ``MultiBinary`` (threshold); else None."""
+        if not isinstance(self.net, FusedPopulationNet) or self.domain.action is not ActionMap.threshold:
+            return None
+        run = self.net.threshold_runner()
+
+        def checked(k, *args) -> int:
+            done = run(k, *args)
+            if done < k:
+                raise FloatingPointError(
+                    f"a network of architecture {self.arch!r} output NaN; "
+                    "check the genomes and the observations for non-finite values"
+                )
+            return done
+
+        return checked
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         action = self.net.act(obs)
         if np.isnan(action).any():
@@ -114,14 +133,27 @@ class GenomePlayer:
 
 
 def rollout(
-    domain: Domain, arch: str | PlayerSpec, genomes: np.ndarray, tasks: TaskSet, backend: str = "fused"
+    domain: Domain,
+    arch: str | PlayerSpec,
+    genomes: np.ndarray,
+    tasks: TaskSet,
+    backend: str = "fused",
+    compiled: bool | None = None,
 ) -> Table:
     """Play every genome on every task; returns the per-episode table.
 
     ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
     :class:`PlayerSpec` (``genomes`` (1, 0): one individual). ``backend``: how genomes are
-    played (:class:`GenomePlayer`). Raises ``FloatingPointError`` if a network outputs NaN.
+    played (:class:`GenomePlayer`). ``compiled``: where the player and the env both offer it
+    (the fused backend on a compiled ``MultiBinary`` env: Flappy Ball), the steps between episode
+    ends run in one compiled loop with no Python per step: the same numbers (tested), several times
+    faster, after numba compiles the loop once per process (about 10 s; it cannot be cached, as it
+    is compiled for the env's step function). Default: on, unless the environment variable
+    ``CSKILL_COMPILED_LOOP=0`` turns it off (the test suite does, to spare each process the compile).
+    Raises ``FloatingPointError`` if a network outputs NaN.
     """
+    if compiled is None:
+        compiled = os.environ.get("CSKILL_COMPILED_LOOP", "1") != "0"
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
     schedule = EpisodeSchedule(
@@ -137,6 +169,7 @@ def rollout(
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}
+    fast = getattr(player, "compiled_runner", lambda: None)() if compiled else None
     try:
         obs, info = env.reset()
         player.reset(None)
@@ -145,6 +178,9 @@ def rollout(
             for _ in range(limit):
                 if info[start_key].any():
                     player.reset(info[start_key])
+                if fast is not None:  # the steps before the next episode end, compiled
+                    ran = env.run_compiled(fast, obs)
+                    obs = obs if ran is None else ran
                 obs, _, _, _, info = env.step(player.act(np.asarray(obs, dtype=np.float32)))
                 done = np.flatnonzero(info["episode_done"])
                 if len(done):

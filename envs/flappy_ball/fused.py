@@ -318,6 +318,36 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
         self._fresh = True
         return self._rewards.copy()
 
+    def compiled_step(self):
+        """(step function, its state): ``fn(actions (n, 2) int8, moving (n,) bool, state)`` does what
+        :meth:`step` does, compiled, writing the rewards to ``state[-2]`` and the observations to ``state[-1]``
+        (what a compiled rollout loop calls; :meth:`observe` then returns them)."""
+        p = self.params
+        state = (
+            *(np.ascontiguousarray(p[k]) for k in ("flap", "fwd", "gravity", "drag")),
+            self.y,
+            self.vy,
+            self.vx,
+            self.last_dy,
+            self.px,
+            self.track,
+            self.removed_track,
+            self.gaps,
+            self.hit,
+            self.n_spawned,
+            self.n_passed,
+            self.n_removed,
+            self.hits,
+            self.pipe_hits,
+            self.offscreen_steps,
+            self.pipes,
+            self.t,
+            self._rewards,
+            self._obs,
+        )
+        self._fresh = True  # observe() returns what the steps write
+        return (authors_steps_state if self.authors else corrected_steps_state), state
+
     def observe(self) -> np.ndarray:
         if not getattr(self, "_fresh", False):  # after a reset: the base class's observation
             return super().observe()
@@ -327,3 +357,118 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
     def reset(self, mask, rngs, params) -> None:
         super().reset(mask, rngs, params)
         self._fresh = False
+
+
+@numba.njit(cache=True)
+def authors_steps_state(action, move, state):
+    """One step of :meth:`FusedFlappyBallSim.step` (the authors' game) as a compiled function of (actions,
+    moving balls, :meth:`FusedFlappyBallSim.compiled_state`): what a compiled rollout loop calls each step."""
+    (
+        p_flap,
+        p_fwd,
+        p_grav,
+        p_drag,
+        y,
+        vy,
+        vx,
+        last_dy,
+        px,
+        track,
+        removed_track,
+        gaps,
+        hit,
+        n_spawned,
+        n_passed,
+        n_removed,
+        hits,
+        pipe_hits,
+        offscreen,
+        pipes,
+        t,
+        rewards,
+        obs,
+    ) = state
+    step_observe_authors(
+        action,
+        move,
+        p_flap,
+        p_fwd,
+        p_grav,
+        p_drag,
+        y,
+        vy,
+        vx,
+        last_dy,
+        px,
+        track,
+        removed_track,
+        gaps,
+        hit,
+        n_spawned,
+        n_passed,
+        n_removed,
+        hits,
+        pipe_hits,
+        offscreen,
+        pipes,
+        t,
+        rewards,
+        obs,
+    )
+    for i in range(track.shape[0]):  # as step(): the course position, after the kernel
+        track[i] += vx[i] if move[i] else 0.0
+
+
+@numba.njit(cache=True)
+def corrected_steps_state(action, move, state):
+    """:func:`authors_steps_state` for the corrected game (``rules="corrected"``)."""
+    (
+        p_flap,
+        p_fwd,
+        p_grav,
+        p_drag,
+        y,
+        vy,
+        vx,
+        last_dy,
+        px,
+        track,
+        removed_track,
+        gaps,
+        hit,
+        n_spawned,
+        n_passed,
+        n_removed,
+        hits,
+        pipe_hits,
+        offscreen,
+        pipes,
+        t,
+        rewards,
+        obs,
+    ) = state
+    step_observe(
+        action,
+        move,
+        p_flap,
+        p_fwd,
+        p_grav,
+        p_drag,
+        y,
+        vy,
+        vx,
+        last_dy,
+        track,
+        gaps,
+        hit,
+        n_spawned,
+        n_passed,
+        n_removed,
+        hits,
+        pipe_hits,
+        offscreen,
+        pipes,
+        t,
+        rewards,
+        obs,
+    )
