@@ -162,7 +162,9 @@ def run_threshold(
     obs = state[-1]
     rewards = state[-2]
     S, n_obs = obs.shape
-    obs[:, :] = obs0
+    for s in range(S):  # (a loop: numba's slice assignment alone costs seconds of compile time)
+        for j in range(n_obs):
+            obs[s, j] = obs0[s, j]
     for t in range(k):
         for s in range(S):
             for j in range(n_obs):

@@ -147,7 +147,7 @@ def rollout(
     played (:class:`GenomePlayer`). ``compiled``: where the player and the env both offer it
     (the fused backend on a compiled ``MultiBinary`` env: Flappy Ball), the steps between episode
     ends run in one compiled loop with no Python per step: the same numbers (tested), several times
-    faster, after numba compiles the loop once per process (about 10 s; it cannot be cached, as it
+    faster, after numba compiles the loop once per process (a few seconds; it cannot be cached, as it
     is compiled for the env's step function). Default: on, unless the environment variable
     ``CSKILL_COMPILED_LOOP=0`` turns it off (the test suite does, to spare each process the compile).
     Raises ``FloatingPointError`` if a network outputs NaN.
