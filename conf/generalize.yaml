@@ -27,7 +27,8 @@ hydra:
         python generalize.py runs='runs/paper/*' ablations='{fair: "runs/fair/*"}'   (an ablation: groups ARCH@fair)
 
       Only runs whose stopping rule was met are studied unless include_unfinished=true (a gradient-RL
-      baseline run of baseline.py counts as finished at the end of its budget). Runs of baseline.py
+      baseline run of baseline.py, and a run with its rule off, stop_early=false, count as finished at
+      the end of their budget). Runs of baseline.py
       enter next to evolved ones: runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]'.
       Runs trained under another protocol (an ablation) enter by name through ablations={NAME: DIRS}: their
       groups are ARCH@NAME, with the claim read among them and each tested against the paper's ARCH.

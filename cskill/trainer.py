@@ -257,6 +257,7 @@ class Trainer:
             "rule_met": stop_at is not None,
             "rule_met_at": stop_at,
             "stopped_by_rule": stop_at is not None and cfg.stop_early,
+            "stop_early": bool(cfg.stop_early),  # False: the rule was off, the run's result is its budget's
             "final": result,
             "final_scores_are": _scores_are(cfg),
             "final_is_safe": bool(d.safe(scores[best : best + 1])[0]),

@@ -303,6 +303,22 @@ def test_the_claim_is_read_for_the_ppo_trained_architectures_when_a_study_has_th
     assert got["ppo-cs-ppo-s", "hits"]["detectable_80"] == float("inf")  # 4 vs 2: smallest p 2/15 > 0.05
 
 
+def test_a_run_with_its_rule_off_is_finished_at_its_budget(fb_domain, tmp_path):
+    """stop_early=false (the driving code's 500 generations, the authors' public script's 250): the run's
+    result is its budget's, so its network is in its architecture's group, whether or not some individual met
+    the rule on the way; an older summary without the key is read from the run's config.yaml."""
+    import yaml
+
+    from cskill.study.runs import _stop_early, finished, group
+
+    assert not finished(net("a", "cs", 0, fb_domain, met=False))
+    off = net("b", "cs", 0, fb_domain, met=False)
+    off.summary["stop_early"] = False
+    assert finished(off) and group(off) == "cs"
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"stop_early": False}))
+    assert _stop_early(tmp_path) is False and _stop_early(tmp_path / "nothing") is True
+
+
 def test_the_pairs_of_a_study_with_ablations():
     from cskill.study.stats import pairs_of
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from cskill.network_file import Network, read_final, run_files
 
-UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet its stopping rule
+UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet the stopping rule it applied
 
 
 def find_runs(patterns: Sequence[str | Path]) -> list[str]:
@@ -44,9 +44,12 @@ def is_agent(net) -> bool:
 
 
 def finished(net) -> bool:
-    """An evolved run is finished when it met its stopping rule; a baseline run when it has trained to its end
-    (its budget, or the rule): what it learned in that budget is its result either way."""
-    return bool(net.summary) if is_agent(net) else rule_met(net)
+    """An evolved run is finished when it met its stopping rule, or, with its rule off (``stop_early=false``),
+    when it has run its budget; a baseline run when it has trained to its end (its budget, or the rule): what
+    it learned in that budget is its result either way."""
+    if is_agent(net):
+        return bool(net.summary)
+    return rule_met(net) or net.summary.get("stop_early") is False
 
 
 def training_cost(summary: dict) -> tuple[int, float] | None:
@@ -93,6 +96,19 @@ def load_ablations(ablations: dict, include_unfinished: bool = False) -> list[Ne
     return nets
 
 
+def _stop_early(run: Path) -> bool:
+    """Whether the run's config applied its stopping rule (config.yaml's ``stop_early``; True when unknown)."""
+    import yaml
+
+    for path in (run / "config.yaml", run / ".hydra" / "config.yaml"):
+        if path.exists():
+            try:
+                return (yaml.safe_load(path.read_text()) or {}).get("stop_early", True) is not False
+            except yaml.YAMLError:
+                return True
+    return True
+
+
 def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = False) -> list[Network]:
     """The final network (or baseline agent) of each run; runs whose stopping rule was not met are refused
     unless asked for."""
@@ -100,6 +116,8 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
     for run in find_runs(patterns):
         summary_path = run_files(run)[1]
         summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+        if summary and "stop_early" not in summary:  # older summaries: their run's config.yaml says it
+            summary["stop_early"] = _stop_early(Path(run))
         nets.append(read_final(run, summary))
     names = {n.domain.name for n in nets}
     if len(names) > 1:
