@@ -1,6 +1,7 @@
 """tools/campaign/status.py reads the campaign's plan, results/ and a campaign directory as they are laid out."""
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -241,3 +242,20 @@ def test_beside_runs_a_command_in_its_own_session_at_low_autogroup_priority():
     group, _, nice = out.split()
     assert nice == "15" and group != mine  # a new session's group, lowered; this test's own is untouched
     assert Path("/proc/self/autogroup").read_text().split()[0] == mine
+
+
+def test_the_ppo_arch_campaign_has_its_own_plan_and_code_and_names_runs_by_architecture(tmp_path, capsys, no_results):
+    """evolution's architectures trained by PPO: FB and LL, cs/c/s, seeds 0-4, from their own frozen commit;
+    a line's run is ppo-ARCH_seedN, in its sweep as Hydra names it (``fb_ppo-cs_seed0``)."""
+    lines = status.plan(status.plan_file("ppo_arch"))
+    assert lines == [
+        f"baseline {d} ppo_arch {s} arch={a}" for d in ("fb", "ll") for s in range(5) for a in ("cs", "c", "s")
+    ]
+    assert status.where("baseline fb ppo_arch 3 arch=c", tmp_path) == (
+        tmp_path / "baseline_fb" / "fb_ppo-c_seed3",
+        no_results / "fb" / "ppo-c_seed3",
+    )
+    commit = (status.HERE / "code_commit_ppo_arch.txt").read_text().split()
+    assert re.fullmatch(r"[0-9a-f]{40}", [w for w in commit if not w.startswith("#")][-1])
+    status.main(["--campaign", str(tmp_path), "--plan", "ppo_arch", "--remaining"])
+    assert capsys.readouterr().out.split("\n")[:-1] == lines

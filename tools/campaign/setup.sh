@@ -7,7 +7,8 @@
 set -euo pipefail
 : "${CAMPAIGN:?set CAMPAIGN to the campaign directory, e.g. CAMPAIGN=\$HOME/cskill-campaign}"
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
-COMMIT=$(grep -v '^#' "$REPO/tools/campaign/code_commit.txt" | head -n1)
+PLAN_NAME=${CAMPAIGN_PLAN:-}  # another campaign: plan_NAME.txt with its code at code_commit_NAME.txt
+COMMIT=$(grep -v '^#' "$REPO/tools/campaign/code_commit${PLAN_NAME:+_$PLAN_NAME}.txt" | head -n1)
 mkdir -p "$CAMPAIGN/logs" "$CAMPAIGN/cache/references"
 if [ ! -d "$CAMPAIGN/code/.git" ]; then
   git clone -q "$REPO" "$CAMPAIGN/code"
@@ -19,7 +20,7 @@ fi
 make -C "$CAMPAIGN/code" install > "$CAMPAIGN/logs/install.log" 2>&1
 cp "$REPO/tools/campaign/worker.sh" "$CAMPAIGN/.worker.sh.new" && mv "$CAMPAIGN/.worker.sh.new" "$CAMPAIGN/worker.sh"
 if [ ! -s "$CAMPAIGN/queue.txt" ]; then
-  "${PY:-$CAMPAIGN/code/.venv/bin/python}" "$REPO/tools/campaign/status.py" --campaign "$CAMPAIGN" --remaining \
+  "${PY:-$CAMPAIGN/code/.venv/bin/python}" "$REPO/tools/campaign/status.py" --campaign "$CAMPAIGN" --plan "$PLAN_NAME" --remaining \
     > "$CAMPAIGN/queue.txt"
   echo "queue.txt: $(wc -l < "$CAMPAIGN/queue.txt") runs to go"
 fi

@@ -28,12 +28,27 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 import collect_results  # noqa: E402  (tools/: one reading of a run's config.yaml workers)
 
-PLAN = Path(__file__).resolve().parent / "plan.txt"
+HERE = Path(__file__).resolve().parent
+PLAN = HERE / "plan.txt"
 RESULTS = ROOT / "results"  # the committed runs (tests point it elsewhere)
 
 
-def plan() -> list[str]:
-    return [ln.strip() for ln in PLAN.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+def plan_file(name: str | None) -> Path:
+    """``plan.txt``, or ``plan_NAME.txt``: a campaign of its own, with its own code (``code_commit_NAME.txt``)."""
+    return PLAN if not name else HERE / f"plan_{name}.txt"
+
+
+def plan(path: Path | None = None) -> list[str]:
+    path = PLAN if path is None else path
+    return [ln.strip() for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+
+
+def _name(algo: str, overrides: list[str]) -> str:
+    """A baseline's name in results/ and in its sweep: the algo's, or ``ppo-ARCH`` for ppo_arch (``arch=``)."""
+    if algo != "ppo_arch":
+        return algo
+    arch = next((o.split("=", 1)[1] for o in overrides if o.startswith("arch=")), "cs")
+    return f"ppo-{arch}"
 
 
 def where(line: str, campaign: Path) -> tuple[Path, Path]:
@@ -43,6 +58,7 @@ def where(line: str, campaign: Path) -> tuple[Path, Path]:
     words = line.split()
     if words[0] == "baseline":
         folder, name, seed = words[1:4]
+        name = _name(name, words[4:])
         sweep = campaign / f"baseline_{folder}"
     else:
         folder, name, seed = words[:3]
@@ -147,6 +163,11 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--remaining", action="store_true", help="print the plan lines not in results/, in order")
     ap.add_argument(
+        "--plan",
+        default=os.environ.get("CAMPAIGN_PLAN", ""),
+        help="another campaign's plan: plan_NAME.txt (default: plan.txt, or $CAMPAIGN_PLAN)",
+    )
+    ap.add_argument(
         "--cores",
         type=int,
         default=os.cpu_count() or 1,
@@ -159,7 +180,7 @@ def main(argv=None) -> None:
     queued = set()
     for f in [args.campaign / "queue.txt", *sorted(args.campaign.glob("running_*.txt"))]:  # a worker's own line
         queued |= set(f.read_text().splitlines()) if f.exists() else set()
-    rows = [(line, *state(line, args.campaign, queued)) for line in plan()]
+    rows = [(line, *state(line, args.campaign, queued)) for line in plan(plan_file(args.plan))]
     if args.remaining:
         for line in (line for line, st, _ in rows if st != "done"):  # nothing at all once every run is done
             print(line)
