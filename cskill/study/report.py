@@ -192,13 +192,15 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
         + " | parameters | training env steps | training wall time | run |",
         "|---|---|---|" + "---|" * len(names) + "---|---|---|---|",
     ]
-    from cskill.study.runs import group, training_cost
+    from cskill.study.runs import group, is_agent, training_cost
 
     for n in nets:
         s = n.summary
         at = s.get("rule_met_at")
         unit = s.get("rule_met_at_unit")  # baselines: env steps; evolved runs: a generation
         met = "not met" if at is None else f"{at} {unit}" if unit else str(at)
+        if s.get("stop_early") is False and not is_agent(n):  # a fixed budget: the rule decided nothing
+            met = f"rule off ({'not met' if at is None else f'met at {at}'}; {s.get('generations', '?')} generations)"
         val = s.get("validation", {}).get("scores", {})
         cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
         cost = training_cost(s)
