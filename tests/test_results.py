@@ -87,3 +87,34 @@ def test_the_reports_run_tables_are_generated_from_the_committed_runs():
         "results/README.md's tables differ from the committed runs: python tools/collect_results.py --readme "
         "results/README.md"
     )
+
+
+def test_the_claim_and_ablation_tables_are_read_off_a_studys_stats(tmp_path):
+    """results/README.md's claim and ablation blocks: each verdict with its seeds, difference, p and power (a
+    power JSON wrote as null because no p below 0.05 exists is said so), group names with '-' and '@' split
+    right."""
+    import collect_results
+
+    row = {"objective": "hits", "sense": "min", "seeds": [6, 6], "verdict": "not reproduced"}
+    st = {
+        "claim": {
+            "primary": {
+                "rows": [
+                    {**row, "pair": "cs@public-c@public", "mean_diff": -51.6, "perm_p": 0.32, "pooled_sd": 80.0,
+                     "detectable_80": 152.49},
+                    {**row, "pair": "ppo-cs-ppo-s", "seeds": [2, 2], "mean_diff": 1.0, "perm_p": 1.0, "pooled_sd": 3.0,
+                     "detectable_80": None},
+                ]
+            }
+        },
+        "groups": {"cs@public": {"hits": {"per_seed": {"0": 1, "1": 2}}}, "cs": {"hits": {"per_seed": {"0": 3}}}},
+        "seed_tests": {"cs@public-cs": {"hits": {"mean_diff": -2.0, "ci95": [-3.0, -1.0], "perm_p": 0.5}}},
+    }  # fmt: skip
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    claim = collect_results.block("claim", tmp_path)
+    assert claim[2] == (
+        "| primary | cs@public vs c@public | hits (min) | **not reproduced** | 6 vs 6 | -51.60 | 0.32 | 152.49 |"
+    )
+    assert claim[3].startswith("| primary | ppo-cs vs ppo-s |") and "none (no p below 0.05" in claim[3]
+    ablations = collect_results.block("ablations", tmp_path)
+    assert ablations[2] == "| cs@public vs cs | hits | 2 vs 1 | -2.00 [-3.00, -1.00] | 0.5 |"

@@ -106,8 +106,80 @@ def luck(summaries: list[dict]) -> list[str]:
     return out
 
 
+def _num(x, fmt: str = ".3g") -> str:
+    return "n/a" if x is None else "inf" if x == float("inf") else format(x, fmt)
+
+
+def claim_table(study: Path, analyses: tuple[str, ...] = ("primary", "all_runs")) -> list[str]:
+    """The claim's verdicts of a committed study (its stats.json), per analysis, pair and objective, with the
+    difference of per-seed means, the permutation p and the smallest difference the test detects at 80 % power."""
+    st = json.loads((study / "stats.json").read_text())
+    out = [
+        "| analysis | pair | objective | verdict | seeds | mean difference | permutation p "
+        "| detectable at 80 % power |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in analyses:
+        for r in st.get("claim", {}).get(name, {}).get("rows", []):
+            out.append(
+                f"| {name} | {r['pair'].replace('-', ' vs ', 1) if r['pair'].count('-') == 1 else _pair(r['pair'])} | "
+                f"{r['objective']} ({r['sense']}) | **{r['verdict']}** | {r['seeds'][0]} vs {r['seeds'][1]} | "
+                f"{_num(r.get('mean_diff'), '.2f')} | {_num(r.get('perm_p'))} | {_detectable(r)} |"
+            )
+    return out
+
+
+def _detectable(r: dict) -> str:
+    if r.get("detectable_80") is not None:
+        return f"{r['detectable_80']:.2f}"
+    return "none (no p below 0.05 with so few seeds)" if "pooled_sd" in r else "n/a"
+
+
+def ablation_table(study: Path) -> list[str]:
+    """Each ablation's group against the paper protocol's group of the same architecture (``cs@NAME`` vs
+    ``cs``), per objective, from a committed study's seed tests: all runs of each (the secondary analysis's
+    grouping when the study has one, else the primary's)."""
+    st = json.loads((study / "stats.json").read_text())
+    tests = st.get("all_runs", {}).get("seed_tests") or st.get("seed_tests", {})
+    groups = st.get("all_runs", {}).get("groups") or st.get("groups", {})
+    out = [
+        "| ablation vs paper protocol | objective | seeds | mean difference [95 % interval] | permutation p |",
+        "|---|---|---|---|---|",
+    ]
+    objectives = {r["objective"] for c in st.get("claim", {}).values() for r in c.get("rows", [])}
+    for key, entry in tests.items():
+        a, b = _pair(key).split(" vs ")
+        if "@" not in a or "@" in b:
+            continue
+        for obj, e in entry.items():
+            if obj not in objectives or obj not in groups.get(a, {}):
+                continue
+            n = [len(groups[g][obj]["per_seed"]) for g in (a, b)]
+            ci = e.get("ci95") or [None, None]
+            out.append(
+                f"| {a} vs {b} | {obj} | {n[0]} vs {n[1]} | {_num(e.get('mean_diff'), '.2f')} "
+                f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e.get('perm_p'))} |"
+            )
+    return out
+
+
+def _pair(key: str) -> str:
+    """'cs@public-c@public' -> 'cs@public vs c@public', 'ppo-cs-ppo-c' -> 'ppo-cs vs ppo-c' (a group name may
+    hold one '-', after 'ppo')."""
+    parts = key.split("-")
+    if parts[0] == "ppo":
+        a, rest = "-".join(parts[:2]), parts[2:]
+    else:
+        a, rest = parts[0], parts[1:]
+    return f"{a} vs {'-'.join(rest)}"
+
+
 def block(kind: str, folder: Path) -> list[str]:
     """A generated table of results/README.md."""
+    if kind == "claim":  # folder: a study directory (results/fb/study, results/drive/study/A)
+        return claim_table(folder)
+    if kind == "ablations":  # the same
+        return ablation_table(folder)
     found = load(folder)
     if kind == "rows":
         return ROWS_HEADER + [row(s) for s in found]
@@ -115,7 +187,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return costs(found)
     if kind == "luck":
         return luck(found)
-    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck)")
+    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations)")
 
 
 def readme(path: Path) -> str:
