@@ -176,10 +176,10 @@ def _pair(key: str) -> str:
 
 def block(kind: str, folder: Path) -> list[str]:
     """A generated table of results/README.md."""
-    if kind == "claim":  # folder: a study directory (results/fb/study, results/drive/study/A)
-        return claim_table(folder)
-    if kind == "ablations":  # the same
-        return ablation_table(folder)
+    if kind in ("claim", "ablations"):  # folder: a study directory (results/fb/study, results/drive/study/A)
+        if not (folder / "stats.json").exists():
+            return ["*(the study is not built yet: `make results`)*"]
+        return claim_table(folder) if kind == "claim" else ablation_table(folder)
     found = load(folder)
     if kind == "rows":
         return ROWS_HEADER + [row(s) for s in found]
