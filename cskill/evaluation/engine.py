@@ -145,7 +145,7 @@ def rollout(
     ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
     :class:`PlayerSpec` (``genomes`` (1, 0): one individual). ``backend``: how genomes are
     played (:class:`GenomePlayer`). ``compiled``: where the player and the env both offer it
-    (the fused backend on a compiled ``MultiBinary`` env: Flappy Ball), the steps between episode
+    (the fused backend on an env with a compiled ``MultiBinary`` step), the steps between episode
     ends run in one compiled loop with no Python per step: the same numbers (tested), several times
     faster, after numba compiles the loop once per process (a few seconds; it cannot be cached, as it
     is compiled for the env's step function). Default: on, unless the environment variable

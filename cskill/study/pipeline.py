@@ -20,7 +20,7 @@ from cskill.evaluation import Evaluator, Table
 from cskill.network_file import Network
 from cskill.study import behaviour, report
 from cskill.study import figures as plots
-from cskill.study.runs import group, is_agent
+from cskill.study.runs import family, group, is_agent
 from cskill.study.stats import (
     by_distance,
     claim,
@@ -62,7 +62,7 @@ def run(
     }
     st["groups"] = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap)
     st["seed_tests"] = seed_tests(st["groups"], domain, cfg.seed, cfg.bootstrap)
-    if any(group(n) != n.family for n in nets):  # secondary analysis, fixed before the results: every run counts
+    if any(group(n) != family(n) for n in nets):  # secondary analysis, fixed before the results: every run counts
         by_arch = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap, by_arch=True)
         st["all_runs"] = {
             "note": "secondary analysis: every run of an architecture in one group, whether or not "

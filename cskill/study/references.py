@@ -129,7 +129,7 @@ def normalized(x: np.ndarray, floor: np.ndarray, top: np.ndarray) -> np.ndarray:
 
 def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: int) -> tuple[dict, dict]:
     """The references' summary and the per-network normalized scores; returns (stats, per-task arrays)."""
-    from cskill.study.runs import group
+    from cskill.study.runs import family, group
     from cskill.study.stats import groups_of, seed_summary, seed_tests
 
     n_tasks = next(iter(refs.values()))["f0"].shape[0]
@@ -185,7 +185,7 @@ def analyse(table: Table, nets, domain: Domain, refs: dict, seed: int, n_boot: i
         summary = seed_summary(sub, nets, domain, seed, n_boot)
         st["feasible_seed_summary"] = summary
         st["feasible_seed_tests"] = seed_tests(summary, domain, seed, n_boot)
-        if any(group(n) != n.family for n in nets):  # the secondary analysis's grouping, on the same points
+        if any(group(n) != family(n) for n in nets):  # the secondary analysis's grouping, on the same points
             every = seed_summary(sub, nets, domain, seed, n_boot, by_arch=True)
             st["feasible_all_runs_seed_summary"] = every
             st["feasible_all_runs_seed_tests"] = seed_tests(every, domain, seed, n_boot)

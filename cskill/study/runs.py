@@ -67,10 +67,16 @@ def training_cost(summary: dict) -> tuple[int, float] | None:
     return steps, seconds
 
 
+def family(net) -> str:
+    """A network's architecture, with the ablation its run was trained under (``cs``, ``cs@public``)."""
+    ablation = getattr(net, "ablation", "")
+    return f"{net.arch}@{ablation}" if ablation else net.arch
+
+
 def group(net: Network) -> str:
     """The group a network is reported in: its architecture (``ARCH@ABLATION`` for a run of an ablation), with
     ``-unfinished`` if its run is not :func:`finished` (an evolved run that did not meet its stopping rule)."""
-    return net.family if finished(net) else net.family + UNFINISHED
+    return family(net) if finished(net) else family(net) + UNFINISHED
 
 
 ABLATION_NAME = re.compile(r"^[a-z][a-z0-9_]*$")

@@ -32,7 +32,7 @@ from cskill.evaluation.evaluators import MAX_SLOTS
 from cskill.network_file import Network
 from cskill.study import episode_cache
 from cskill.study.power import detectable_difference, permutation_p
-from cskill.study.runs import UNFINISHED, group, is_agent
+from cskill.study.runs import UNFINISHED, family, group, is_agent
 
 PAIRS = (
     ("cs", "s"),
@@ -179,7 +179,7 @@ def _pairs_present(groups: dict[str, list[int]]) -> list[tuple[str, str]]:
 def groups_of(nets: list[Network], by_arch: bool = False) -> dict[str, list[int]]:
     """Network indices per group (architecture, or ARCH-unfinished; ``by_arch``: architecture alone), in seed
     order."""
-    key = (lambda n: n.family) if by_arch else group
+    key = family if by_arch else group
     out: dict[str, list[int]] = {}
     for i in sorted(range(len(nets)), key=lambda i: (key(nets[i]), nets[i].seed)):
         out.setdefault(key(nets[i]), []).append(i)
