@@ -40,6 +40,17 @@ def _noisy_model(domain: Domain, algo, seed: int, scale: float):
     return model
 
 
+def assert_same_episodes(table, ref: list[dict], domain_name: str) -> None:
+    """The engine's table equals SB3's episodes (:func:`_sb3_reference`): lengths, and FB's hits and pipes or
+    the return."""
+    np.testing.assert_array_equal(table["length"], [r["length"] for r in ref])
+    if domain_name == "fb":
+        np.testing.assert_array_equal(table["f0"], [r["final_info"]["hits"] for r in ref])
+        np.testing.assert_array_equal(table["f1"], [r["final_info"]["pipes"] for r in ref])
+    else:
+        np.testing.assert_allclose(table["f0"], [r["return"] for r in ref], rtol=1e-9, atol=1e-9)
+
+
 def _sb3_reference(domain: Domain, algo, policy, tasks: TaskSet) -> list[dict]:
     """Each task through SB3's own machinery: a DummyVecEnv of one env playing the task as one episode, SB3's
     VecFrameStack, ``policy.predict`` with RecurrentPPO's state and episode_start. Per inner episode: its
@@ -86,12 +97,7 @@ def test_engine_plays_an_agent_as_sb3_does(domain_name, algo_name):
     table = rollout(domain, spec, np.zeros((1, 0), np.float32), tasks)
     ref = _sb3_reference(domain, algo, model.policy, tasks)
     assert len(ref) == len(table["f0"]) == 6
-    np.testing.assert_array_equal(table["length"], [r["length"] for r in ref])
-    if domain_name == "fb":
-        np.testing.assert_array_equal(table["f0"], [r["final_info"]["hits"] for r in ref])
-        np.testing.assert_array_equal(table["f1"], [r["final_info"]["pipes"] for r in ref])
-    else:
-        np.testing.assert_allclose(table["f0"], [r["return"] for r in ref], rtol=1e-9, atol=1e-9)
+    assert_same_episodes(table, ref, domain_name)
     assert len(set(table["f0"].tolist())) > 1  # the shaken policy does not play every episode alike
 
 

@@ -20,7 +20,7 @@ from cskill.config import ConfigError, load_algo, load_domain, plain  # noqa: E4
 from cskill.domain import Domain, TaskSet  # noqa: E402
 from cskill.evaluation.engine import rollout  # noqa: E402
 from cskill.networks import ContextSkillNet, count_params, genome_to_module, layout  # noqa: E402
-from tests.test_baseline import _cfg, _noisy_model, _sb3_reference  # noqa: E402
+from tests.test_baseline import _cfg, _noisy_model, _sb3_reference, assert_same_episodes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -48,12 +48,7 @@ def test_the_trained_actor_is_the_evolved_network_and_plays_as_sb3_does(domain_n
     evolved = rollout(domain, arch, genome[None], tasks)
     assert len(ref) == len(agent["f0"]) == len(evolved["f0"]) == 4
     for table in (agent, evolved):
-        np.testing.assert_array_equal(table["length"], [r["length"] for r in ref])
-        if domain_name == "fb":
-            np.testing.assert_array_equal(table["f0"], [r["final_info"]["hits"] for r in ref])
-            np.testing.assert_array_equal(table["f1"], [r["final_info"]["pipes"] for r in ref])
-        else:
-            np.testing.assert_allclose(table["f0"], [r["return"] for r in ref], rtol=1e-9, atol=1e-9)
+        assert_same_episodes(table, ref, domain_name)
     assert len({(r["length"], r["return"]) for r in ref}) > 1  # the shaken actor does not play every episode alike
 
 

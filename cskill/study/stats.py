@@ -172,10 +172,6 @@ def pairs_of(names) -> list[tuple[str, str]]:
     return out
 
 
-def _pairs_present(groups: dict[str, list[int]]) -> list[tuple[str, str]]:
-    return pairs_of(groups)
-
-
 def groups_of(nets: list[Network], by_arch: bool = False) -> dict[str, list[int]]:
     """Network indices per group (architecture, or ARCH-unfinished; ``by_arch``: architecture alone), in seed
     order."""
@@ -189,7 +185,7 @@ def groups_of(nets: list[Network], by_arch: bool = False) -> dict[str, list[int]
 def compare_episodes(table: Table, nets: list[Network], domain: Domain) -> dict:
     """Descriptive per-episode Wilcoxon tests per pair and objective: per training seed and pooled."""
     groups, result = groups_of(nets), {}
-    for a, b in _pairs_present(groups):
+    for a, b in pairs_of(groups):
         by_a, by_b = ({nets[i].seed: i for i in groups[x]} for x in (a, b))
         seeds = sorted(set(by_a) & set(by_b))
         if not seeds:

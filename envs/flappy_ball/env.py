@@ -102,21 +102,6 @@ class FlappyBallEnv(gym.Env):
             info["obstacles"] = self._obstacles()
         return self.sim.observe()[0], reward, False, truncated, info
 
-    def compiled(self):
-        """What a compiled rollout loop needs to step this env without Python in between: (step function, its
-        state, moving balls, steps every moving ball can take before its episode ends), or None (no compiled
-        engine, an autoreset mode that restarts balls itself, or no ball moving). See
-        :meth:`FusedFlappyBallSim.compiled_step`."""
-        if not (self._started and hasattr(self.sim, "compiled_step")):
-            return None
-        if self.metadata["autoreset_mode"] != AutoresetMode.DISABLED:
-            return None
-        move = ~self._done
-        if not move.any():
-            return None
-        fn, state = self.sim.compiled_step()
-        return fn, state, move, int(fb.EPISODE_STEPS - self.sim.t[move].max())
-
     def _info(self) -> dict[str, Any]:
         s = self.sim
         return {

@@ -257,51 +257,19 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
         self._rewards = np.zeros(self.n)
         self._obs = np.zeros((self.n, 6), dtype=np.float32)  # the kernel rounds each double as astype does
 
-    def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
+    def _state(self) -> tuple:
+        """The game's kernel arguments after (actions, moving balls): parameters, state, rewards, observations.
+        Built at each call (a reset may replace the arrays)."""
         p = self.params
-        if self.authors:
-            step_observe_authors(
-                np.ascontiguousarray(action),
-                np.ascontiguousarray(m, dtype=np.bool_),
-                p["flap"],
-                p["fwd"],
-                p["gravity"],
-                p["drag"],
-                self.y,
-                self.vy,
-                self.vx,
-                self.last_dy,
-                self.px,
-                self.track,
-                self.removed_track,
-                self.gaps,
-                self.hit,
-                self.n_spawned,
-                self.n_passed,
-                self.n_removed,
-                self.hits,
-                self.pipe_hits,
-                self.offscreen_steps,
-                self.pipes,
-                self.t,
-                self._rewards,
-                self._obs,
-            )
-            self.track += np.where(m, self.vx, 0.0)  # the course position (not used by their game's rules)
-            self._fresh = True
-            return self._rewards.copy()
-        step_observe(
-            np.ascontiguousarray(action),
-            np.ascontiguousarray(m, dtype=np.bool_),
-            p["flap"],
-            p["fwd"],
-            p["gravity"],
-            p["drag"],
+        params = tuple(np.ascontiguousarray(p[k]) for k in ("flap", "fwd", "gravity", "drag"))
+        pipes = (self.px, self.track, self.removed_track) if self.authors else (self.track,)
+        return (
+            *params,
             self.y,
             self.vy,
             self.vx,
             self.last_dy,
-            self.track,
+            *pipes,
             self.gaps,
             self.hit,
             self.n_spawned,
@@ -315,38 +283,19 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
             self._rewards,
             self._obs,
         )
+
+    def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
+        step = authors_steps_state if self.authors else corrected_steps_state
+        step(np.ascontiguousarray(action), np.ascontiguousarray(m, dtype=np.bool_), self._state())
         self._fresh = True
         return self._rewards.copy()
 
     def compiled_step(self):
-        """(step function, its state): ``fn(actions (n, 2) int8, moving (n,) bool, state)`` does what
-        :meth:`step` does, compiled, writing the rewards to ``state[-2]`` and the observations to ``state[-1]``
-        (what a compiled rollout loop calls; :meth:`observe` then returns them)."""
-        p = self.params
-        state = (
-            *(np.ascontiguousarray(p[k]) for k in ("flap", "fwd", "gravity", "drag")),
-            self.y,
-            self.vy,
-            self.vx,
-            self.last_dy,
-            self.px,
-            self.track,
-            self.removed_track,
-            self.gaps,
-            self.hit,
-            self.n_spawned,
-            self.n_passed,
-            self.n_removed,
-            self.hits,
-            self.pipe_hits,
-            self.offscreen_steps,
-            self.pipes,
-            self.t,
-            self._rewards,
-            self._obs,
-        )
+        """(step function, its state): ``fn(actions (n, 2), moving (n,) bool, state)`` does what :meth:`step`
+        does, compiled, writing the rewards to ``state[-2]`` and the observations to ``state[-1]`` (what a
+        compiled rollout loop calls; :meth:`observe` then returns them)."""
         self._fresh = True  # observe() returns what the steps write
-        return (authors_steps_state if self.authors else corrected_steps_state), state
+        return (authors_steps_state if self.authors else corrected_steps_state), self._state()
 
     def observe(self) -> np.ndarray:
         if not getattr(self, "_fresh", False):  # after a reset: the base class's observation
@@ -361,114 +310,16 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
 
 @numba.njit(cache=True)
 def authors_steps_state(action, move, state):
-    """One step of :meth:`FusedFlappyBallSim.step` (the authors' game) as a compiled function of (actions,
-    moving balls, :meth:`FusedFlappyBallSim.compiled_state`): what a compiled rollout loop calls each step."""
-    (
-        p_flap,
-        p_fwd,
-        p_grav,
-        p_drag,
-        y,
-        vy,
-        vx,
-        last_dy,
-        px,
-        track,
-        removed_track,
-        gaps,
-        hit,
-        n_spawned,
-        n_passed,
-        n_removed,
-        hits,
-        pipe_hits,
-        offscreen,
-        pipes,
-        t,
-        rewards,
-        obs,
-    ) = state
-    step_observe_authors(
-        action,
-        move,
-        p_flap,
-        p_fwd,
-        p_grav,
-        p_drag,
-        y,
-        vy,
-        vx,
-        last_dy,
-        px,
-        track,
-        removed_track,
-        gaps,
-        hit,
-        n_spawned,
-        n_passed,
-        n_removed,
-        hits,
-        pipe_hits,
-        offscreen,
-        pipes,
-        t,
-        rewards,
-        obs,
-    )
-    for i in range(track.shape[0]):  # as step(): the course position, after the kernel
+    """One step of the authors' game (:func:`step_observe_authors` on :meth:`FusedFlappyBallSim._state`), then
+    the course position of each moving ball (not used by their rules): what ``step`` and a compiled rollout
+    loop call."""
+    step_observe_authors(action, move, *state)
+    vx, track = state[6], state[9]
+    for i in range(track.shape[0]):
         track[i] += vx[i] if move[i] else 0.0
 
 
 @numba.njit(cache=True)
 def corrected_steps_state(action, move, state):
-    """:func:`authors_steps_state` for the corrected game (``rules="corrected"``)."""
-    (
-        p_flap,
-        p_fwd,
-        p_grav,
-        p_drag,
-        y,
-        vy,
-        vx,
-        last_dy,
-        px,
-        track,
-        removed_track,
-        gaps,
-        hit,
-        n_spawned,
-        n_passed,
-        n_removed,
-        hits,
-        pipe_hits,
-        offscreen,
-        pipes,
-        t,
-        rewards,
-        obs,
-    ) = state
-    step_observe(
-        action,
-        move,
-        p_flap,
-        p_fwd,
-        p_grav,
-        p_drag,
-        y,
-        vy,
-        vx,
-        last_dy,
-        track,
-        gaps,
-        hit,
-        n_spawned,
-        n_passed,
-        n_removed,
-        hits,
-        pipe_hits,
-        offscreen,
-        pipes,
-        t,
-        rewards,
-        obs,
-    )
+    """:func:`authors_steps_state` for the corrected game (``rules="corrected"``: the kernel moves the track)."""
+    step_observe(action, move, *state)
