@@ -23,16 +23,18 @@ def no_results(tmp_path, monkeypatch):
 
 def test_the_plan_is_the_protocol_in_its_order(tmp_path, capsys, no_results):
     lines = status.plan()
-    assert len(lines) == len(set(lines)) == 15 + 24 + 15 + 6 + 18 + 18
+    assert len(lines) == len(set(lines)) == 15 + 24 + 15 + 6 + 18
     folders = [ln.split()[0] if not ln.startswith("baseline") else "baseline" for ln in lines]
     public = [ln for ln in lines if ln.startswith("fb_public ")]  # the ablation as the authors' script ran
     assert public == [
         f"fb_public {a} {s} stop_early=false evolution.generations=250" for s in range(6) for a in ("cs", "c", "s")
     ]
-    fair = [ln for ln in lines if ln.startswith("fb_fair ")]  # the ablation that replays the parents
+    assert lines.index(public[0]) < lines.index("fb cs 2")
+    fair = status.plan(status.plan_file("fb_fair"))  # the ablation that replays the parents: a campaign of its own
     assert fair == [f"fb_fair {a} {s} protocol=fair" for s in range(6) for a in ("cs", "c", "s")]
-    assert folders[-18:] == ["fb_fair"] * 18 and lines.index(public[0]) < lines.index("fb cs 2")
-    lines_main = [ln for ln in lines if not ln.startswith(("fb_public", "fb_fair"))]
+    commit = (status.HERE / "code_commit_fb_fair.txt").read_text().split()
+    assert re.fullmatch(r"[0-9a-f]{40}", [w for w in commit if not w.startswith("#")][-1])
+    lines_main = [ln for ln in lines if not ln.startswith("fb_public")]
     folders = [ln.split()[0] if not ln.startswith("baseline") else "baseline" for ln in lines_main]
     assert {ln for ln in lines if ln.startswith("fb ")} == {
         f"fb {a} {s}" for a in ("cs", "c", "s", "s_large") for s in range(6)

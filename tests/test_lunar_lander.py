@@ -33,6 +33,35 @@ def test_nominal_equals_gymnasium_step_for_step(continuous):
     assert steps > 300
 
 
+def _world(env) -> list[tuple]:
+    """Everything Box2D holds of an env's world: bodies, their fixtures and shapes, joints, in creation order."""
+    out = []
+    for b in env.world.bodies:
+        out.append((b.type, *b.position, b.angle, b.mass, b.inertia, *b.localCenter, *b.linearVelocity))
+        out.append((b.angularVelocity, b.awake, getattr(b, "ground_contact", None)))
+        for f in b.fixtures:
+            s = f.shape
+            out.append((f.density, f.friction, f.restitution, f.filterData.categoryBits, f.filterData.maskBits))
+            out.append((type(s).__name__, s.radius, tuple(map(tuple, s.vertices)), getattr(s, "hasVertex0", None)))
+    for j in env.world.joints:
+        out.append((*j.anchorA, *j.anchorB, j.lowerLimit, j.upperLimit, j.motorEnabled, j.limitEnabled, j.angle))
+        out.append((j.GetMotorTorque(1.0), j.motorSpeed, j.speed, j.bodyA == env.lander))
+    return out
+
+
+def test_the_world_is_built_as_gymnasiums_reset_builds_it():
+    """Our reset builds each episode's world with Box2D definitions made once; Gymnasium's builds them anew.
+    The worlds are the same, body for body and fixture for fixture, and so are the generators after them."""
+    mine, ref = gymnasium.make(ID).unwrapped, gymnasium.make("LunarLander-v3").unwrapped
+    for seed in (0, 1, 2, 17, 123, 2**31 - 1):
+        np.testing.assert_array_equal(mine.reset(seed=seed)[0], ref.reset(seed=seed)[0])
+        assert _world(mine) == _world(ref) and len(_world(mine)) == 2 * (4 + 11 + 3 + 2)  # bodies, fixtures, joints
+        assert (mine.sky_polys, mine.helipad_x1, mine.helipad_x2) == (ref.sky_polys, ref.helipad_x1, ref.helipad_x2)
+        assert mine.np_random.bit_generator.state == ref.np_random.bit_generator.state
+    mine.reset(), ref.reset()  # no seed: both go on from their generators
+    assert _world(mine) == _world(ref)
+
+
 def test_instances_keep_their_own_physics_when_stepped_in_turn():
     def play(envs_, n=60):
         outs = [[e.reset(seed=3, options={"params": p})[0]] for e, p in envs_]

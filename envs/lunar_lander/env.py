@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import Box2D
+import gymnasium
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll
 
@@ -39,6 +41,58 @@ SIDE_SCALE = gll.SIDE_ENGINE_POWER / PARAMETERS["side"].nominal
 DENSITY_SCALE = 5.0 / PARAMETERS["mass"].nominal
 MAX_STEPS = 1000
 WORLD_W, WORLD_H = gll.VIEWPORT_W / gll.SCALE, gll.VIEWPORT_H / gll.SCALE
+
+
+class _Definitions:
+    """The Box2D definitions of Gymnasium's ``LunarLander.reset`` with its values, built once (``_definitions``)."""
+
+    def __init__(self):
+        b2, scale = Box2D.b2, gll.SCALE
+        self.ground = b2.bodyDef(type=Box2D.b2_staticBody)  # the moon, at the origin
+        self.floor = b2.fixtureDef(shape=b2.edgeShape(vertices=[(0, 0), (WORLD_W, 0)]))  # pybox2d's defaults
+        self.edge_shape = b2.edgeShape(vertices=[(0, 0), (1, 0)])  # its vertices are set per chunk
+        self.edge = b2.fixtureDef(shape=self.edge_shape, density=0, friction=0.1)
+        x0, y0 = WORLD_W / 2, WORLD_H
+        self.hull_body = b2.bodyDef(type=Box2D.b2_dynamicBody, position=(x0, y0), angle=0.0)
+        self.hull = b2.fixtureDef(
+            shape=b2.polygonShape(vertices=[(x / scale, y / scale) for x, y in gll.LANDER_POLY]),
+            density=5.0,
+            friction=0.1,
+            categoryBits=0x0010,
+            maskBits=0x001,
+            restitution=0.0,
+        )
+        self.leg = b2.fixtureDef(
+            shape=b2.polygonShape(box=(gll.LEG_W / scale, gll.LEG_H / scale)),
+            density=1.0,
+            restitution=0.0,
+            categoryBits=0x0020,
+            maskBits=0x001,
+        )
+        self.leg_bodies, self.joints = [], []
+        for i in (-1, +1):
+            self.leg_bodies.append(
+                b2.bodyDef(type=Box2D.b2_dynamicBody, position=(x0 - i * gll.LEG_AWAY / scale, y0), angle=i * 0.05)
+            )
+            joint = b2.revoluteJointDef(
+                localAnchorA=(0, 0),
+                localAnchorB=(i * gll.LEG_AWAY / scale, gll.LEG_DOWN / scale),
+                enableMotor=True,
+                enableLimit=True,
+                maxMotorTorque=gll.LEG_SPRING_TORQUE,
+                motorSpeed=+0.3 * i,
+            )
+            joint.lowerAngle, joint.upperAngle = (+0.9 - 0.5, +0.9) if i == -1 else (-0.9, -0.9 + 0.5)
+            self.joints.append(joint)
+
+
+_DEFINITIONS: list[_Definitions] = []
+
+
+def _definitions() -> _Definitions:
+    if not _DEFINITIONS:
+        _DEFINITIONS.append(_Definitions())
+    return _DEFINITIONS[0]
 
 
 class LunarLanderEnv(gll.LunarLander):
@@ -70,10 +124,77 @@ class LunarLanderEnv(gll.LunarLander):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         params = resolve_params(PARAMETERS, single_reset_params(options), 1)
-        self.params = {k: float(v[0]) for k, v in params.items()}
+        return self._start(seed, {k: float(v[0]) for k, v in params.items()})
+
+    def _start(self, seed: int | None, params: dict[str, float]):
+        """``reset`` with checked parameters (the batched env checks them for all landers at once)."""
+        self.params = params
         self._mass_pending = True  # applied before the first world step, inside Gymnasium's reset
-        obs, _ = super().reset(seed=seed)
-        return obs, {"params": dict(self.params)}
+        obs, _ = self._gymnasium_reset(seed)
+        return obs, {"params": dict(params)}
+
+    def _gymnasium_reset(self, seed: int | None):
+        """Gymnasium's ``LunarLander.reset``, statement for statement, with its Box2D definitions built once.
+
+        Gymnasium builds every body and fixture through pybox2d's keyword layer (a new definition object and a
+        ``setattr`` per keyword, per episode); that layer was most of a reset's cost. Here the definitions that
+        never change are built once per process and the per-episode ones are filled in place. The world gets the
+        same bodies, fixtures and joints with the same values in the same order, and the generator is drawn
+        from in the same order, so every episode is Gymnasium's (tested against ``LunarLander-v3``, episode
+        for episode, and world for world).
+        """
+        if self.render_mode is not None:  # rendering reads Gymnasium's decorations: its own reset
+            return super().reset(seed=seed)
+        gymnasium.Env.reset(self, seed=seed)
+        self._destroy()
+        d = _definitions()
+        self.world = world = Box2D.b2World(gravity=(0, self.gravity))
+        world.contactListener_keepref = gll.ContactDetector(self)
+        world.contactListener = world.contactListener_keepref
+        self.game_over = False
+        self.prev_shaping = None
+        W, H, chunks = WORLD_W, WORLD_H, 11
+        height = self.np_random.uniform(0, H / 2, size=(chunks + 1,))
+        chunk_x = [W / (chunks - 1) * i for i in range(chunks)]
+        self.helipad_x1 = chunk_x[chunks // 2 - 1]
+        self.helipad_x2 = chunk_x[chunks // 2 + 1]
+        self.helipad_y = H / 4
+        height[chunks // 2 - 2 : chunks // 2 + 3] = self.helipad_y
+        smooth_y = [0.33 * (height[i - 1] + height[i + 0] + height[i + 1]) for i in range(chunks)]
+        self.moon = moon = world.CreateBody(d.ground)
+        moon.CreateFixture(d.floor)
+        self.sky_polys = []
+        edge, shape = d.edge, d.edge_shape
+        for i in range(chunks - 1):
+            p1 = (chunk_x[i], smooth_y[i])
+            p2 = (chunk_x[i + 1], smooth_y[i + 1])
+            shape.vertex1, shape.vertex2 = p1, p2
+            edge.shape = shape
+            moon.CreateFixture(edge)
+            self.sky_polys.append([p1, p2, (p2[0], H), (p1[0], H)])
+        moon.color1 = moon.color2 = (0.0, 0.0, 0.0)
+        self.lander = lander = world.CreateBody(d.hull_body)
+        lander.CreateFixture(d.hull)
+        lander.color1, lander.color2 = (128, 102, 230), (77, 77, 128)
+        lander.ApplyForceToCenter(
+            (
+                self.np_random.uniform(-gll.INITIAL_RANDOM, gll.INITIAL_RANDOM),
+                self.np_random.uniform(-gll.INITIAL_RANDOM, gll.INITIAL_RANDOM),
+            ),
+            True,
+        )
+        self.legs = []
+        for body_def, joint in zip(d.leg_bodies, d.joints):  # the legs at -1, then +1
+            leg = world.CreateBody(body_def)
+            leg.CreateFixture(d.leg)
+            leg.ground_contact = False
+            leg.color1, leg.color2 = (128, 102, 230), (77, 77, 128)
+            joint.bodyA, joint.bodyB = lander, leg
+            joint.referenceAngle = leg.angle - lander.angle  # as pybox2d's revoluteJointDef(bodyA=, bodyB=) sets it
+            leg.joint = world.CreateJoint(joint)
+            self.legs.append(leg)
+        self.drawlist = [lander] + self.legs
+        return self.step(np.array([0, 0]) if self.continuous else 0)[0], {}
 
     def _set_mass(self) -> None:
         if self._mass_pending:

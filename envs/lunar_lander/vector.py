@@ -1,11 +1,12 @@
 """The batched LunarLander: N landers, each exactly a :class:`~envs.lunar_lander.env.LunarLanderEnv`.
 
-Each lander steps in its own Box2D world reset by Gymnasium's code, so every lander
-is exactly the single env. pybox2d has no batch interface: the impulses,
-``world.Step`` and the state reads loop over landers; the engine arithmetic, the
-dispersion draws (taken ahead in blocks), state, reward and termination are
-vectorized. ``world.Step`` with Gymnasium's 180 velocity and 60 position iterations
-is most of the cost (``make bench`` prints its share).
+Each lander steps in its own Box2D world, built per episode as Gymnasium's reset builds
+it, so every lander is exactly the single env. pybox2d has no batch interface: the impulses,
+``world.Step`` and the state reads loop over landers, through pybox2d's SWIG
+functions directly; the engine arithmetic, state, reward, termination and the
+bookkeeping are two compiled passes (numba) over the landers, and the dispersion
+draws are taken ahead in blocks. ``world.Step`` with Gymnasium's 180 velocity and
+60 position iterations is most of the cost (``make bench`` prints its share).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import Box2D
+import numba
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -22,39 +25,6 @@ from gymnasium.vector.utils import batch_space
 from envs import actions as check_actions
 from envs.lunar_lander.env import MAIN_SCALE, MAX_STEPS, PARAMETERS, SIDE_SCALE, WORLD_H, WORLD_W, LunarLanderEnv
 from envs.parameters import check_num_envs, vector_autoreset_mode, vector_reset_args
-
-
-def outputs(raw: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, prev_shaping: np.ndarray, helipad_y: np.ndarray):
-    """Gymnasium's state, reward and termination for N landers at once (the batched form).
-
-    ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2),
-    game over, awake (see ``LunarLanderVectorEnv._advance``). ``prev_shaping`` NaN means
-    "first step" (no shaping reward), as Gymnasium's None. Every operation is the one
-    Gymnasium's scalar code does, in the same order, so the results are the same doubles
-    (:meth:`LunarLanderEnv._outputs` is the scalar twin; the equality is tested).
-    """
-    game_over, awake = raw[:, 8] > 0, raw[:, 9] > 0
-    state = np.empty((len(raw), 8))
-    state[:, 0] = (raw[:, 0] - WORLD_W / 2) / (WORLD_W / 2)
-    state[:, 1] = (raw[:, 1] - (helipad_y + gll.LEG_DOWN / gll.SCALE)) / (WORLD_H / 2)
-    state[:, 2] = raw[:, 2] * (WORLD_W / 2) / gll.FPS
-    state[:, 3] = raw[:, 3] * (WORLD_H / 2) / gll.FPS
-    state[:, 4] = raw[:, 4]
-    state[:, 5] = 20.0 * raw[:, 5] / gll.FPS
-    state[:, 6:8] = raw[:, 6:8]
-    shaping = (
-        -100 * np.sqrt(state[:, 0] * state[:, 0] + state[:, 1] * state[:, 1])
-        - 100 * np.sqrt(state[:, 2] * state[:, 2] + state[:, 3] * state[:, 3])
-        - 100 * np.abs(state[:, 4])
-        + 10 * state[:, 6]
-        + 10 * state[:, 7]
-    )
-    reward = np.where(np.isnan(prev_shaping), 0.0, shaping - prev_shaping)
-    reward = reward - m_power * 0.30 - s_power * 0.03
-    crashed = game_over | (np.abs(state[:, 0]) >= 1.0)
-    reward = np.where(crashed, -100.0, reward)
-    reward = np.where(~awake, 100.0, reward)
-    return state.astype(np.float32), reward, crashed | ~awake, shaping
 
 
 def _throttles(actions: np.ndarray, continuous: bool):
@@ -69,6 +39,91 @@ def _throttles(actions: np.ndarray, continuous: bool):
     return m_power, s_power, np.sign(a[:, 1])
 
 
+_B = Box2D._Box2D  # pybox2d's SWIG functions, called without their Python property layer (the same calls)
+_APPLY_IMPULSE = _B.b2Body_ApplyLinearImpulse
+_READS = (
+    _B.b2Body___GetPosition,
+    _B.b2Body___GetLinearVelocity,
+    _B.b2Body___GetAngle,
+    _B.b2Body___GetAngularVelocity,
+    _B.b2Body___IsAwake,
+    _B.b2Vec2_x_get,
+    _B.b2Vec2_y_get,
+)
+# Gymnasium's constants, with its groupings: a quotient it computes first is precomputed, no other
+_MAIN_Y, _LEG_DOWN = gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE, gll.LEG_DOWN / gll.SCALE
+_SIDE_AWAY, _SIDE_H, _SCALE, _FPS = gll.SIDE_ENGINE_AWAY, gll.SIDE_ENGINE_HEIGHT, gll.SCALE, gll.FPS
+_HALF_W, _HALF_H = WORLD_W / 2, WORLD_H / 2
+
+
+@numba.njit(cache=True)
+def _impulse_kernel(idx, m_power, s_power, direction, pose, draws, cursor, main, side, out):
+    """Gymnasium's engine impulses of the landers ``idx`` (the arithmetic of :meth:`LunarLanderEnv._engines`,
+    operation for operation), into ``out[k] = (main ix, iy, px, py, side ix, iy, px, py)``; NaN where an
+    engine is off. Takes each lander's next dispersion pair from ``draws`` and advances ``cursor``."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        x, y, angle = pose[i, 0], pose[i, 1], pose[i, 2]
+        tip0, tip1 = math.sin(angle), math.cos(angle)
+        side0, side1 = -tip1, tip0
+        c = cursor[i]
+        d0, d1 = draws[i, c, 0] / _SCALE, draws[i, c, 1] / _SCALE
+        cursor[i] = c + 1
+        mp, sp = m_power[k], s_power[k]
+        if mp > 0.0:
+            ox = tip0 * (_MAIN_Y + 2 * d0) + side0 * d1
+            oy = -tip1 * (_MAIN_Y + 2 * d0) - side1 * d1
+            power = main[i]
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = -ox * power * mp, -oy * power * mp, x + ox, y + oy
+        else:
+            out[k, 0] = np.nan
+        if sp > 0.0:
+            dr = direction[k]
+            ox = tip0 * d0 + side0 * (3 * d1 + dr * _SIDE_AWAY / _SCALE)
+            oy = -tip1 * d0 - side1 * (3 * d1 + dr * _SIDE_AWAY / _SCALE)
+            power = side[i]
+            out[k, 4], out[k, 5] = -ox * power * sp, -oy * power * sp
+            out[k, 6], out[k, 7] = x + ox - tip0 * 17 / _SCALE, y + oy + tip1 * _SIDE_H / _SCALE
+        else:
+            out[k, 4] = np.nan
+
+
+@numba.njit(cache=True)
+def _outputs_kernel(idx, raw, m_power, s_power, helipad, prev, pose, obs, rewards, term, trunc, t, max_steps, done):
+    """Gymnasium's state, reward and termination (:meth:`LunarLanderEnv._outputs` is the scalar twin, operation
+    for operation, so the results are the same doubles) and the step's bookkeeping, for the landers ``idx``, in
+    place. ``raw`` rows: pos.x, pos.y, vel.x, vel.y, angle, angular velocity, leg contacts (2), game over, awake
+    (see ``_advance``); ``prev`` NaN means "first step" (no shaping reward), as Gymnasium's None."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        s0 = (raw[k, 0] - _HALF_W) / _HALF_W
+        s1 = (raw[k, 1] - (helipad[i] + _LEG_DOWN)) / _HALF_H
+        s2 = raw[k, 2] * _HALF_W / _FPS
+        s3 = raw[k, 3] * _HALF_H / _FPS
+        s4 = raw[k, 4]
+        s5 = 20.0 * raw[k, 5] / _FPS
+        s6, s7 = raw[k, 6], raw[k, 7]
+        shaping = (
+            -100 * np.sqrt(s0 * s0 + s1 * s1) - 100 * np.sqrt(s2 * s2 + s3 * s3) - 100 * np.abs(s4) + 10 * s6 + 10 * s7
+        )
+        reward = 0.0 if np.isnan(prev[i]) else shaping - prev[i]
+        reward = reward - m_power[k] * 0.30 - s_power[k] * 0.03
+        crashed = raw[k, 8] > 0 or np.abs(s0) >= 1.0
+        asleep = not raw[k, 9] > 0
+        if crashed:
+            reward = -100.0
+        if asleep:
+            reward = 100.0
+        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = s0, s1, s2, s3
+        obs[i, 4], obs[i, 5], obs[i, 6], obs[i, 7] = s4, s5, s6, s7
+        rewards[i], prev[i] = reward, shaping
+        pose[i, 0], pose[i, 1], pose[i, 2] = raw[k, 0], raw[k, 1], raw[k, 4]
+        term[i] = crashed or asleep
+        t[i] += 1
+        trunc[i] = not term[i] and t[i] >= max_steps
+        done[i] = done[i] or term[i] or trunc[i]
+
+
 class LunarLanderVectorEnv(VectorEnv):
     """N landers (the id's ``vector_entry_point``), each exactly a :class:`LunarLanderEnv`.
 
@@ -77,7 +132,7 @@ class LunarLanderVectorEnv(VectorEnv):
     NEXT_STEP (default, as a ``SyncVectorEnv`` of single envs) or DISABLED.
     Episodes are truncated at ``max_episode_steps`` (1000, Gymnasium's limit).
 
-    Each lander keeps its own Box2D world, reset by Gymnasium's own code. Per step,
+    Each lander keeps its own Box2D world, built per episode as Gymnasium's reset builds it. Per step,
     everything but Box2D is vectorized: the engine impulses of all landers are computed
     at once from the state read after the previous step, and each lander's two
     dispersion draws come from a block of ``draw_block`` steps drawn ahead from its own
@@ -123,6 +178,7 @@ class LunarLanderVectorEnv(VectorEnv):
         self._helipad = np.zeros(n)
         self._pose = np.zeros((n, 3))  # x, y, angle after the last world step: the next step's engine inputs
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
+        self._power = (np.zeros(n), np.zeros(n))  # engine powers in Gymnasium's units (main, side)
         self._draws = np.zeros((n, self.draw_block, 2))
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
@@ -139,11 +195,14 @@ class LunarLanderVectorEnv(VectorEnv):
         lander = self.landers[i]
         if seed is None:
             self._sync_generator(i)
-        self._obs[i] = lander.reset(seed=seed, options={"params": params})[0]
+        params = {k: params.get(k, spec.nominal) for k, spec in PARAMETERS.items()}  # checked by reset()
+        self._obs[i] = lander._start(seed, params)[0]
         self._prev[i] = lander.prev_shaping
         self._helipad[i] = lander.helipad_y
         for k, v in lander.params.items():
             self._params[k][i] = v
+        self._power[0][i] = MAIN_SCALE * self._params["main"][i]
+        self._power[1][i] = SIDE_SCALE * self._params["side"][i]
         hull = lander.lander
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
@@ -181,72 +240,37 @@ class LunarLanderVectorEnv(VectorEnv):
         m_power, s_power, direction = _throttles(actions[idx], self.continuous)
         self._engines(idx, m_power, s_power, direction)
         raw = self._advance(idx)
-        state, reward, terminated, shaping = outputs(raw, m_power, s_power, self._prev[idx], self._helipad[idx])
-        self._pose[idx] = raw[:, (0, 1, 4)]
         rewards = np.zeros(self.num_envs)
         term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
-        self._obs[idx], rewards[idx], term[idx], self._prev[idx] = state, reward, terminated, shaping
-        self._t[idx] += 1
-        trunc[idx] = ~term[idx] & (self._t[idx] >= self.max_steps)
-        self._done |= term | trunc
+        _outputs_kernel(
+            idx, raw, m_power, s_power, self._helipad, self._prev, self._pose, self._obs, rewards, term, trunc,
+            self._t, self.max_steps, self._done,
+        )  # fmt: skip
         return self._obs.copy(), rewards, term, trunc, self._info()
 
     def _engines(self, idx: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, direction: np.ndarray) -> None:
         """Gymnasium's engine impulses for the landers ``idx``, computed at once, applied per lander."""
-        x, y, angle = self._pose[idx].T
-        tip0 = np.fromiter(map(math.sin, angle.tolist()), float, len(idx))  # math's, as Gymnasium's
-        tip1 = np.fromiter(map(math.cos, angle.tolist()), float, len(idx))
-        side0, side1 = -tip1, tip0
-        u = self._draws[idx, self._cursor[idx]]
-        self._cursor[idx] += 1
+        out = np.empty((len(idx), 8))
+        _impulse_kernel(idx, m_power, s_power, direction, self._pose, self._draws, self._cursor, *self._power, out)
         for i in idx[self._cursor[idx] == self.draw_block]:
             self._draw_block(i)
-        d0, d1 = u[:, 0] / gll.SCALE, u[:, 1] / gll.SCALE
-        main, side = MAIN_SCALE * self._params["main"][idx], SIDE_SCALE * self._params["side"][idx]
-        on = np.flatnonzero(m_power > 0.0)
-        if len(on):
-            t0, t1, s0, s1, e0, e1 = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on]
-            ox = t0 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) + s0 * e1
-            oy = -t1 * (gll.MAIN_ENGINE_Y_LOCATION / gll.SCALE + 2 * e0) - s1 * e1
-            power, mp = main[on], m_power[on]
-            self._impulses(idx[on], -ox * power * mp, -oy * power * mp, x[on] + ox, y[on] + oy)
-        on = np.flatnonzero(s_power > 0.0)
-        if len(on):
-            t0, t1, s0, s1, e0, e1, dr = tip0[on], tip1[on], side0[on], side1[on], d0[on], d1[on], direction[on]
-            ox = t0 * e0 + s0 * (3 * e1 + dr * gll.SIDE_ENGINE_AWAY / gll.SCALE)
-            oy = -t1 * e0 - s1 * (3 * e1 + dr * gll.SIDE_ENGINE_AWAY / gll.SCALE)
-            power, sp = side[on], s_power[on]
-            px = x[on] + ox - t0 * 17 / gll.SCALE
-            py = y[on] + oy + t1 * gll.SIDE_ENGINE_HEIGHT / gll.SCALE
-            self._impulses(idx[on], -ox * power * sp, -oy * power * sp, px, py)
-
-    def _impulses(self, landers: np.ndarray, ix, iy, px, py) -> None:
-        """Apply impulse (ix, iy) at world point (px, py) to each lander's hull, waking it (as Gymnasium)."""
-        bodies = self._box2d
-        for j, (a, b, c, d) in zip(landers.tolist(), np.stack([ix, iy, px, py], 1).tolist()):
-            bodies[j][1].ApplyLinearImpulse((a, b), (c, d), True)
+        bodies, impulse = self._box2d, _APPLY_IMPULSE
+        for j, (a, b, c, d, e, f, g, h) in zip(idx.tolist(), out.tolist()):
+            if a == a:  # main engine on (NaN: off)
+                impulse(bodies[j][1], (a, b), (c, d), True)
+            if e == e:
+                impulse(bodies[j][1], (e, f), (g, h), True)
 
     def _advance(self, idx: np.ndarray) -> np.ndarray:
-        """One world step per lander and the raw state (the rows :func:`outputs` reads)."""
+        """One world step per lander and the raw state (the rows ``_outputs_kernel`` reads)."""
         dt, rows = 1.0 / gll.FPS, []
-        append = rows.append
+        append = rows.extend
+        pos, vel, ang, spin, awake, x, y = _READS
         for world, hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
             world.Step(dt, 6 * 30, 2 * 30)
-            p, v = hull.position, hull.linearVelocity
-            append(
-                (
-                    p.x,
-                    p.y,
-                    v.x,
-                    v.y,
-                    hull.angle,
-                    hull.angularVelocity,
-                    leg0.ground_contact,
-                    leg1.ground_contact,
-                    env.game_over,
-                    hull.awake,
-                )
-            )
+            p, v = pos(hull), vel(hull)
+            contacts = leg0.ground_contact, leg1.ground_contact, env.game_over
+            append((x(p), y(p), x(v), y(v), ang(hull), spin(hull), *contacts, awake(hull)))
         return np.array(rows, dtype=np.float64).reshape(len(idx), 10)
 
     def _info(self) -> dict[str, Any]:
