@@ -278,9 +278,13 @@ def bench_lunar_lander(population: int = 48) -> None:
     domain = Domain(load_domain("ll"))
     genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 8, 4))).astype(np.float32)
     tasks = domain.training_tasks(np.random.default_rng(0))
-    plain = time.perf_counter()
-    table = engine.rollout(domain, "cs", genomes, tasks)
-    plain = time.perf_counter() - plain
+    engine.rollout(domain, "cs", genomes[:2], tasks)  # load the compiled kernels
+    plain = []
+    for _ in range(3):  # the fastest of 3
+        start = time.perf_counter()
+        table = engine.rollout(domain, "cs", genomes, tasks)
+        plain.append(time.perf_counter() - start)
+    plain = min(plain)
     LunarLanderVectorEnv._reset_one, LunarLanderEnv._start, FusedPopulationNet.act = (
         timed_reset,
         timed_gym_reset,
@@ -302,7 +306,7 @@ def bench_lunar_lander(population: int = 48) -> None:
     rest = plain - box2d - reset - net
     print(
         f"LunarLander generation share, CS, {population} individuals x 3 tasks x 5 episodes, one worker: "
-        f"{steps:,} lander-steps ({episodes} episodes) in {plain:.2f} s"
+        f"{steps:,} lander-steps ({episodes} episodes) in {plain:.2f} s (fastest of 3)"
     )
     print(
         f"  inside Box2D's world.Step: {box2d:.2f} s; policy, engine and bookkeeping on top: "

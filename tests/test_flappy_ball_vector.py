@@ -39,6 +39,30 @@ def test_vector_equals_single_envs_with_autoreset():
     assert uv.sum() == 0 and iv["hits"].sum() > 0
 
 
+def test_balls_that_share_a_seed_share_its_course_and_go_on_as_their_own_generators():
+    """A course is drawn once per seed (a population plays shared seeds); each ball's generator is still its
+    own: the autoresets after a shared-seed episode, and a fresh env's unseeded reset, are single envs' own."""
+    seeds, n = [4, 4, 9, 4, 9], 5
+    vec = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
+    ref = sync_vector(ID, n)
+    np.testing.assert_array_equal(vec.reset(seed=seeds)[0], ref.reset(seed=seeds)[0])
+    courses = vec.unwrapped.sim.gaps.copy()
+    assert (courses[0] == courses[1]).all() and (courses[2] == courses[4]).all() and (courses[0] != courses[2]).any()
+    a = np.zeros((n, 2), np.int8)
+    for t in range(1001):  # two autoresets, each drawn from the ball's generator where its last episode left it
+        ov, rv, *_ = vec.step(a)
+        orf, rr, *_ = ref.step(a)
+        np.testing.assert_array_equal(ov, orf, err_msg=f"step {t}")
+        np.testing.assert_array_equal(rv, rr)
+    again = vec.unwrapped.sim.gaps
+    assert (again[0] == again[1]).all() and (again[0] != courses[0]).any()  # the same generators, gone on
+    fresh = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point")
+    fresh.reset()  # never seeded: the OS's entropy, a new course each time
+    first = fresh.unwrapped.sim.gaps.copy()
+    fresh.reset()
+    assert not np.array_equal(first, fresh.unwrapped.sim.gaps) and not np.array_equal(first[0], first[1])
+
+
 def test_disabled_autoreset_partial_reset():
     vec = gymnasium.make_vec(
         ID, num_envs=3, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.DISABLED

@@ -172,17 +172,16 @@ class FlappyBallVectorEnv(VectorEnv):
             raise ValueError(f"engine must be one of {sorted(ENGINES)}, got {engine!r}")
         self.rules = fb.check_rules(rules)
         self.sim = ENGINES[engine](num_envs, rules)
-        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        # each ball's generator, made when first drawn from: None (not seeded yet: from the OS's entropy) or the
+        # seed of its last seeded reset (np_random(seed) after that episode's course), else the generator
+        self._rngs: list[np.random.Generator | int | None] = [None] * num_envs
         self._done = np.zeros(num_envs, dtype=bool)
         self._params: dict[str, np.ndarray] | None = None
         self._started = False
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         mask, seeds, params = vector_reset_args(fb.PARAMETERS, self.num_envs, seed, options)
-        for i in np.flatnonzero(mask):
-            if seeds[i] is not None:
-                self._rngs[i] = seeding.np_random(seeds[i])[0]
-        self.sim.reset(mask, self._rngs, params)
+        self.sim.reset(mask, None, params, self._courses(mask, seeds))
         self._params = None
         self._done[mask] = False
         self._started = True
@@ -194,7 +193,8 @@ class FlappyBallVectorEnv(VectorEnv):
         actions = check_actions.binary(actions, (self.num_envs, 2))
         restart = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP and self._done.any()
         if restart:  # NEXT_STEP: the finished balls start again (nominal parameters), the rest move
-            self.sim.reset(self._done, self._rngs, resolve_params(fb.PARAMETERS, None, self.num_envs))
+            nominal = resolve_params(fb.PARAMETERS, None, self.num_envs)
+            self.sim.reset(self._done, None, nominal, self._courses(self._done, [None] * self.num_envs))
             self._params = None
         move = ~self._done
         rewards = self.sim.step(actions, move)  # a ball that does not move earns 0
@@ -202,6 +202,36 @@ class FlappyBallVectorEnv(VectorEnv):
         self._done = truncated if restart else self._done | truncated
         terminated = np.zeros(self.num_envs, dtype=bool)
         return self.sim.observe(), rewards, terminated, truncated, self._info()
+
+    def _courses(self, mask: np.ndarray, seeds: Sequence[int | None]) -> tuple[np.ndarray, np.ndarray]:
+        """The courses of the balls in ``mask`` (start heights, gap centres), each drawn as its own generator
+        draws it: ``np_random(seed)`` for a seeded ball, else the ball's generator where it stands. Balls given
+        the same seed play the same course, so it is drawn once per seed (a population plays shared seeds); a
+        seeded ball's generator is made only if it is drawn from again (a reset without a seed)."""
+        y0, gaps = np.zeros(self.num_envs), np.zeros((self.num_envs, fb.MAX_PIPES))
+        drawn: dict[int, tuple[int, np.ndarray]] = {}
+        for i in np.flatnonzero(mask).tolist():
+            s = seeds[i]
+            if s is None:
+                y0[i], gaps[i] = fb.draw_course(self._generator(i))
+                continue
+            if s not in drawn:
+                drawn[s] = fb.draw_course(seeding.np_random(s)[0])
+            y0[i], gaps[i] = drawn[s]
+            self._rngs[i] = s
+        return y0, gaps
+
+    def _generator(self, i: int) -> np.random.Generator:
+        """Ball i's generator, made now if it was not yet: as it would stand had it been made at its last seeded
+        reset (or at the env's creation, from the OS's entropy)."""
+        rng = self._rngs[i]
+        if rng is None:
+            rng = seeding.np_random(None)[0]
+        elif not isinstance(rng, np.random.Generator):
+            rng = seeding.np_random(rng)[0]
+            fb.draw_course(rng)  # the course of the seeded episode, drawn from it then
+        self._rngs[i] = rng
+        return rng
 
     def compiled(self):
         """What a compiled rollout loop needs to step this env without Python in between: (step function, its

@@ -303,8 +303,8 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
         self._fresh = False
         return self._obs.copy()
 
-    def reset(self, mask, rngs, params) -> None:
-        super().reset(mask, rngs, params)
+    def reset(self, mask, rngs, params, courses=None) -> None:
+        super().reset(mask, rngs, params, courses)
         self._fresh = False
 
 

@@ -32,7 +32,7 @@ less 1e-7 (``14 - 1e-7``, or ``14 - 1e-3 - 1e-7``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pymunk
@@ -169,15 +169,26 @@ class FlappyBallSim:
         self._arb_buf = pmb.Buffer()
 
     # ------------------------------------------------------------ episodes
-    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator], params: Mapping[str, np.ndarray]) -> None:
-        """Start new episodes for balls in ``mask``: one generator and params per ball."""
+    def reset(
+        self,
+        mask: np.ndarray,
+        rngs: Sequence[np.random.Generator] | None,
+        params: Mapping[str, np.ndarray],
+        courses: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Start new episodes for balls in ``mask``: params per ball, and per ball either its generator
+        (``rngs[i]``, drawn from by :func:`draw_course`) or its course already drawn (``courses``: start heights
+        (N,) and gap centres (N, MAX_PIPES), read for the balls in ``mask``)."""
         idx = np.flatnonzero(mask)
         for name in PARAM_NAMES:
             self.params[name][idx] = params[name][idx]
-        for i in idx:  # only at episode starts, never inside a time step
-            y0, gaps = draw_course(rngs[i])
-            self.y[i] = y0
-            self.gaps[i] = gaps
+        if courses is not None:
+            self.y[idx], self.gaps[idx] = courses[0][idx], courses[1][idx]
+        else:
+            for i in idx:  # only at episode starts, never inside a time step
+                y0, gaps = draw_course(rngs[i])
+                self.y[i] = y0
+                self.gaps[i] = gaps
         for arr, value in ((self.vy, -5.0), (self.vx, 5.0), (self.last_dy, 0.0), (self.track, 0.0)):
             arr[idx] = value
         self.px[idx] = 0.0

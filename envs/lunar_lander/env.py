@@ -194,7 +194,9 @@ class LunarLanderEnv(gll.LunarLander):
             leg.joint = world.CreateJoint(joint)
             self.legs.append(leg)
         self.drawlist = [lander] + self.legs
-        return self.step(np.array([0, 0]) if self.continuous else 0)[0], {}
+        m_power, s_power = self._engines(np.array([0, 0]) if self.continuous else 0)  # Gymnasium's step(noop)
+        world.Step(1.0 / gll.FPS, 6 * 30, 2 * 30)
+        return self._outputs(m_power, s_power)[0], {}
 
     def _set_mass(self) -> None:
         if self._mass_pending:

@@ -238,8 +238,7 @@ class LunarLanderVectorEnv(VectorEnv):
             self._reset_one(i, None, {})
         idx = np.flatnonzero(~self._done & ~restart)
         m_power, s_power, direction = _throttles(actions[idx], self.continuous)
-        self._engines(idx, m_power, s_power, direction)
-        raw = self._advance(idx)
+        raw = self._advance(idx, self._engines(idx, m_power, s_power, direction))
         rewards = np.zeros(self.num_envs)
         term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         _outputs_kernel(
@@ -248,25 +247,26 @@ class LunarLanderVectorEnv(VectorEnv):
         )  # fmt: skip
         return self._obs.copy(), rewards, term, trunc, self._info()
 
-    def _engines(self, idx: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, direction: np.ndarray) -> None:
-        """Gymnasium's engine impulses for the landers ``idx``, computed at once, applied per lander."""
+    def _engines(self, idx: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Gymnasium's engine impulses for the landers ``idx``, computed at once (``_impulse_kernel``'s rows)."""
         out = np.empty((len(idx), 8))
         _impulse_kernel(idx, m_power, s_power, direction, self._pose, self._draws, self._cursor, *self._power, out)
         for i in idx[self._cursor[idx] == self.draw_block]:
             self._draw_block(i)
-        bodies, impulse = self._box2d, _APPLY_IMPULSE
-        for j, (a, b, c, d, e, f, g, h) in zip(idx.tolist(), out.tolist()):
-            if a == a:  # main engine on (NaN: off)
-                impulse(bodies[j][1], (a, b), (c, d), True)
-            if e == e:
-                impulse(bodies[j][1], (e, f), (g, h), True)
+        return out
 
-    def _advance(self, idx: np.ndarray) -> np.ndarray:
-        """One world step per lander and the raw state (the rows ``_outputs_kernel`` reads)."""
+    def _advance(self, idx: np.ndarray, impulses: np.ndarray) -> np.ndarray:
+        """Per lander: its engine impulses, one world step and the raw state (the rows ``_outputs_kernel`` reads)."""
         dt, rows = 1.0 / gll.FPS, []
         append = rows.extend
-        pos, vel, ang, spin, awake, x, y = _READS
-        for world, hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
+        impulse, (pos, vel, ang, spin, awake, x, y) = _APPLY_IMPULSE, _READS
+        for (world, hull, leg0, leg1, env), (a, b, c, d, e, f, g, h) in zip(
+            map(self._box2d.__getitem__, idx.tolist()), impulses.tolist()
+        ):
+            if a == a:  # the main engine fires (NaN: it does not)
+                impulse(hull, (a, b), (c, d), True)
+            if e == e:  # a side engine
+                impulse(hull, (e, f), (g, h), True)
             world.Step(dt, 6 * 30, 2 * 30)
             p, v = pos(hull), vel(hull)
             contacts = leg0.ground_contact, leg1.ground_contact, env.game_over
