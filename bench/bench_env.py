@@ -175,6 +175,8 @@ def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
     from gymnasium.vector import SyncVectorEnv
 
     acts = np.random.default_rng(0).integers(0, 4, (steps, n))
+    warm = gymnasium.make_vec(LL, num_envs=1, vectorization_mode="vector_entry_point")  # its kernels, loaded
+    warm.reset(seed=0), warm.step(np.zeros(1, dtype=np.int64)), warm.close()
     envs_ = {
         "vector": gymnasium.make_vec(LL, num_envs=n, vectorization_mode="vector_entry_point"),
         "sync": SyncVectorEnv([lambda: gymnasium.make(LL) for _ in range(n)]),

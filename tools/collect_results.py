@@ -15,8 +15,8 @@ the domain's study is rebuilt once all of its runs are in (``make results``).
     python tools/collect_results.py --readme results/README.md    # its generated tables, from the committed runs
 
 results/README.md's run tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
-``<!-- /generated -->`` (KIND ``rows``, ``costs`` or ``luck``) is rewritten from results/FOLDER's summaries, and a
-test checks that the committed file is what ``--readme`` writes.
+``<!-- /generated -->`` (KIND ``rows``, ``costs``, ``luck`` or ``pergen``, whose FOLDER is FOLDER,FOLDER,...) is
+rewritten from results/FOLDER's summaries, and a test checks that the committed file is what ``--readme`` writes.
 """
 
 from __future__ import annotations
@@ -163,6 +163,28 @@ def ablation_table(study: Path) -> list[str]:
     return out
 
 
+def per_generation(folders: list[tuple[str, list[dict]]]) -> list[str]:
+    """Per results/ folder of evolved runs: what a generation cost its campaign, in core-minutes (the run's wall
+    time, validation included, times its evaluation processes, over the generations it ran: mean and range over
+    its runs), with the commits that made the runs. Machine time, so read it as this 2-core machine's cost while
+    another run shared it, not as a benchmark (``make bench`` is that)."""
+    out = [
+        "| folder | domain | runs | generations run | core-minutes per generation (mean; min-max) | commit |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, runs in folders:
+        runs = [r for r in runs if r.get("generations")]
+        if not runs:
+            continue
+        per = [r["wall_time_s"] / 60 * max(r.get("workers", 1), 1) / r["generations"] for r in runs]
+        commits = sorted({(r.get("code") or {}).get("git", "")[:7] or "?" for r in runs})
+        out.append(
+            f"| {name} | {runs[0]['domain']} | {len(runs)} | {sum(r['generations'] for r in runs):,} | "
+            f"{sum(per) / len(per):.3f}; {min(per):.3f}-{max(per):.3f} | {', '.join(commits)} |"
+        )
+    return out
+
+
 def _pair(key: str) -> str:
     """'cs@public-c@public' -> 'cs@public vs c@public', 'ppo-cs-ppo-c' -> 'ppo-cs vs ppo-c' (a group name may
     hold one '-', after 'ppo')."""
@@ -180,6 +202,8 @@ def block(kind: str, folder: Path) -> list[str]:
         if not (folder / "stats.json").exists():
             return ["*(the study is not built yet: `make results`)*"]
         return claim_table(folder) if kind == "claim" else ablation_table(folder)
+    if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
+        return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
     if kind == "rows":
         return ROWS_HEADER + [row(s) for s in found]
@@ -187,7 +211,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return costs(found)
     if kind == "luck":
         return luck(found)
-    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations)")
+    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, pergen)")
 
 
 def readme(path: Path) -> str:
