@@ -4,9 +4,12 @@ episodes, the code's version, and the output-directory checks of the commands.""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import fcntl
 import os
+import signal
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -125,9 +128,64 @@ def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def interrupt(signum, frame):
-    """A SIGTERM handler: stop as Ctrl-C does (the last finished step is kept)."""
-    raise KeyboardInterrupt(f"signal {signum}")
+class Interrupt:
+    """The signal handler of :func:`interruptible`: it raises ``KeyboardInterrupt`` and remembers the signal.
+
+    Python cannot always deliver that exception. Raised in a ``__del__`` or a weakref callback, it is
+    printed ("Exception ignored in ...") and dropped. :meth:`check`, called between steps, raises it again.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum, frame):
+        self.signum = signum
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if a signal came and its exception was lost."""
+        if self.signum is not None:
+            raise KeyboardInterrupt(f"signal {self.signum}")
+
+
+def as_interrupt(err: BaseException) -> KeyboardInterrupt | None:
+    """The ``KeyboardInterrupt`` behind ``err``: ``err`` itself, or the one that caused it.
+
+    A Ctrl-C or SIGTERM can arrive while a compiled kernel (numba) is calling back into Python. The
+    ``KeyboardInterrupt`` is then raised in that callback, the kernel returns with the exception set, and
+    Python reports a ``SystemError`` ("... returned a result with an exception set") caused by it.
+    """
+    seen: BaseException | None = err
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return seen
+        seen = seen.__cause__ or seen.__context__
+    return None
+
+
+@contextlib.contextmanager
+def interruptible():
+    """``with interruptible() as stop:`` makes SIGTERM and Ctrl-C stop the block with ``KeyboardInterrupt``,
+    whichever code the signal lands in. The block calls ``stop.check()`` between its steps.
+
+    A ``SystemError`` that an interrupt caused (see :func:`as_interrupt`) becomes the ``KeyboardInterrupt``.
+    Callers that catch ``KeyboardInterrupt`` therefore keep their finished work. Outside the main thread
+    (where Python takes no handlers) the block runs as it is.
+    """
+    stop = Interrupt()
+    signals = (signal.SIGTERM, signal.SIGINT)
+    main = threading.current_thread() is threading.main_thread()
+    previous = [signal.signal(s, stop) for s in signals] if main else []
+    try:
+        yield stop
+    except SystemError as err:
+        cause = as_interrupt(err)
+        if cause is None:
+            raise
+        raise KeyboardInterrupt(*cause.args) from err
+    finally:
+        for s, handler in zip(signals, previous):
+            signal.signal(s, handler)
 
 
 def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:

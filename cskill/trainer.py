@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from cskill.run import (
     RunLock,
     code_version,
     flatten,
-    interrupt,
+    interruptible,
     study_only,
     validate,
     write_config,
@@ -153,24 +152,25 @@ class Trainer:
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         saved_at, interrupted = len(history), False
-        previous = signal.signal(signal.SIGTERM, interrupt)
         try:
-            while evo.generation < cfg.evolution.generations and not finished():
-                gen, stats = self._generation(evo, evaluator, board)
-                if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
-                    met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
-                    self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
-                    stop_at = gen.index
-                history.append(stats)  # the generation is finished once it is in the history
-                if (
-                    finished()
-                    or evo.generation % cfg.log.checkpoint_every == 0
-                    or remote
-                    or evo.generation == cfg.evolution.generations
-                ):
-                    checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
-                    saved_at = len(history)
-                progress.update(stats)
+            with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
+                while evo.generation < cfg.evolution.generations and not finished():
+                    stop.check()  # a signal whose exception Python had to drop
+                    gen, stats = self._generation(evo, evaluator, board)
+                    if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
+                        met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
+                        self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
+                        stop_at = gen.index
+                    history.append(stats)  # the generation is finished once it is in the history
+                    if (
+                        finished()
+                        or evo.generation % cfg.log.checkpoint_every == 0
+                        or remote
+                        or evo.generation == cfg.evolution.generations
+                    ):
+                        checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
+                        saved_at = len(history)
+                    progress.update(stats)
         except (KeyboardInterrupt, EvaluatorError) as err:
             interrupted = True
             if saved_at != len(history):  # keep every finished generation; never a half-done one
@@ -183,7 +183,6 @@ class Trainer:
             )
             raise
         finally:
-            signal.signal(signal.SIGTERM, previous)
             progress.close()
             if interrupted:
                 evaluator.close(force=True)

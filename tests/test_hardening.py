@@ -460,3 +460,118 @@ def test_all_of_a_domains_range_problems_are_reported_at_once():
     with pytest.raises(ConfigError) as err:
         Domain(d)
     assert "'flap'" in str(err.value) and "'gravity'" in str(err.value)
+
+
+_FIRST_CALL = """
+import signal, numpy as np
+from numba.core import serialize
+from cskill.run import Interrupt, interruptible
+original = serialize._numba_unpickle
+def callback(*args):  # the signal arrives while a kernel is in its callback
+    if isinstance(signal.getsignal(signal.SIGTERM), Interrupt):
+        signal.raise_signal(signal.SIGTERM)
+    return original(*args)
+serialize._numba_unpickle = callback
+from envs.driving import track
+x, tr, pieces, counts = np.zeros(4), np.zeros(4, np.int64), np.zeros((1, 3, 8)), np.array([3])
+angles = np.linspace(-1, 1, 5)
+signal.signal(signal.SIGTERM, Interrupt())
+try:  # the handler alone
+    track.cast_rays(x, x, x, tr, pieces, counts, angles, 50.0, 5.0, np.zeros((4, 5)))
+except BaseException as err:
+    print("plain", type(err).__name__, str(err), repr(err.__cause__))
+signal.signal(signal.SIGTERM, signal.SIG_DFL)
+try:
+    with interruptible():
+        track.centre_offset(x, x, tr, pieces, counts, np.zeros(4))
+except BaseException as err:
+    print("interruptible", type(err).__name__, str(err), type(err.__cause__).__name__)
+print("restored", signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
+try:
+    with interruptible():
+        raise SystemError("not an interrupt")
+except BaseException as err:
+    print("other", type(err).__name__, str(err))
+"""
+
+
+def test_a_signal_inside_a_compiled_kernel_stops_as_ctrl_c_does(tmp_path):
+    """A cached numba kernel calls back into Python (``serialize._numba_unpickle``) when a process first
+    runs it. A signal whose handler raises in that callback comes out as ``SystemError``, which no caller
+    catches as an interrupt (a run then dies without its checkpoint). ``interruptible`` gives it back as
+    the ``KeyboardInterrupt``. A fresh interpreter, so that the kernels' first calls happen here."""
+    script = tmp_path / "first_call.py"
+    script.write_text(_FIRST_CALL)
+    out = _run(str(script), timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("plain SystemError") and "returned a result with an exception set" in lines[0]
+    assert lines[0].endswith("KeyboardInterrupt('signal 15')")  # the fact the fix rests on: its cause
+    assert lines[1] == "interruptible KeyboardInterrupt signal 15 SystemError"
+    assert lines[2] == "restored True"  # the handlers are put back
+    assert lines[3] == "other SystemError not an interrupt"  # any other SystemError stays what it is
+
+
+def test_a_signal_whose_exception_python_drops_still_stops_the_block(monkeypatch):
+    """A handler that raises inside a ``__del__`` has its exception printed and dropped by Python; the
+    block goes on, and ``stop.check()`` (the trainers call it each generation) stops it there."""
+    import signal
+
+    from cskill.run import interruptible
+
+    class Finalized:
+        def __del__(self):
+            signal.raise_signal(signal.SIGTERM)
+
+    dropped, steps = [], []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: dropped.append(u.exc_value))  # what Python drops
+    with pytest.raises(KeyboardInterrupt, match="signal 15"), interruptible() as stop:
+        for step in range(3):
+            stop.check()
+            steps.append(step)
+            if step == 0:
+                Finalized()  # dropped at once: its __del__ receives the signal
+    assert steps == [0]
+    assert [str(e) for e in dropped] == ["signal 15"]  # Python really dropped the handler's exception
+
+
+def test_a_run_signalled_inside_a_compiled_kernel_keeps_its_checkpoint_and_resumes(tmp_path):
+    """The real trainer on the driving domain, whose ray casting is a numba kernel. A resumed process runs
+    its kernels for the first time in its first new generation; SIGTERM arrives inside a kernel's callback
+    there. The run exits as an interrupted run (130) with its finished generation kept, and the same
+    command resumes it to the end."""
+    run = tmp_path / "run"
+    args = [
+        "+domain=drive",
+        "arch=s",
+        "evolution.population=8",
+        "domain.episodes_per_task=1",
+        "workers=1",
+        "log.checkpoint_every=100",
+        "validation_episodes=4",
+        f"hydra.run.dir={run}",
+    ]
+    assert _run("train.py", *args, "evolution.generations=1").returncode == 0
+    hooked = tmp_path / "hooked_train.py"
+    hooked.write_text(
+        "import runpy, signal, sys\n"
+        "from numba.core import serialize\n"
+        "from cskill.run import Interrupt\n"
+        "original, sent = serialize._numba_unpickle, []\n"
+        "def callback(*args):\n"
+        "    if not sent and isinstance(signal.getsignal(signal.SIGTERM), Interrupt):  # inside the trainer's loop\n"
+        "        sent.append(1)\n"
+        "        signal.raise_signal(signal.SIGTERM)\n"
+        "    return original(*args)\n"
+        "serialize._numba_unpickle = callback\n"
+        f"sys.argv = ['train.py', *{[*args, 'evolution.generations=3']!r}]\n"
+        f"runpy.run_path({str(ROOT / 'train.py')!r}, run_name='__main__')\n"
+    )
+    first = _run(str(hooked))
+    assert first.returncode == 130, first.stderr[-3000:]
+    assert "interrupted: checkpoint of generation 1" in first.stderr
+    assert "SystemError" not in first.stderr
+    second = _run("train.py", *args, "evolution.generations=3")
+    assert second.returncode == 0, second.stderr[-3000:]
+    assert "resuming at generation 1" in second.stdout
+    assert json.loads((run / "final" / "summary.json").read_text())["generations"] == 3

@@ -13,7 +13,6 @@ checkpoint, not identical to an uninterrupted run: the envs' episodes restart).
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ from cskill.config import BaselineConfig, Sampling, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.run import RunLock, code_version, flatten, interrupt, study_only, validate, write_config, write_curve
+from cskill.run import RunLock, code_version, flatten, interruptible, study_only, validate, write_config, write_curve
 
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
 _CHECK_STREAM = 0xC4EC
@@ -165,28 +164,31 @@ class BaselineTrainer:
         next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         bar = _Progress(cfg, state["timesteps"], self.label)
         logger = _objective_logger(self.domain)
-        previous = signal.signal(signal.SIGTERM, interrupt)
         try:
-            while not state["done"] and state["timesteps"] < cfg.total_timesteps:
-                t0 = time.perf_counter()
-                model.learn(
-                    min(every, cfg.total_timesteps - state["timesteps"]), callback=logger, reset_num_timesteps=False
-                )
-                state["train_seconds"] += time.perf_counter() - t0
-                state["timesteps"] = int(model.num_timesteps)
-                state["reward_scale"] = agents.reward_scale(model.get_env())
-                state["n_updates"] = int(getattr(model, "_n_updates", 0))
-                check = self._check(model, evaluator, len(state["checks"]))
-                check.update(logger.pop())
-                state["checks"].append(check)
-                board.scalars({f"eval/{k}": v for k, v in check.items() if k.startswith("check_")}, check["timesteps"])
-                if check["meets_stop"] and state["rule_met_at"] is None:
-                    state["rule_met_at"] = check["timesteps"]
-                state["done"] = state["rule_met_at"] is not None and cfg.stop_early
-                if state["timesteps"] >= next_ckpt or state["done"] or state["timesteps"] >= cfg.total_timesteps:
-                    self._save(model, state)
-                    next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
-                bar.update(check)
+            with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
+                while not state["done"] and state["timesteps"] < cfg.total_timesteps:
+                    stop.check()  # a signal whose exception Python had to drop
+                    t0 = time.perf_counter()
+                    model.learn(
+                        min(every, cfg.total_timesteps - state["timesteps"]), callback=logger, reset_num_timesteps=False
+                    )
+                    state["train_seconds"] += time.perf_counter() - t0
+                    state["timesteps"] = int(model.num_timesteps)
+                    state["reward_scale"] = agents.reward_scale(model.get_env())
+                    state["n_updates"] = int(getattr(model, "_n_updates", 0))
+                    check = self._check(model, evaluator, len(state["checks"]))
+                    check.update(logger.pop())
+                    state["checks"].append(check)
+                    board.scalars(
+                        {f"eval/{k}": v for k, v in check.items() if k.startswith("check_")}, check["timesteps"]
+                    )
+                    if check["meets_stop"] and state["rule_met_at"] is None:
+                        state["rule_met_at"] = check["timesteps"]
+                    state["done"] = state["rule_met_at"] is not None and cfg.stop_early
+                    if state["timesteps"] >= next_ckpt or state["done"] or state["timesteps"] >= cfg.total_timesteps:
+                        self._save(model, state)
+                        next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+                    bar.update(check)
         except KeyboardInterrupt:
             print(
                 f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
@@ -195,7 +197,6 @@ class BaselineTrainer:
             )
             raise
         finally:
-            signal.signal(signal.SIGTERM, previous)
             bar.close()
         try:
             return self._finish(model, state, evaluator, board)

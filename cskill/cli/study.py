@@ -101,6 +101,7 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
     from tqdm import tqdm
 
     from cskill.evaluation import make_evaluator
+    from cskill.run import interruptible
     from cskill.study import pipeline
 
     try:
@@ -109,17 +110,23 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
         sys.exit(f"error: {err}")
     interrupted, results = False, {}
     try:
-        for name, variant in tasks.items():
-            where = out / name if name else out
-            print(
-                f"{len(nets)} networks x {variant.n_episodes} test episodes ({variant.n_tasks} grid points x "
-                f"{variant.seeds.shape[1]}{', ' + name if name else ''}) -> {where}",
-                flush=True,
-            )
-            with tqdm(total=variant.n_tasks * len(nets), unit="task", disable=not cfg.progress) as bar:
-                results[name] = pipeline.run(nets, domain, variant, evaluator, where, cfg, bar.update)
-        if len(results) > 1:
-            pipeline.write_index(out, domain, results)
+        with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
+            for name, variant in tasks.items():
+                where = out / name if name else out
+                print(
+                    f"{len(nets)} networks x {variant.n_episodes} test episodes ({variant.n_tasks} grid points x "
+                    f"{variant.seeds.shape[1]}{', ' + name if name else ''}) -> {where}",
+                    flush=True,
+                )
+                with tqdm(total=variant.n_tasks * len(nets), unit="task", disable=not cfg.progress) as bar:
+
+                    def done(n: int) -> None:  # after each batch: a dropped signal stops the study here
+                        bar.update(n)
+                        stop.check()
+
+                    results[name] = pipeline.run(nets, domain, variant, evaluator, where, cfg, done)
+            if len(results) > 1:
+                pipeline.write_index(out, domain, results)
     except KeyboardInterrupt:
         interrupted = True
         sys.exit(f"\ninterrupted: {out} is incomplete (it holds {pipeline.MARKER}); run the study again")
