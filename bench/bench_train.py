@@ -317,44 +317,22 @@ def bench_lunar_lander(population: int = 48) -> None:
         f"the network alone {net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
         f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step"
     )
-    calls = _box2d_calls_alone(steps)
+    swig = []
+    body_memory = LunarLanderVectorEnv.body_memory_default
+    LunarLanderVectorEnv.body_memory_default = False  # the same share through pybox2d's SWIG calls
+    try:
+        for _ in range(3):
+            start = time.perf_counter()
+            engine.rollout(domain, "cs", genomes, tasks)
+            swig.append(time.perf_counter() - start)
+    finally:
+        LunarLanderVectorEnv.body_memory_default = body_memory
+    swig = min(swig)
     print(
-        f"  the per-lander Box2D calls alone (one impulse and the 10 state reads of a step, through pybox2d's "
-        f"SWIG proxies, {steps:,} times): {calls:.2f} s = {100 * calls / box2d:.0f} % of world.Step; with "
-        f"Gymnasium's resets that is a floor of {100 * (calls + reset) / box2d:.0f} % for any per-lander engine"
+        f"  the same share with the hulls read and pushed through pybox2d's SWIG calls instead of their memory: "
+        f"{swig:.2f} s; in memory it takes {plain / swig:.2f}x that ({100 * (swig - box2d) / box2d:.0f} % on top "
+        "of world.Step through SWIG)"
     )
-
-
-def _box2d_calls_alone(steps: int, n: int = 144) -> float:
-    """What every lander-step must call through SWIG besides ``world.Step``: one impulse, the state reads."""
-    from envs.lunar_lander.vector import LunarLanderVectorEnv
-
-    env = LunarLanderVectorEnv(n)
-    env.reset(seed=0)
-    bodies, rows = env._box2d, []
-    start = time.perf_counter()
-    for _ in range(-(-steps // n)):
-        rows.clear()
-        for _world, hull, leg0, leg1, lander in bodies:
-            hull.ApplyLinearImpulse((0.0, 0.0), (0.0, 0.0), True)
-            p, v = hull.position, hull.linearVelocity
-            rows.append(
-                (
-                    p.x,
-                    p.y,
-                    v.x,
-                    v.y,
-                    hull.angle,
-                    hull.angularVelocity,
-                    leg0.ground_contact,
-                    leg1.ground_contact,
-                    lander.game_over,
-                    hull.awake,
-                )
-            )
-    seconds = (time.perf_counter() - start) * steps / (-(-steps // n) * n)
-    env.close()
-    return seconds
 
 
 def bench_driving() -> None:

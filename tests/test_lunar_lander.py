@@ -145,8 +145,13 @@ def test_env_checker_and_render():
     assert frame.shape == (400, 600, 3) and frame.std() > 0
 
 
-def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block: int | None = None) -> int:
-    """Step the batched env and a SyncVectorEnv of single envs side by side; return the episode ends."""
+def _compare_vector_with_singles(
+    continuous: bool, steps: int = 400, draw_block: int | None = None, memory: bool = True
+) -> int:
+    """Step the batched env and a SyncVectorEnv of single envs side by side; return the episode ends.
+
+    ``memory``: the batched env reads and pushes its hulls in memory (``body_memory``; the single envs go
+    through pybox2d), else it too goes through pybox2d."""
     n, id_ = 5, (CID if continuous else ID)
     params = {"main": np.linspace(12, 28, n), "side": np.linspace(0.6, 1.4, n), "mass": np.linspace(5, 11, n)}
     vec = gymnasium.make_vec(
@@ -155,6 +160,8 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
         vectorization_mode="vector_entry_point",
         **({} if draw_block is None else {"draw_block": draw_block}),
     )
+    assert vec.unwrapped.body_memory  # this Box2D build is the one body_memory knows: the fast path is tested
+    vec.unwrapped.body_memory = memory
     ref = sync_vector(id_, n, params)
     ov, _ = vec.reset(seed=7, options={"params": params})
     np.testing.assert_array_equal(ov, ref.reset(seed=7)[0])
@@ -175,9 +182,10 @@ def _compare_vector_with_singles(continuous: bool, steps: int = 400, draw_block:
     return ends
 
 
+@pytest.mark.parametrize("memory", [True, False], ids=["in-memory", "swig"])
 @pytest.mark.parametrize("continuous", [False, True])
-def test_vector_equals_sync_vector_of_single_envs_with_autoreset(continuous):
-    assert _compare_vector_with_singles(continuous) >= 5  # autoresets happened
+def test_vector_equals_sync_vector_of_single_envs_with_autoreset(continuous, memory):
+    assert _compare_vector_with_singles(continuous, memory=memory) >= 5  # autoresets happened
 
 
 def test_vector_draws_ahead_yet_leaves_each_generator_where_the_single_env_would():
@@ -234,3 +242,37 @@ def test_the_batched_heuristic_is_gymnasiums_own():
     assert got["return"][0] > 200  # nominal physics: Gymnasium's heuristic lands
     cont = gymnasium.make("cskill/LunarLanderContinuous-v0")
     np.testing.assert_array_equal(heuristic_actions(states, continuous=True), [heuristic(cont, s) for s in states])
+
+
+def test_body_memory_reads_and_pushes_a_hull_as_pybox2d_does():
+    """The in-memory reads and impulses against pybox2d's on a real lander's hull mid-flight, bit for bit;
+    and an asleep body is woken by an impulse as Box2D wakes it."""
+    from envs.lunar_lander import body_memory
+
+    assert body_memory.available()
+    env = gymnasium.make(ID).unwrapped
+    env.reset(seed=3)
+    for _ in range(30):
+        env.step(2)
+    hull = env.lander
+    addresses, raw = np.array([body_memory.address(hull)]), np.zeros((1, 10))
+    body_memory.read_states(addresses, raw)
+    p, v = hull.position, hull.linearVelocity
+    assert tuple(raw[0, :6]) == (p.x, p.y, v.x, v.y, hull.angle, hull.angularVelocity) and raw[0, 9] == 1.0
+    before = (v.x, v.y, hull.angularVelocity)
+    push = (0.5, 2.0), (p.x + 0.1, p.y - 0.3)
+    body_memory.apply_impulses(addresses, np.array([[*push[0], *push[1], *[np.nan] * 4]]))
+    ours = (hull.linearVelocity.x, hull.linearVelocity.y, hull.angularVelocity)
+    f = np.float32  # Box2D's ApplyLinearImpulse by hand, in float32: v += impulse / m
+    assert ours[:2] == (f(f(before[0]) + f(1.0) / f(hull.mass) * f(0.5)), f(f(before[1]) + f(1.0) / f(hull.mass) * 2))
+    assert ours[2] != before[2]
+    hull.linearVelocity, hull.angularVelocity = before[:2], before[2]  # the same push through pybox2d
+    hull.ApplyLinearImpulse(*push, True)
+    assert (hull.linearVelocity.x, hull.linearVelocity.y, hull.angularVelocity) == ours
+    inv_m = f(1.0) / f(hull.mass)
+    hull.awake = False
+    body_memory.read_states(addresses, raw)
+    assert raw[0, 9] == 0.0 and not hull.awake
+    body_memory.apply_impulses(addresses, np.array([[0.0, 1.0, p.x, p.y, *[np.nan] * 4]]))
+    assert hull.awake and hull.linearVelocity.y == f(inv_m * f(1.0))  # woken from rest (Box2D zeroes it asleep)
+    env.close()

@@ -1,13 +1,13 @@
 """The batched LunarLander: N landers, each exactly a :class:`~envs.lunar_lander.env.LunarLanderEnv`.
 
 Each lander steps in its own Box2D world, built per episode as Gymnasium's reset builds
-it, so every lander is exactly the single env. pybox2d has no batch interface: the impulses,
-``world.Step`` and the state reads loop over landers, through pybox2d's SWIG
-functions directly; the engine arithmetic, state, reward, termination and the
-bookkeeping are two compiled passes (numba) over the landers, and the dispersion
-draws are taken ahead in blocks. ``world.Step`` with Gymnasium's 180 velocity and
-60 position iterations is most of the cost (``make bench`` prints its share).
-"""
+it, so every lander is exactly the single env. pybox2d has no batch interface, so ``world.Step``
+loops over landers. The engine impulses and the hulls' state reads are compiled passes over all
+landers through the hulls' memory (:mod:`~envs.lunar_lander.body_memory`, checked against pybox2d
+once per process; pybox2d's SWIG calls where it does not know the build). The engine arithmetic,
+state, reward, termination and the bookkeeping are two more compiled passes (numba), and the
+dispersion draws are taken ahead in blocks. ``world.Step`` with Gymnasium's 180 velocity and
+60 position iterations is most of the cost (``make bench`` prints its share)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import actions as check_actions
+from envs.lunar_lander import body_memory
 from envs.lunar_lander.env import MAIN_SCALE, MAX_STEPS, PARAMETERS, SIDE_SCALE, WORLD_H, WORLD_W, LunarLanderEnv
 from envs.parameters import check_num_envs, vector_autoreset_mode, vector_reset_args
 
@@ -137,12 +138,13 @@ class LunarLanderVectorEnv(VectorEnv):
     at once from the state read after the previous step, and each lander's two
     dispersion draws come from a block of ``draw_block`` steps drawn ahead from its own
     generator; before the generator is used again (the next reset), it is rewound to
-    exactly where the single env's would be. What is left per lander is a loop over
-    Box2D calls: the impulses, ``world.Step`` and the state reads.
+    exactly where the single env's would be. What is left per lander is ``world.Step`` and the
+    contact flags that Gymnasium's contact listener sets during it.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = PARAMETERS
+    body_memory_default = True  # False: new envs go through pybox2d's SWIG calls (the bench's baseline)
 
     def __init__(
         self,
@@ -183,6 +185,8 @@ class LunarLanderVectorEnv(VectorEnv):
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
         self._box2d: list[tuple] = [()] * n  # (world, hull, leg, leg, env) of each lander's current episode
+        self._address = np.zeros(n, dtype=np.int64)  # each hull's b2Body (body_memory)
+        self.body_memory = self.body_memory_default and body_memory.available()  # the hulls in memory, else SWIG
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         mask, seeds, params = vector_reset_args(PARAMETERS, self.num_envs, seed, options)
@@ -207,6 +211,7 @@ class LunarLanderVectorEnv(VectorEnv):
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
         self._box2d[i] = (lander.world, hull, lander.legs[0], lander.legs[1], lander)
+        self._address[i] = body_memory.address(hull)
         self._draw_block(i)
         self._t[i] = 0
         self._done[i] = False
@@ -256,7 +261,31 @@ class LunarLanderVectorEnv(VectorEnv):
         return out
 
     def _advance(self, idx: np.ndarray, impulses: np.ndarray) -> np.ndarray:
-        """Per lander: its engine impulses, one world step and the raw state (the rows ``_outputs_kernel`` reads)."""
+        """Per lander: its engine impulses, one world step and the raw state (the rows ``_outputs_kernel`` reads).
+
+        The impulses and the hull's state go through the hulls' memory in one compiled pass each
+        (:mod:`~envs.lunar_lander.body_memory`); each world steps through pybox2d and the contact flags, set by
+        Gymnasium's contact listener during the step, are read from Python. The landers' worlds are
+        independent, so impulses for all, then the steps, then the reads are each lander's own sequence.
+        """
+        if not self.body_memory:
+            return self._advance_swig(idx, impulses)
+        dt, flags = 1.0 / gll.FPS, []
+        append = flags.append
+        addresses = self._address[idx]
+        body_memory.apply_impulses(addresses, impulses)
+        for world, _hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
+            world.Step(dt, 6 * 30, 2 * 30)
+            append((leg0.ground_contact, leg1.ground_contact, env.game_over))
+        raw = np.empty((len(idx), 10))
+        body_memory.read_states(addresses, raw)
+        if flags:
+            raw[:, 6:9] = flags
+        return raw
+
+    def _advance_swig(self, idx: np.ndarray, impulses: np.ndarray) -> np.ndarray:
+        """:meth:`_advance` through pybox2d's SWIG functions, lander by lander (where :mod:`body_memory` does
+        not know the Box2D build)."""
         dt, rows = 1.0 / gll.FPS, []
         append = rows.extend
         impulse, (pos, vel, ang, spin, awake, x, y) = _APPLY_IMPULSE, _READS
