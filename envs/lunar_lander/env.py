@@ -20,6 +20,7 @@ The batched form is in :mod:`envs.lunar_lander.vector`.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -86,13 +87,10 @@ class _Definitions:
             self.joints.append(joint)
 
 
-_DEFINITIONS: list[_Definitions] = []
-
-
+@functools.cache
 def _definitions() -> _Definitions:
-    if not _DEFINITIONS:
-        _DEFINITIONS.append(_Definitions())
-    return _DEFINITIONS[0]
+    """The process's one set of definitions (made at the first reset)."""
+    return _Definitions()
 
 
 class LunarLanderEnv(gll.LunarLander):

@@ -180,7 +180,6 @@ class LunarLanderVectorEnv(VectorEnv):
         self._helipad = np.zeros(n)
         self._pose = np.zeros((n, 3))  # x, y, angle after the last world step: the next step's engine inputs
         self._params = {k: np.full(n, p.nominal) for k, p in PARAMETERS.items()}
-        self._power = (np.zeros(n), np.zeros(n))  # engine powers in Gymnasium's units (main, side)
         self._draws = np.zeros((n, self.draw_block, 2))
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
@@ -205,8 +204,6 @@ class LunarLanderVectorEnv(VectorEnv):
         self._helipad[i] = lander.helipad_y
         for k, v in lander.params.items():
             self._params[k][i] = v
-        self._power[0][i] = MAIN_SCALE * self._params["main"][i]
-        self._power[1][i] = SIDE_SCALE * self._params["side"][i]
         hull = lander.lander
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
@@ -255,7 +252,8 @@ class LunarLanderVectorEnv(VectorEnv):
     def _engines(self, idx: np.ndarray, m_power: np.ndarray, s_power: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """Gymnasium's engine impulses for the landers ``idx``, computed at once (``_impulse_kernel``'s rows)."""
         out = np.empty((len(idx), 8))
-        _impulse_kernel(idx, m_power, s_power, direction, self._pose, self._draws, self._cursor, *self._power, out)
+        main, side = MAIN_SCALE * self._params["main"], SIDE_SCALE * self._params["side"]  # Gymnasium's units
+        _impulse_kernel(idx, m_power, s_power, direction, self._pose, self._draws, self._cursor, main, side, out)
         for i in idx[self._cursor[idx] == self.draw_block]:
             self._draw_block(i)
         return out
