@@ -197,6 +197,8 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted: checkpoint of generation" in err
     assert (term / "checkpoint.npz").exists() and not (term / "final").exists()
+    kept = int(err.split("interrupted: checkpoint of generation ")[1].split()[0])  # every table it counts is there
+    assert kept >= 1 and all((term / "tables" / f"gen_{g:05d}.npz").exists() for g in range(kept))  # from 0
     train(*slow)
     np.testing.assert_array_equal(a["X"], np.load(term / "final/population.npz")["X"])
 
