@@ -251,6 +251,7 @@ def bench_lunar_lander(population: int = 48) -> None:
     calls (impulses, state reads) and the vectorized arithmetic, the episode wrapper and
     the engine.
     """
+    from envs.lunar_lander import body_memory
     from envs.lunar_lander.env import LunarLanderEnv
     from envs.lunar_lander.vector import LunarLanderVectorEnv
 
@@ -317,16 +318,15 @@ def bench_lunar_lander(population: int = 48) -> None:
         f"the network alone {net:.2f} s, the rest (per-lander Box2D calls, arithmetic, wrapper, engine) {rest:.2f} s; "
         f"without the resets the policy and bookkeeping are {100 * (net + rest) / box2d:.0f} % of world.Step"
     )
-    swig = []
-    body_memory = LunarLanderVectorEnv.body_memory_default
-    LunarLanderVectorEnv.body_memory_default = False  # the same share through pybox2d's SWIG calls
+    swig, known = [], body_memory.available
+    body_memory.available = lambda: False  # the same share through pybox2d's SWIG calls (the envs' fallback)
     try:
         for _ in range(3):
             start = time.perf_counter()
             engine.rollout(domain, "cs", genomes, tasks)
             swig.append(time.perf_counter() - start)
     finally:
-        LunarLanderVectorEnv.body_memory_default = body_memory
+        body_memory.available = known
     swig = min(swig)
     print(
         f"  the same share with the hulls read and pushed through pybox2d's SWIG calls instead of their memory: "

@@ -61,7 +61,7 @@ def _apply(address, ix, iy, px, py):
     """``b2Body::ApplyLinearImpulse(b2Vec2(ix, iy), b2Vec2(px, py), true)``, the doubles rounded to float32 as
     SWIG rounds them."""
     f, h = _words(address), _halves(address)
-    if numba.carray(_pointer(address), (1,), np.int32)[0] != _DYNAMIC:
+    if numba.carray(_pointer(address), (_WORDS,), np.int32)[_TYPE] != _DYNAMIC:
         return
     if (h[_FLAGS_HALF] & _AWAKE) == 0:  # SetAwake(true)
         h[_FLAGS_HALF] = h[_FLAGS_HALF] | _AWAKE
@@ -108,16 +108,16 @@ def _swig_state(body) -> tuple:
 
 @functools.cache
 def available(trials: int = 200) -> bool:
-    """Whether this Box2D build lays ``b2Body`` out as Box2D 2.3 does: on two probe bodies (asleep, rotated,
-    moving), the reads equal pybox2d's and ``trials`` random impulses, applied here to one and through pybox2d
-    to the other, leave the two bit for bit equal."""
+    """Whether this Box2D build lays ``b2Body`` out as Box2D 2.3 does. On two probe bodies (asleep, rotated,
+    moving, their centre of mass off their origin), the reads must equal pybox2d's, and ``trials`` random
+    impulses, applied here to one and through pybox2d to the other, must leave the two bit for bit equal."""
     try:
         rng = np.random.default_rng(0)
         world = Box2D.b2World(gravity=(0, -10))
         bodies = []
         for _ in range(2):
             body = world.CreateDynamicBody(position=(3.25, -1.5), angle=0.375)
-            body.CreatePolygonFixture(box=(0.7, 0.4), density=2.5)
+            body.CreatePolygonFixture(box=(0.7, 0.4, (0.3, -0.2), 0.0), density=2.5)  # centre of mass != origin
             body.linearVelocity, body.angularVelocity = (0.125, -2.0), 0.5
             body.awake = False  # the first impulse must wake it (and zero its velocities, as Box2D does)
             bodies.append(body)

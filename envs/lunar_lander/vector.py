@@ -144,7 +144,6 @@ class LunarLanderVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     parameter_specs = PARAMETERS
-    body_memory_default = True  # False: new envs go through pybox2d's SWIG calls (the bench's baseline)
 
     def __init__(
         self,
@@ -185,7 +184,7 @@ class LunarLanderVectorEnv(VectorEnv):
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
         self._box2d: list[tuple] = [()] * n  # (world, hull, leg, leg, env) of each lander's current episode
         self._address = np.zeros(n, dtype=np.int64)  # each hull's b2Body (body_memory)
-        self.body_memory = self.body_memory_default and body_memory.available()  # the hulls in memory, else SWIG
+        self.body_memory = body_memory.available()  # read and push the hulls in memory, else through SWIG
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         mask, seeds, params = vector_reset_args(PARAMETERS, self.num_envs, seed, options)
