@@ -155,8 +155,7 @@ def _box2d_seconds(n: int, steps: int, acts: np.ndarray) -> float:
     class Timed(LunarLanderVectorEnv):
         def _reset_one(self, i, seed, params):
             super()._reset_one(i, seed, params)
-            world, *rest = self._box2d[i]
-            self._box2d[i] = (_TimedWorld(world, clock), *rest)
+            self._worlds[i] = _TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
 
     env = Timed(num_envs=n)
     env.reset(seed=0)

@@ -245,7 +245,7 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
 def bench_lunar_lander(population: int = 48) -> None:
     """One worker's share of an LL paper generation: the whole vs what Box2D and Gymnasium's code cost.
 
-    Timed on the same episodes: ``world.Step``; the resets (a new Box2D world, terrain,
+    Timed on the same episodes (the fastest of 3 timed runs): ``world.Step``; the resets (a new Box2D world, terrain,
     hull, legs and joints for every episode, as Gymnasium's ``reset`` builds them, then one step);
     the network alone (the fused kernel's ``act``). The rest is our env's per-lander Box2D
     calls (impulses, state reads) and the vectorized arithmetic, the episode wrapper and
@@ -261,8 +261,7 @@ def bench_lunar_lander(population: int = 48) -> None:
 
     def timed_reset(self, i, seed, params):
         original(self, i, seed, params)
-        world, *rest = self._box2d[i]
-        self._box2d[i] = (_TimedWorld(world, clock), *rest)
+        self._worlds[i] = _TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
 
     def timed_gym_reset(self, *args, **kwargs):
         start = time.perf_counter()
@@ -292,9 +291,13 @@ def bench_lunar_lander(population: int = 48) -> None:
         timed_net,
     )
     try:
-        start = time.perf_counter()
-        engine.rollout(domain, "cs", genomes, tasks)
-        timed = time.perf_counter() - start
+        runs = []
+        for _ in range(3):  # the parts of the fastest of 3 timed runs
+            clock[0] = resets[0] = net_clock[0] = 0.0
+            start = time.perf_counter()
+            engine.rollout(domain, "cs", genomes, tasks)
+            runs.append((time.perf_counter() - start, clock[0], resets[0], net_clock[0]))
+        timed, clock[0], resets[0], net_clock[0] = min(runs)
     finally:
         LunarLanderVectorEnv._reset_one, LunarLanderEnv._start, FusedPopulationNet.act = (
             original,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -39,14 +40,20 @@ def resolve_params(
         raise ValueError(f"unknown parameter(s) {unknown}; known: {sorted(specs)}")
     out = {}
     for name, spec in specs.items():
-        value = np.asarray(params.get(name, spec.nominal), dtype=np.float64)
-        try:
-            value = np.broadcast_to(value, (n,)).copy()
-        except ValueError:
-            raise ValueError(f"parameter {name!r}: expected a scalar or {n} values, got shape {value.shape}") from None
+        value = np.array(params.get(name, spec.nominal), dtype=np.float64)  # a copy
+        if value.shape != (n,):
+            try:
+                value = np.broadcast_to(value, (n,)).copy()
+            except ValueError:
+                raise ValueError(
+                    f"parameter {name!r}: expected a scalar or {n} values, got shape {value.shape}"
+                ) from None
         lo, hi = spec.bounds
-        bad = ~np.isfinite(value) | (value < lo) | (value > hi)
-        if bad.any():
+        ok = (value >= lo) & (value <= hi)  # False for NaN
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            ok &= np.isfinite(value)
+        if not ok.all():
+            bad = ~ok
             raise ValueError(
                 f"parameter {name!r} = {float(value[bad][0])} is outside its physical range [{lo}, {hi}] ({spec.doc})"
             )

@@ -394,9 +394,10 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         task = sch.task[rows, e]
         prev = sch.task[rows, np.maximum(e - 1, 0)]
         start = mask & self.active & ((self.cursor == 0) | (task != prev))
-        params = {n: sch.params[rows, e, j] for j, n in enumerate(sch.names)}
-        given = {n: sch.given[rows, e, j] for j, n in enumerate(sch.names)}
-        seeds = [int(s) for s in sch.seeds[rows, e]]
+        values, given_ = sch.params[rows, e], sch.given[rows, e]  # (sub-env, parameter)
+        params = {n: values[:, j] for j, n in enumerate(sch.names)}
+        given = {n: given_[:, j] for j, n in enumerate(sch.names)}
+        seeds = sch.seeds[rows, e].astype(np.int64, copy=False).tolist()  # Python ints
         return (
             seeds,
             _fill_nominal(self.env, params, given),
@@ -404,6 +405,8 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
         )
 
     def _episode_options(self) -> dict:
+        if not self.schedule.options:
+            return {}
         rows, e = np.arange(self.num_envs), np.clip(self.cursor, 0, self.schedule.seeds.shape[1] - 1)
         return {k: v[rows, e] for k, v in self.schedule.options.items()}
 

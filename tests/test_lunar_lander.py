@@ -166,7 +166,7 @@ def _compare_vector_with_singles(
     ov, _ = vec.reset(seed=7, options={"params": params})
     np.testing.assert_array_equal(ov, ref.reset(seed=7)[0])
     rng = np.random.default_rng(0)
-    ends = 0
+    ends = touches = 0
     for t in range(steps):
         if continuous:
             a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
@@ -179,6 +179,8 @@ def _compare_vector_with_singles(
         np.testing.assert_array_equal(tv, tr)
         np.testing.assert_array_equal(uv, ur)
         ends += int(tv.sum() + uv.sum())
+        touches += int((orf[:, 6:8] > 0).sum())
+    assert touches > 0  # legs touched down: the contact flags were compared too
     return ends
 
 
@@ -198,6 +200,28 @@ def test_vector_draws_ahead_yet_leaves_each_generator_where_the_single_env_would
         vec.step(np.array([2, 0])), single.step(2)
     vec._sync_generator(0)
     assert vec.landers[0].np_random.bit_generator.state == single.np_random.bit_generator.state
+
+
+def test_vector_reseeds_a_recurring_seed_as_a_new_gymnasium_generator():
+    # the batched landers set their generator to a seed's initial state (cached) instead of making a new one
+    from gymnasium.utils import seeding
+
+    from envs.lunar_lander.vector import _initial_state
+
+    vec = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point").unwrapped
+    actions = np.random.default_rng(1).integers(0, 4, (3, 40, 2))
+    for seeds, acts in zip(([3, 3], [3, 9], [9, 3]), actions):  # the same seeds again, on either lander
+        obs, _ = vec.reset(seed=seeds)
+        singles = [gymnasium.make(ID).unwrapped for _ in seeds]
+        np.testing.assert_array_equal(obs, [e.reset(seed=s)[0] for e, s in zip(singles, seeds)])
+        for a in acts:
+            obs, *_ = vec.step(a)
+            np.testing.assert_array_equal(obs, [e.step(int(x))[0] for e, x in zip(singles, a)])
+        for i, (e, s) in enumerate(zip(singles, seeds)):
+            vec._sync_generator(i)
+            assert vec.landers[i].np_random.bit_generator.state == e.np_random.bit_generator.state
+            assert vec.landers[i].np_random_seed == e.np_random_seed == s
+    assert _initial_state(3) == seeding.np_random(3)[0].bit_generator.state  # the cache was not changed by use
 
 
 def test_vector_refuses_invalid_actions():

@@ -143,11 +143,11 @@ class LunarLanderEnv(gll.LunarLander):
         """
         if self.render_mode is not None:  # rendering reads Gymnasium's decorations: its own reset
             return super().reset(seed=seed)
-        gymnasium.Env.reset(self, seed=seed)
+        self._reseed(seed)
         self._destroy()
         d = _definitions()
         self.world = world = Box2D.b2World(gravity=(0, self.gravity))
-        world.contactListener_keepref = gll.ContactDetector(self)
+        world.contactListener_keepref = self._contact_listener()
         world.contactListener = world.contactListener_keepref
         self.game_over = False
         self.prev_shaping = None
@@ -195,6 +195,15 @@ class LunarLanderEnv(gll.LunarLander):
         m_power, s_power = self._engines(np.array([0, 0]) if self.continuous else 0)  # Gymnasium's step(noop)
         world.Step(1.0 / gll.FPS, 6 * 30, 2 * 30)
         return self._outputs(m_power, s_power)[0], {}
+
+    def _reseed(self, seed: int | None) -> None:
+        """Gymnasium's seeding of a reset: a new generator from ``seed`` (None: the generator goes on)."""
+        gymnasium.Env.reset(self, seed=seed)
+
+    def _contact_listener(self):
+        """The listener of each episode's world: Gymnasium's (it sets the legs' ``ground_contact`` and
+        ``game_over``)."""
+        return gll.ContactDetector(self)
 
     def _set_mass(self) -> None:
         if self._mass_pending:

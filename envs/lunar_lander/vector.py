@@ -6,11 +6,13 @@ loops over landers. The engine impulses and the hulls' state reads are compiled 
 landers through the hulls' memory (:mod:`~envs.lunar_lander.body_memory`, checked against pybox2d
 once per process; pybox2d's SWIG calls where it does not know the build). The engine arithmetic,
 state, reward, termination and the bookkeeping are two more compiled passes (numba), and the
-dispersion draws are taken ahead in blocks. ``world.Step`` with Gymnasium's 180 velocity and
+dispersion draws are taken ahead in blocks. Gymnasium's contact listener mirrors the flags it sets into
+one array, read for all landers at once. ``world.Step`` with Gymnasium's 180 velocity and
 60 position iterations is most of the cost (``make bench`` prints its share)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -19,6 +21,7 @@ import Box2D
 import numba
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander as gll
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -125,6 +128,54 @@ def _outputs_kernel(idx, raw, m_power, s_power, helipad, prev, pose, obs, reward
         done[i] = done[i] or term[i] or trunc[i]
 
 
+class _MirroredContacts(gll.ContactDetector):
+    """Gymnasium's contact listener, which also copies the flags it sets (each leg's ground contact, game over)
+    into its lander's row of the batched env's contact array after every event, so that a step reads them
+    for all landers at once. Events are rare (touch-downs); the flags themselves are set as Gymnasium sets them."""
+
+    def __init__(self, env: LunarLanderEnv, row: np.ndarray):
+        super().__init__(env)
+        self.row = row
+
+    def mirror(self) -> None:
+        env = self.env
+        self.row[0], self.row[1], self.row[2] = env.legs[0].ground_contact, env.legs[1].ground_contact, env.game_over
+
+    def BeginContact(self, contact):  # noqa: N802 (Box2D's name)
+        super().BeginContact(contact)
+        self.mirror()  # (events come from world.Step only, after the reset has made the legs)
+
+    def EndContact(self, contact):  # noqa: N802
+        super().EndContact(contact)
+        self.mirror()
+
+
+class _Lander(LunarLanderEnv):
+    """A :class:`LunarLanderEnv` whose worlds get a :class:`_MirroredContacts` listener writing into ``row``."""
+
+    def __init__(self, row: np.ndarray, **kwargs: Any):
+        super().__init__(**kwargs)
+        self.contacts_row = row
+
+    def _contact_listener(self):
+        return _MirroredContacts(self, self.contacts_row)
+
+    def _reseed(self, seed: int | None) -> None:
+        """Gymnasium's seeding, with the lander's own generator set to the state a new one from ``seed`` starts
+        in (a few microseconds, against ~50 for a new generator: the same episode seeds recur in a generation)."""
+        rng = self._np_random
+        if seed is None or rng is None or type(rng.bit_generator) is not np.random.PCG64:
+            return super()._reseed(seed)
+        rng.bit_generator.state = _initial_state(seed)
+        self._np_random_seed = seed
+
+
+@functools.lru_cache(maxsize=4096)
+def _initial_state(seed: int) -> dict:
+    """The state of Gymnasium's generator for ``seed`` (``seeding.np_random``), before any draw."""
+    return seeding.np_random(seed)[0].bit_generator.state
+
+
 class LunarLanderVectorEnv(VectorEnv):
     """N landers (the id's ``vector_entry_point``), each exactly a :class:`LunarLanderEnv`.
 
@@ -163,7 +214,8 @@ class LunarLanderVectorEnv(VectorEnv):
         self.num_envs = num_envs = check_num_envs(num_envs)
         self.continuous = continuous
         self.draw_block = draw_block  # steps of dispersion draws taken ahead per lander
-        self.landers = [LunarLanderEnv(continuous=continuous, **kwargs) for _ in range(num_envs)]
+        self._contacts = np.zeros((num_envs, 3))  # each lander's leg contacts and game over (_MirroredContacts)
+        self.landers = [_Lander(self._contacts[i], continuous=continuous, **kwargs) for i in range(num_envs)]
         self.max_steps = max_episode_steps or MAX_STEPS
         first = self.landers[0]
         self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
@@ -183,6 +235,7 @@ class LunarLanderVectorEnv(VectorEnv):
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
         self._box2d: list[tuple] = [()] * n  # (world, hull, leg, leg, env) of each lander's current episode
+        self._worlds: list = [None] * n  # each lander's current world
         self._address = np.zeros(n, dtype=np.int64)  # each hull's b2Body (body_memory)
         self.body_memory = body_memory.available()  # read and push the hulls in memory, else through SWIG
 
@@ -207,6 +260,8 @@ class LunarLanderVectorEnv(VectorEnv):
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
         self._box2d[i] = (lander.world, hull, lander.legs[0], lander.legs[1], lander)
+        self._worlds[i] = lander.world
+        self._contacts[i] = lander.legs[0].ground_contact, lander.legs[1].ground_contact, lander.game_over
         self._address[i] = body_memory.address(hull)
         self._draw_block(i)
         self._t[i] = 0
@@ -262,22 +317,20 @@ class LunarLanderVectorEnv(VectorEnv):
 
         The impulses and the hull's state go through the hulls' memory in one compiled pass each
         (:mod:`~envs.lunar_lander.body_memory`); each world steps through pybox2d and the contact flags, set by
-        Gymnasium's contact listener during the step, are read from Python. The landers' worlds are
-        independent, so impulses for all, then the steps, then the reads are each lander's own sequence.
+        Gymnasium's contact listener during the step, are read from the array its :class:`_MirroredContacts`
+        keeps. The landers' worlds are independent, so impulses for all, then the steps, then the reads are each
+        lander's own sequence.
         """
         if not self.body_memory:
             return self._advance_swig(idx, impulses)
-        dt, flags = 1.0 / gll.FPS, []
-        append = flags.append
+        dt = 1.0 / gll.FPS
         addresses = self._address[idx]
         body_memory.apply_impulses(addresses, impulses)
-        for world, _hull, leg0, leg1, env in map(self._box2d.__getitem__, idx.tolist()):
+        for world in map(self._worlds.__getitem__, idx.tolist()):
             world.Step(dt, 6 * 30, 2 * 30)
-            append((leg0.ground_contact, leg1.ground_contact, env.game_over))
         raw = np.empty((len(idx), 10))
         body_memory.read_states(addresses, raw)
-        if flags:
-            raw[:, 6:9] = flags
+        raw[:, 6:9] = self._contacts[idx]
         return raw
 
     def _advance_swig(self, idx: np.ndarray, impulses: np.ndarray) -> np.ndarray:
