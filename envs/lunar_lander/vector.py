@@ -189,8 +189,8 @@ class LunarLanderVectorEnv(VectorEnv):
     at once from the state read after the previous step, and each lander's two
     dispersion draws come from a block of ``draw_block`` steps drawn ahead from its own
     generator; before the generator is used again (the next reset), it is rewound to
-    exactly where the single env's would be. What is left per lander is ``world.Step`` and the
-    contact flags that Gymnasium's contact listener sets during it.
+    exactly where the single env's would be. What is left per lander is ``world.Step``; the contact
+    flags that Gymnasium's contact listener sets during it are mirrored into one array, read for all.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
