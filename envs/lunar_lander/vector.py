@@ -234,8 +234,8 @@ class LunarLanderVectorEnv(VectorEnv):
         self._draws = np.zeros((n, self.draw_block, 2))
         self._cursor = np.zeros(n, dtype=np.int64)
         self._rewind: list[dict | None] = [None] * n  # generator state at the start of the current block
-        self._box2d: list[tuple] = [()] * n  # (world, hull, leg, leg, env) of each lander's current episode
         self._worlds: list = [None] * n  # each lander's current world
+        self._hulls: list = [None] * n  # each lander's current hull (the SWIG path pushes and reads it)
         self._address = np.zeros(n, dtype=np.int64)  # each hull's b2Body (body_memory)
         self.body_memory = body_memory.available()  # read and push the hulls in memory, else through SWIG
 
@@ -259,8 +259,8 @@ class LunarLanderVectorEnv(VectorEnv):
         hull = lander.lander
         p = hull.position
         self._pose[i] = p.x, p.y, hull.angle
-        self._box2d[i] = (lander.world, hull, lander.legs[0], lander.legs[1], lander)
         self._worlds[i] = lander.world
+        self._hulls[i] = hull
         self._contacts[i] = lander.legs[0].ground_contact, lander.legs[1].ground_contact, lander.game_over
         self._address[i] = body_memory.address(hull)
         self._draw_block(i)
@@ -335,12 +335,13 @@ class LunarLanderVectorEnv(VectorEnv):
 
     def _advance_swig(self, idx: np.ndarray, impulses: np.ndarray) -> np.ndarray:
         """:meth:`_advance` through pybox2d's SWIG functions, lander by lander (where :mod:`body_memory` does
-        not know the Box2D build)."""
+        not know the Box2D build); the contact flags come from the mirrored array, as there."""
         dt, rows = 1.0 / gll.FPS, []
-        append = rows.extend
+        append = rows.append
         impulse, (pos, vel, ang, spin, awake, x, y) = _APPLY_IMPULSE, _READS
-        for (world, hull, leg0, leg1, env), (a, b, c, d, e, f, g, h) in zip(
-            map(self._box2d.__getitem__, idx.tolist()), impulses.tolist()
+        ids = idx.tolist()
+        for world, hull, (a, b, c, d, e, f, g, h) in zip(
+            map(self._worlds.__getitem__, ids), map(self._hulls.__getitem__, ids), impulses.tolist()
         ):
             if a == a:  # the main engine fires (NaN: it does not)
                 impulse(hull, (a, b), (c, d), True)
@@ -348,9 +349,10 @@ class LunarLanderVectorEnv(VectorEnv):
                 impulse(hull, (e, f), (g, h), True)
             world.Step(dt, 6 * 30, 2 * 30)
             p, v = pos(hull), vel(hull)
-            contacts = leg0.ground_contact, leg1.ground_contact, env.game_over
-            append((x(p), y(p), x(v), y(v), ang(hull), spin(hull), *contacts, awake(hull)))
-        return np.array(rows, dtype=np.float64).reshape(len(idx), 10)
+            append((x(p), y(p), x(v), y(v), ang(hull), spin(hull), 0.0, 0.0, 0.0, awake(hull)))
+        raw = np.array(rows, dtype=np.float64).reshape(len(idx), 10)
+        raw[:, 6:9] = self._contacts[idx]
+        return raw
 
     def _info(self) -> dict[str, Any]:
         return {"params": {k: v.copy() for k, v in self._params.items()}}
