@@ -118,3 +118,41 @@ def test_the_claim_and_ablation_tables_are_read_off_a_studys_stats(tmp_path):
     assert claim[3].startswith("| primary | ppo-cs vs ppo-s |") and "none (no p below 0.05" in claim[3]
     ablations = collect_results.block("ablations", tmp_path)
     assert ablations[2] == "| cs@public vs cs | hits | 2 vs 1 | -2.00 [-3.00, -1.00] | 0.5 |"
+
+
+def test_the_baselines_table_is_read_off_a_studys_stats(tmp_path):
+    """results/README.md's baselines block: each approach's mean per objective (the best in bold by the
+    objective's sense), the safety share, and CS's tests against a baseline with both two-sided permutation p.
+    Hand-computed: CS seeds (1, 2, 3) vs the baseline's (10, 11) over the 10 relabellings: the observed -8.5 is
+    the lowest and the only one with |T| >= 8.5, so twice the one-sided p is 0.2 and the |T| >= |t| p is 0.1."""
+    import collect_results
+
+    def group(hits: dict, pipes: float, share: float) -> tuple[dict, dict]:
+        mean = sum(hits.values()) / len(hits)
+        return (
+            {"hits": {"mean": mean, "per_seed": hits}, "pipes": {"mean": pipes, "per_seed": {"0": pipes}}},
+            {"safe_share": {"all": {"mean": share}}},
+        )
+
+    cs, cs_share = group({"0": 1.0, "1": 2.0, "2": 3.0}, 14.0, 0.05)
+    ppo, ppo_share = group({"0": 10.0, "1": 11.0}, 17.0, 0.25)
+    test = {
+        "hits": {"mean_diff": -8.5, "ci95": [-10.0, -7.0], "perm_p": 0.2},
+        "pipes": {"mean_diff": -3.0, "perm_p": 1.0},
+    }
+    st = {
+        "domain": "fb",
+        "groups": {"cs-unfinished": cs},
+        "all_runs": {"groups": {"cs": cs, "ppo_stack": ppo}, "seed_tests": {"cs-ppo_stack": test}},
+        "by_distance": {"safety": "hits <= 0.01", "groups": {"cs": cs_share, "ppo_stack": ppo_share}},
+    }
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    table = collect_results.block("baselines", tmp_path)
+    assert table[0] == "| mean per test episode, all runs | CS | `ppo_stack` |"
+    assert table[2] == "| hits (lower is better) | **2.0** | 10.5 |"
+    assert table[3] == "| pipes (higher is better) | 14.0 | **17.0** |"
+    assert table[4] == "| test episodes meeting the safety rule on their own (hits <= 0.01) | 5.0 % | **25.0 %** |"
+    assert table[8] == "| cs vs ppo_stack | hits | 3 vs 2 | -8.50 [-10.00, -7.00] | 0.2; 0.1 |"
+    st["all_runs"]["groups"].pop("ppo_stack")
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    assert collect_results.block("baselines", tmp_path) == ["*(no gradient-RL baseline in this study)*"]

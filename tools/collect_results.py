@@ -14,9 +14,11 @@ the domain's study is rebuilt once all of its runs are in (``make results``).
     python tools/collect_results.py --facts results/ll/cs_seed3   # what results/README.md says of one run
     python tools/collect_results.py --readme results/README.md    # its generated tables, from the committed runs
 
-results/README.md's run tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
-``<!-- /generated -->`` (KIND ``rows``, ``costs``, ``luck`` or ``pergen``, whose FOLDER is FOLDER,FOLDER,...) is
-rewritten from results/FOLDER's summaries, and a test checks that the committed file is what ``--readme`` writes.
+results/README.md's tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
+``<!-- /generated -->`` is rewritten from the committed files (KIND ``rows``, ``costs``, ``luck`` or ``pergen``
+from results/FOLDER's summaries, FOLDER being FOLDER,FOLDER,... for ``pergen``; ``claim``, ``ablations`` or
+``baselines`` from the stats.json of the study directory FOLDER), and a test checks that the committed file is
+what ``--readme`` writes.
 """
 
 from __future__ import annotations
@@ -163,6 +165,67 @@ def ablation_table(study: Path) -> list[str]:
     return out
 
 
+# the columns of the baselines table: evolution's architectures, then the gradient-RL agents
+APPROACHES = ("cs", "c", "s", "s_large", "ppo-cs", "ppo-c", "ppo-s", "ppo_stack", "recurrent_ppo")
+
+
+def baselines_table(study: Path) -> list[str]:
+    """Evolved architectures and gradient-RL agents side by side, from a committed study's secondary analysis
+    (every run of each): each objective's mean per test episode (across seeds, the best in bold), the share of
+    test episodes that meet the safety rule on their own, and each of CS's and S's seed-level tests against
+    each baseline with both two-sided permutation p (twice the smaller one-sided p, and ``|T| >= |t|``; they
+    differ for unequal groups)."""
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.study.power import permutation_p
+
+    st = json.loads((study / "stats.json").read_text())
+    groups = st.get("all_runs", {}).get("groups") or st["groups"]
+    names = [a for a in APPROACHES if a in groups]
+    baselines = [a for a in names if a in ("ppo_stack", "recurrent_ppo")]
+    if not baselines:
+        return ["*(no gradient-RL baseline in this study)*"]
+    objectives = Domain(load_domain(st["domain"])).objectives
+    out = [
+        "| mean per test episode, all runs | " + " | ".join(f"`{a}`" if "_" in a else a.upper() for a in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for ob in objectives:
+        means = [groups[a][ob.name]["mean"] for a in names]
+        best = (min if ob.sense.value == "min" else max)(means)
+        cells = [f"**{m:.1f}**" if m == best else f"{m:.1f}" for m in means]
+        sense = "lower" if ob.sense.value == "min" else "higher"
+        out.append(f"| {ob.name} ({sense} is better) | " + " | ".join(cells) + " |")
+    share = st.get("by_distance", {}).get("groups", {})
+    if all("safe_share" in share.get(a, {}) for a in names):
+        values = [share[a]["safe_share"]["all"]["mean"] for a in names]
+        cells = [f"**{100 * v:.1f} %**" if v == max(values) else f"{100 * v:.1f} %" for v in values]
+        rule = st["by_distance"].get("safety", "the safety rule")
+        out.append(f"| test episodes meeting the safety rule on their own ({rule}) | " + " | ".join(cells) + " |")
+    out += [
+        "",
+        "| pair | objective | seeds | mean difference [95 % interval] | permutation p: twice the smaller "
+        "one-sided; abs(T) >= abs(t) |",
+        "|---|---|---|---|---|",
+    ]
+    tests = st.get("all_runs", {}).get("seed_tests") or st["seed_tests"]
+    for first in ("cs", "s"):
+        for second in baselines:
+            entry = tests.get(f"{first}-{second}")
+            if first not in groups or entry is None:
+                continue
+            for ob in objectives:
+                e = entry[ob.name]
+                x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (first, second))
+                ci = e.get("ci95") or [None, None]
+                out.append(
+                    f"| {first} vs {second} | {ob.name} | {len(x)} vs {len(y)} | {_num(e['mean_diff'], '.2f')} "
+                    f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e['perm_p'])}; "
+                    f"{_num(permutation_p(x, y)['absolute'])} |"
+                )
+    return out
+
+
 def per_generation(folders: list[tuple[str, list[dict]]]) -> list[str]:
     """Per results/ folder of evolved runs: what a generation cost its campaign, in core-minutes (the run's wall
     time, validation included, times its evaluation processes, over the generations it ran: mean and range over
@@ -198,10 +261,10 @@ def _pair(key: str) -> str:
 
 def block(kind: str, folder: Path) -> list[str]:
     """A generated table of results/README.md."""
-    if kind in ("claim", "ablations"):  # folder: a study directory (results/fb/study, results/drive/study/A)
+    if kind in ("claim", "ablations", "baselines"):  # folder: a study directory (results/fb/study, ...)
         if not (folder / "stats.json").exists():
             return ["*(the study is not built yet: `make results`)*"]
-        return claim_table(folder) if kind == "claim" else ablation_table(folder)
+        return {"claim": claim_table, "ablations": ablation_table, "baselines": baselines_table}[kind](folder)
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
@@ -211,7 +274,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return costs(found)
     if kind == "luck":
         return luck(found)
-    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, pergen)")
+    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, pergen)")
 
 
 def readme(path: Path) -> str:
