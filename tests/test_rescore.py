@@ -59,6 +59,20 @@ def test_the_final_network_row_reproduces_the_run_s_validation_and_every_row_kee
     rescore_population.main([str(run), "--merge", "--json", str(out), "--md", str(md)])
     assert json.loads(out.read_text()) == [other, r]
     assert md.read_text().count("| cs seed 3 | hits") == 1 and "| cs seed 99 | hits" in md.read_text()
+    assert "protocol=fair" not in md.read_text()  # a paper run's recorded scores are its birth scores
+
+
+def test_a_fair_run_s_table_says_its_recorded_scores_are_the_last_generation_s(tmp_path):
+    run = tmp_path / "fair"
+    subprocess.run(
+        [sys.executable, "train.py", "+domain=fb", "arch=s", "seed=1", "protocol=fair", "evolution.population=8",
+         "evolution.generations=2", "domain.episodes_per_task=1", "workers=1", "log.progress=false",
+         "validation_episodes=2", f"hydra.run.dir={run}"],
+        cwd=ROOT, check=True, capture_output=True,
+    )  # fmt: skip
+    md = tmp_path / "rescored.md"
+    rescore_population.main([str(run), "--md", str(md)])
+    assert "With `protocol=fair`" in md.read_text() and "| s seed 1 | hits" in md.read_text()
 
 
 def test_a_directory_without_a_final_population_is_refused_with_its_name(tmp_path):

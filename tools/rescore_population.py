@@ -121,6 +121,23 @@ score of its own, and the final network is the copy the trainer chose (its recor
 
 """
 
+FAIR_NOTE = """With `protocol=fair` (parents replayed on each generation's episodes) an individual's *recorded* scores
+are those of the last generation's episodes, whether it was a parent or a child there.
+
+"""
+
+
+def protocols(runs: list[Path]) -> set[str]:
+    """The protocols the runs were trained with (the ``protocol`` of their summary.json: a committed run's, or a
+    run directory's final/summary.json)."""
+    found = set()
+    for run in map(ROOT.joinpath, runs):  # an absolute path stays itself
+        for path in (run / "summary.json", run / "final" / "summary.json"):
+            if path.is_file():  # a merged row's run may be gone from this machine
+                found.add(json.loads(path.read_text()).get("protocol", "paper"))
+                break
+    return found
+
 
 def table(results: list[dict]) -> str:
     lines = [
@@ -181,7 +198,8 @@ def main(argv=None) -> list[dict]:
         results = merged(old, results)
     print(table(results))
     if args.md:
-        args.md.write_text(MD_HEAD + table(results) + "\n")
+        note = FAIR_NOTE if "fair" in protocols([r["run"] for r in results]) else ""
+        args.md.write_text(MD_HEAD + note + table(results) + "\n")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return results
