@@ -125,6 +125,82 @@ def test_training_envs_vary_one_parameter_per_task_with_a_fresh_value_per_episod
         assert len(set(values)) == 5 and all(lo <= v <= hi for v in values)  # fresh per episode, in range
 
 
+def _same(a, b, where: str = "", final_keys: set[str] = frozenset()) -> None:
+    """a == b, exactly (arrays: values and dtype), through dicts, lists and tuples, except: Monitor's wall time
+    ``t``; an inner episode's final info, which is the single env's info on one side and the batched env's info
+    row on the other (their key sets differ), is compared on the keys both have, which must hold ``final_keys``."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.dtype == b.dtype and np.array_equal(a, b), where
+    elif isinstance(a, dict):
+        if where.endswith("final_info"):
+            keys = set(a) & set(b)
+            assert final_keys <= keys, f"{where} lacks {sorted(final_keys - keys)}"
+        else:
+            keys = (set(a) | set(b)) - {"t"}
+        for k in keys:
+            assert k in a and k in b, f"{where}.{k} is only in one"
+            _same(a[k], b[k], f"{where}.{k}", final_keys)
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for j, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{j}]", final_keys)
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
+
+
+@pytest.mark.parametrize(("domain_name", "steps"), [("fb", 1050), ("ll", 700), ("drive", 650)])
+def test_the_batched_training_env_plays_what_dummy_vec_env_plays(domain_name, steps):
+    """The fast path (the domain's batched env) against SB3's DummyVecEnv over the single wrapped envs: the same
+    observations, rewards, ends, terminal observations and task records, step for step, with random actions."""
+    cfg = load_domain(domain_name)
+    cfg.episodes_per_task = min(cfg.episodes_per_task, 2)  # FB: an agent episode (a task) ends within 1050 steps
+    domain, algo = Domain(cfg), load_algo("ppo_arch")
+    runs = []
+    for batched in (False, True):
+        venv = agents.make_vec_env(domain, algo, 2, 3, start=5, batched=batched)
+        venv.seed(11)  # as SB3's model does
+        rng = np.random.default_rng(0)
+        steps_seen = [venv.reset()]
+        for _ in range(steps):
+            if isinstance(venv.action_space, gymnasium.spaces.Discrete):
+                action = rng.integers(0, venv.action_space.n, size=2)
+            else:
+                action = rng.uniform(-1, 1, size=(2, *venv.action_space.shape)).astype(np.float32)
+            obs, reward, done, infos = venv.step(action)
+            keys = ("TimeLimit.truncated", "terminal_observation", "inner_episodes", "episode")
+            kept = [{k: i[k] for k in keys if k in i} for i in infos]
+            steps_seen.append((obs, reward, done, kept))
+        venv.close()
+        runs.append(steps_seen)
+    ref, fast = runs
+    sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
+    _same(ref, fast, domain_name, {s[5:] for s in sources if s.startswith("info:")})
+    ends = [i for _, _, done, infos in ref[1:] for i, d in zip(infos, done) if d]
+    assert ends, "no agent episode ended: the comparison saw no task's end"
+    assert all(len(i["inner_episodes"]) == domain.cfg.episodes_per_task or domain_name != "fb" for i in ends)
+    if domain_name == "fb":  # truncated at 500 steps: SB3 bootstraps from the terminal observation
+        assert all(i["TimeLimit.truncated"] and i["terminal_observation"].dtype == np.float32 for i in ends)
+
+
+def test_ppo_trained_on_the_batched_env_is_ppo_trained_on_dummy_vec_env():
+    """The same seed gives the same trained weights on either env (RecurrentPPO, across an agent episode's end)."""
+    cfg = load_domain("fb")
+    cfg.episodes_per_task = 2
+    domain, algo = Domain(cfg), load_algo("ppo_arch", arch="cs")
+    algo.n_steps, algo.batch_size = 350, 175
+    weights = []
+    for batched in (False, True):
+        model = agents.new_model(domain, algo, agents.make_vec_env(domain, algo, 2, 4, batched=batched), 4)
+        model.learn(2100)  # 3 rollouts of 2 x 350 steps: each env ends two inner episodes and one task
+        weights.append(model.policy.state_dict())
+        model.get_env().close()
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    fresh = agents.new_model(domain, algo, agents.make_vec_env(domain, algo, 2, 4), 4).policy.state_dict()
+    assert not all(torch.equal(fresh[k], weights[0][k]) for k in fresh)  # it trained
+
+
 def _cfg(domain: str = "fb", algo: str = "ppo_stack", **kw) -> BaselineConfig:
     algo_cfg = load_algo(algo)
     algo_cfg.n_steps, algo_cfg.batch_size = 64, 32

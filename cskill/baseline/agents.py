@@ -41,12 +41,22 @@ def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int
     return env
 
 
-def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start: int = 0):
-    """The SB3 vector env of training (``start``: the env step it resumes from, so a resumed run draws anew)."""
+def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start: int = 0, batched: bool = True):
+    """The SB3 vector env of training (``start``: the env step it resumes from, so a resumed run draws anew).
+
+    ``batched``: the envs in the domain's batched env (:class:`~cskill.baseline.vec_env.BatchedTrainingEnv`, no
+    loop over envs in a step); False: ``DummyVecEnv`` over :func:`make_env`'s single envs, which it reproduces
+    step for step (its reference in the tests and the benchmark).
+    """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
-    venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
+    if batched:
+        from cskill.baseline.vec_env import BatchedTrainingEnv
+
+        venv = BatchedTrainingEnv(domain, n_envs, seed, start)
+    else:
+        venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
     venv.seed(int(np.random.SeedSequence([seed, _ENV_STREAM, start]).generate_state(1)[0] % 2**31))
     venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
     if algo.normalize_reward:  # rewards only: the policy sees the env's own observations, in training and tests
