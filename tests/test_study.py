@@ -303,6 +303,22 @@ def test_the_claim_is_read_for_the_ppo_trained_architectures_when_a_study_has_th
     assert got["ppo-cs-ppo-s", "hits"]["detectable_80"] == float("inf")  # 4 vs 2: smallest p 2/15 > 0.05
 
 
+def test_difference_histograms_name_groups_whose_names_hold_a_hyphen(fb_domain):
+    """ppo-cs vs ppo-c: the pair's groups are kept apart, not read back from a "ppo-cs-ppo-c" string."""
+    from cskill.study import figures
+    from cskill.study.pipeline import _histogram_pairs
+
+    rows = [("cs", i) for i in range(2)] + [("ppo-cs", i) for i in range(2)] + [("ppo-c", i) for i in range(2)]
+    table = _table([([1.0 + k, 2.0], [10, 11]) for k in range(len(rows))])
+    nets = [net(f"{a}{i}", a, i, fb_domain) for a, i in rows]
+    pairs = _histogram_pairs(nets, fb_domain)
+    assert {p[0] for p in pairs} == {("ppo-cs", "ppo-c"), ("cs", "ppo-cs")}
+    fig = figures.difference_histograms(table, fb_domain, pairs)
+    titles = {ax.get_title() for ax in fig.axes}
+    assert "PPO-CS - PPO-C: hits (left is better for PPO-CS)" in titles
+    assert "CS - PPO-CS: pipes (right is better for CS)" in titles
+
+
 def test_a_run_with_its_rule_off_is_finished_at_its_budget(fb_domain, tmp_path):
     """stop_early=false (the driving code's 500 generations, the authors' public script's 250): the run's
     result is its budget's, so its network is in its architecture's group, whether or not some individual met

@@ -17,16 +17,16 @@ from cskill.networks import ARCHS  # noqa: E402
 from cskill.study.runs import UNFINISHED  # noqa: E402
 from cskill.study.stats import groups_of, paired  # noqa: E402
 
-# (pair name, [(network a, network b), ...], what the pairs are)
-PairSet = list[tuple[str, list[tuple[int, int]], str]]
+# ((group a, group b), [(network a, network b), ...], what the pairs are); a group's name may hold "-" (ppo-cs)
+PairSet = list[tuple[tuple[str, str], list[tuple[int, int]], str]]
 
 
 def difference_histograms(table, domain: Domain, pairs: PairSet):
     """The paper's Figures 3-5: per pair (rows) and objective (columns), the per-episode differences."""
     rows = max(len(pairs), 1)
     fig, axes = plt.subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False, dpi=90)
-    for r, (name, nets, what) in enumerate(pairs):
-        a, b = (x.upper() for x in name.split("-"))
+    for r, ((a, b), nets, what) in enumerate(pairs):
+        a, b = a.upper(), b.upper()
         for j, ob in enumerate(domain.objectives):
             d = np.concatenate([paired(table, ia, ib, f"f{j}") for ia, ib in nets])
             ax = axes[r, j]

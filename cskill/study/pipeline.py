@@ -136,7 +136,7 @@ def _histogram_pairs(nets: list[Network], domain: Domain, by_arch: bool = False)
         if a in chosen and b in chosen:
             out.append(
                 (
-                    f"{a}-{b}",
+                    (a, b),
                     [(chosen[a], chosen[b])],
                     f"{nets[chosen[a]].label} vs {nets[chosen[b]].label}, chosen by validation score"
                     f"{' among all runs' if by_arch else ''}",
@@ -146,7 +146,7 @@ def _histogram_pairs(nets: list[Network], domain: Domain, by_arch: bool = False)
             by_b = {nets[i].seed: i for i in groups[b]}
             seed_pairs = [(i, by_b[nets[i].seed]) for i in groups[a] if nets[i].seed in by_b]
             if seed_pairs:
-                out.append((f"{a}-{b}", seed_pairs, f"{len(seed_pairs)} same-seed pair(s), pooled"))
+                out.append(((a, b), seed_pairs, f"{len(seed_pairs)} same-seed pair(s), pooled"))
     return out
 
 
