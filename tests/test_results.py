@@ -156,3 +156,35 @@ def test_the_baselines_table_is_read_off_a_studys_stats(tmp_path):
     st["all_runs"]["groups"].pop("ppo_stack")
     (tmp_path / "stats.json").write_text(json.dumps(st))
     assert collect_results.block("baselines", tmp_path) == ["*(no gradient-RL baseline in this study)*"]
+
+
+def test_the_ppo_arch_table_sets_each_evolved_architecture_beside_its_ppo_trained_twin(tmp_path):
+    """results/README.md's ppo_arch block: per architecture with a PPO-trained group, both means and the seed
+    test evolved - PPO with both two-sided p; a one-seed group has no test. Hand-computed as above: CS (1, 2, 3)
+    vs PPO-CS (10, 11) gives 0.2 doubled and 0.1 as |T| >= |t|."""
+    import collect_results
+
+    def group(hits: dict, pipes: dict) -> dict:
+        return {k: {"mean": sum(v.values()) / len(v), "per_seed": v} for k, v in (("hits", hits), ("pipes", pipes))}
+
+    groups = {
+        "cs": group({"0": 1.0, "1": 2.0, "2": 3.0}, {"0": 14.0, "1": 15.0, "2": 16.0}),
+        "ppo-cs": group({"0": 10.0, "1": 11.0}, {"0": 20.0, "1": 21.0}),
+        "s": group({"0": 4.0, "1": 5.0}, {"0": 12.0, "1": 13.0}),
+        "ppo-s": group({"0": 0.5}, {"0": 23.0}),
+        "c": group({"0": 1.0, "1": 2.0}, {"0": 14.0, "1": 15.0}),  # no ppo-c: no row
+    }
+    tests = {"cs-ppo-cs": {"hits": {"mean_diff": -8.5, "ci95": [-10.0, -7.0], "perm_p": 0.2},
+                           "pipes": {"mean_diff": -5.5, "ci95": [-7.0, -4.0], "perm_p": 0.2}},
+             "s-ppo-s": {"hits": {"mean_diff": 4.0, "ci95": None, "perm_p": None}}}  # fmt: skip
+    st = {"domain": "fb", "groups": {}, "all_runs": {"groups": groups, "seed_tests": tests}}
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    table = collect_results.block("ppo_arch", tmp_path)
+    assert table[2] == "| CS | hits | 2.0 | 10.5 | 3 vs 2 | -8.50 [-10.00, -7.00] | 0.2; 0.1 |"
+    assert table[3] == "| CS | pipes | 15.0 | 20.5 | 3 vs 2 | -5.50 [-7.00, -4.00] | 0.2; 0.1 |"
+    assert table[4] == "| S | hits | 4.5 | 0.5 | 2 vs 1 | n/a | n/a |"
+    assert len(table) == 6 and not any(r.startswith("| C |") for r in table)
+    for name in ("ppo-cs", "ppo-s"):
+        groups.pop(name)
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    assert collect_results.block("ppo_arch", tmp_path) == ["*(no architecture trained by PPO in this study)*"]

@@ -16,9 +16,9 @@ the domain's study is rebuilt once all of its runs are in (``make results``).
 
 results/README.md's tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
 ``<!-- /generated -->`` is rewritten from the committed files (KIND ``rows``, ``costs``, ``luck`` or ``pergen``
-from results/FOLDER's summaries, FOLDER being FOLDER,FOLDER,... for ``pergen``; ``claim``, ``ablations`` or
-``baselines`` from the stats.json of the study directory FOLDER), and a test checks that the committed file is
-what ``--readme`` writes.
+from results/FOLDER's summaries, FOLDER being FOLDER,FOLDER,... for ``pergen``; ``claim``, ``ablations``,
+``baselines`` or ``ppo_arch`` from the stats.json of the study directory FOLDER), and a test checks that the
+committed file is what ``--readme`` writes.
 """
 
 from __future__ import annotations
@@ -226,6 +226,43 @@ def baselines_table(study: Path) -> list[str]:
     return out
 
 
+def ppo_arch_table(study: Path) -> list[str]:
+    """Each architecture evolved and trained by PPO (``algo=ppo_arch``: the same networks), from a committed
+    study's secondary analysis (every run of each): per objective, both groups' means per test episode and the
+    seed-level test evolved - PPO with both two-sided permutation p (as in the baselines table)."""
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.study.power import permutation_p
+
+    st = json.loads((study / "stats.json").read_text())
+    groups = st.get("all_runs", {}).get("groups") or st["groups"]
+    tests = st.get("all_runs", {}).get("seed_tests") or st["seed_tests"]
+    archs = [a for a in ("cs", "c", "s") if a in groups and f"ppo-{a}" in groups]
+    if not archs:
+        return ["*(no architecture trained by PPO in this study)*"]
+    out = [
+        "| architecture | objective | evolved: mean per test episode | trained by PPO | seeds | evolved - PPO "
+        "[95 % interval] | permutation p: twice the smaller one-sided; abs(T) >= abs(t) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for a in archs:
+        entry = tests.get(f"{a}-ppo-{a}", {})
+        for ob in Domain(load_domain(st["domain"])).objectives:
+            x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (a, f"ppo-{a}"))
+            e = entry.get(ob.name)
+            if e is None or e.get("perm_p") is None:  # a group of one seed has no test
+                diff, p = "n/a", "n/a"
+            else:
+                ci = e.get("ci95") or [None, None]
+                diff = f"{_num(e['mean_diff'], '.2f')} [{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}]"
+                p = f"{_num(e['perm_p'])}; {_num(permutation_p(x, y)['absolute'])}"
+            means = (groups[a][ob.name]["mean"], groups[f"ppo-{a}"][ob.name]["mean"])
+            out.append(
+                f"| {a.upper()} | {ob.name} | {means[0]:.1f} | {means[1]:.1f} | {len(x)} vs {len(y)} | {diff} | {p} |"
+            )
+    return out
+
+
 def per_generation(folders: list[tuple[str, list[dict]]]) -> list[str]:
     """Per results/ folder of evolved runs: what a generation cost its campaign, in core-minutes (the run's wall
     time, validation included, times its evaluation processes, over the generations it ran: mean and range over
@@ -261,10 +298,11 @@ def _pair(key: str) -> str:
 
 def block(kind: str, folder: Path) -> list[str]:
     """A generated table of results/README.md."""
-    if kind in ("claim", "ablations", "baselines"):  # folder: a study directory (results/fb/study, ...)
+    if kind in ("claim", "ablations", "baselines", "ppo_arch"):  # folder: a study directory (results/fb/study)
         if not (folder / "stats.json").exists():
             return ["*(the study is not built yet: `make results`)*"]
-        return {"claim": claim_table, "ablations": ablation_table, "baselines": baselines_table}[kind](folder)
+        tables = {"claim": claim_table, "ablations": ablation_table, "baselines": baselines_table}
+        return {**tables, "ppo_arch": ppo_arch_table}[kind](folder)
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
@@ -274,7 +312,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return costs(found)
     if kind == "luck":
         return luck(found)
-    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, pergen)")
+    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen)")
 
 
 def readme(path: Path) -> str:
