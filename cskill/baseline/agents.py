@@ -29,12 +29,18 @@ def episodes_per_outer(domain: Domain) -> int:
     return 1 if domain.cfg.memory_reset is MemoryReset.episode else domain.cfg.episodes_per_task
 
 
+def _draw_seed(seed: int | None, index: int, start: int) -> np.random.SeedSequence | None:
+    """Training env ``index``'s seed of its parameter draws (None: from the OS's entropy)."""
+    return None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
+
+
 def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int = 0) -> gymnasium.Env:
     """One training env: training-range parameters per task and episode, a task as one episode."""
     env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
     ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
-    rng = None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
-    env = PerturbParameters(env, sampler=task_sampler(ranges, domain.cfg.episodes_per_task), seed=rng)
+    env = PerturbParameters(
+        env, sampler=task_sampler(ranges, domain.cfg.episodes_per_task), seed=_draw_seed(seed, index, start)
+    )
     env = TaskAsEpisode(env, episodes_per_outer(domain))
     if isinstance(env.action_space, gymnasium.spaces.MultiBinary):
         env = MultiBinaryAsDiscrete(env)
@@ -54,7 +60,9 @@ def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start
     if batched:
         from cskill.baseline.vec_env import BatchedTrainingEnv
 
-        venv = BatchedTrainingEnv(domain, n_envs, seed, start)
+        venv = BatchedTrainingEnv(
+            domain, [_draw_seed(seed, i, start) for i in range(n_envs)], episodes_per_outer(domain)
+        )
     else:
         venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
     venv.seed(int(np.random.SeedSequence([seed, _ENV_STREAM, start]).generate_state(1)[0] % 2**31))

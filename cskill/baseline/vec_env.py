@@ -51,28 +51,27 @@ def _row(info: dict[str, Any], i: int, n: int) -> dict[str, Any]:
 
 
 class BatchedTrainingEnv(VecEnv):
-    """``n_envs`` training envs in the domain's batched env (see the module's docstring).
+    """Training envs in the domain's batched env, one per entry of ``draw_seeds`` (see the module's docstring).
 
     Args:
-        domain: the domain (its env id, training ranges, tasks and memory reset).
-        n_envs: envs stepped together.
-        seed: the run's seed (None: the parameter draws from the OS's entropy).
-        start: the env step a resumed run starts from (its draws are new).
+        domain: the domain (its env id, training ranges and tasks).
+        draw_seeds: each env's seed of its parameter draws, as ``make_env`` gives ``PerturbParameters``
+            (None: from the OS's entropy).
+        episodes: inner episodes per agent episode (``TaskAsEpisode``'s).
     """
 
-    def __init__(self, domain: Domain, n_envs: int, seed: int | None, start: int = 0):
-        from cskill.baseline.agents import _ENV_STREAM, episodes_per_outer
+    def __init__(self, domain: Domain, draw_seeds: Sequence[np.random.SeedSequence | None], episodes: int):
         from cskill.evaluation.engine import make_vector_env
         from envs.wrappers import task_sampler
 
+        n_envs = len(draw_seeds)
         self.venv = make_vector_env(domain, n_envs)
         ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
-        self._rngs = [
-            np.random.default_rng(None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, i, start]))
-            for i in range(n_envs)
-        ]
+        self._rngs = [np.random.default_rng(s) for s in draw_seeds]
         self._samplers = [task_sampler(ranges, domain.cfg.episodes_per_task) for _ in range(n_envs)]
-        self.episodes = episodes_per_outer(domain)
+        if episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        self.episodes = episodes
         obs_space, act_space = self.venv.single_observation_space, self.venv.single_action_space
         self.n_bits = 0
         if isinstance(act_space, gymnasium.spaces.MultiBinary):
