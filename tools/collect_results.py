@@ -177,7 +177,6 @@ def baselines_table(study: Path) -> list[str]:
     differ for unequal groups)."""
     from cskill.config import load_domain
     from cskill.domain import Domain
-    from cskill.study.power import permutation_p
 
     st = json.loads((study / "stats.json").read_text())
     groups = st.get("all_runs", {}).get("groups") or st["groups"]
@@ -215,15 +214,24 @@ def baselines_table(study: Path) -> list[str]:
             if first not in groups or entry is None:
                 continue
             for ob in objectives:
-                e = entry[ob.name]
                 x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (first, second))
-                ci = e.get("ci95") or [None, None]
                 out.append(
-                    f"| {first} vs {second} | {ob.name} | {len(x)} vs {len(y)} | {_num(e['mean_diff'], '.2f')} "
-                    f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e['perm_p'])}; "
-                    f"{_num(permutation_p(x, y)['absolute'])} |"
+                    f"| {first} vs {second} | {ob.name} | {len(x)} vs {len(y)} | {_test_cells(entry[ob.name], x, y)} |"
                 )
     return out
+
+
+def _test_cells(e: dict | None, x: list[float], y: list[float]) -> str:
+    """A seed test's two cells, "difference [95 % interval] | doubled p; abs p" (n/a without a test)."""
+    from cskill.study.power import permutation_p
+
+    if e is None or e.get("perm_p") is None:  # a group of one seed has no test
+        return "n/a | n/a"
+    ci = e.get("ci95") or [None, None]
+    return (
+        f"{_num(e['mean_diff'], '.2f')} [{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | "
+        f"{_num(e['perm_p'])}; {_num(permutation_p(x, y)['absolute'])}"
+    )
 
 
 def ppo_arch_table(study: Path) -> list[str]:
@@ -232,7 +240,6 @@ def ppo_arch_table(study: Path) -> list[str]:
     seed-level test evolved - PPO with both two-sided permutation p (as in the baselines table)."""
     from cskill.config import load_domain
     from cskill.domain import Domain
-    from cskill.study.power import permutation_p
 
     st = json.loads((study / "stats.json").read_text())
     groups = st.get("all_runs", {}).get("groups") or st["groups"]
@@ -245,20 +252,15 @@ def ppo_arch_table(study: Path) -> list[str]:
         "[95 % interval] | permutation p: twice the smaller one-sided; abs(T) >= abs(t) |",
         "|---|---|---|---|---|---|---|",
     ]
+    objectives = Domain(load_domain(st["domain"])).objectives
     for a in archs:
         entry = tests.get(f"{a}-ppo-{a}", {})
-        for ob in Domain(load_domain(st["domain"])).objectives:
+        for ob in objectives:
             x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (a, f"ppo-{a}"))
-            e = entry.get(ob.name)
-            if e is None or e.get("perm_p") is None:  # a group of one seed has no test
-                diff, p = "n/a", "n/a"
-            else:
-                ci = e.get("ci95") or [None, None]
-                diff = f"{_num(e['mean_diff'], '.2f')} [{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}]"
-                p = f"{_num(e['perm_p'])}; {_num(permutation_p(x, y)['absolute'])}"
             means = (groups[a][ob.name]["mean"], groups[f"ppo-{a}"][ob.name]["mean"])
             out.append(
-                f"| {a.upper()} | {ob.name} | {means[0]:.1f} | {means[1]:.1f} | {len(x)} vs {len(y)} | {diff} | {p} |"
+                f"| {a.upper()} | {ob.name} | {means[0]:.1f} | {means[1]:.1f} | {len(x)} vs {len(y)} | "
+                f"{_test_cells(entry.get(ob.name), x, y)} |"
             )
     return out
 
@@ -296,13 +298,21 @@ def _pair(key: str) -> str:
     return f"{a} vs {'-'.join(rest)}"
 
 
+# the tables read off a study's stats.json
+STUDY_TABLES = {
+    "claim": claim_table,
+    "ablations": ablation_table,
+    "baselines": baselines_table,
+    "ppo_arch": ppo_arch_table,
+}
+
+
 def block(kind: str, folder: Path) -> list[str]:
     """A generated table of results/README.md."""
-    if kind in ("claim", "ablations", "baselines", "ppo_arch"):  # folder: a study directory (results/fb/study)
+    if kind in STUDY_TABLES:  # folder: a study directory (results/fb/study, ...)
         if not (folder / "stats.json").exists():
             return ["*(the study is not built yet: `make results`)*"]
-        tables = {"claim": claim_table, "ablations": ablation_table, "baselines": baselines_table}
-        return {**tables, "ppo_arch": ppo_arch_table}[kind](folder)
+        return STUDY_TABLES[kind](folder)
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)

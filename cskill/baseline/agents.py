@@ -29,18 +29,19 @@ def episodes_per_outer(domain: Domain) -> int:
     return 1 if domain.cfg.memory_reset is MemoryReset.episode else domain.cfg.episodes_per_task
 
 
-def _draw_seed(seed: int | None, index: int, start: int) -> np.random.SeedSequence | None:
-    """Training env ``index``'s seed of its parameter draws (None: from the OS's entropy)."""
-    return None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
+def _draws(domain: Domain, seed: int | None, index: int, start: int):
+    """Training env ``index``'s parameter draws: (its generator, its task sampler), as ``PerturbParameters``
+    takes them (the generator from the OS's entropy when ``seed`` is None)."""
+    ss = None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
+    ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
+    return np.random.default_rng(ss), task_sampler(ranges, domain.cfg.episodes_per_task)
 
 
 def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int = 0) -> gymnasium.Env:
     """One training env: training-range parameters per task and episode, a task as one episode."""
     env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
-    ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
-    env = PerturbParameters(
-        env, sampler=task_sampler(ranges, domain.cfg.episodes_per_task), seed=_draw_seed(seed, index, start)
-    )
+    rng, sampler = _draws(domain, seed, index, start)
+    env = PerturbParameters(env, sampler=sampler, seed=rng)  # default_rng(rng) is rng itself
     env = TaskAsEpisode(env, episodes_per_outer(domain))
     if isinstance(env.action_space, gymnasium.spaces.MultiBinary):
         env = MultiBinaryAsDiscrete(env)
@@ -61,7 +62,7 @@ def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start
         from cskill.baseline.vec_env import BatchedTrainingEnv
 
         venv = BatchedTrainingEnv(
-            domain, [_draw_seed(seed, i, start) for i in range(n_envs)], episodes_per_outer(domain)
+            domain, [_draws(domain, seed, i, start) for i in range(n_envs)], episodes_per_outer(domain)
         )
     else:
         venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])

@@ -16,8 +16,8 @@ domain's vector env (its ``vector_entry_point``, autoreset disabled), and return
 A step's info holds what SB3 and the baselines read: ``TimeLimit.truncated`` on every step, the rest at an
 agent episode's end. An inner episode's ``final_info`` is the batched env's info row for that sub-env: its keys
 are the batched env's (they differ a little from the single env's), and it holds every objective's and
-metric's source. The tests bind it to the ``DummyVecEnv`` stack on every domain: the same observations,
-rewards, ends and episode records, and the same trained weights.
+metric's source. The tests bind it to the ``DummyVecEnv`` stack: the same observations, rewards, ends and
+episode records on every domain, and the same RecurrentPPO weights on FB.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from cskill.domain import Domain
+from envs.wrappers import Sampler
 
 __all__ = ["BatchedTrainingEnv"]
 
@@ -51,24 +52,22 @@ def _row(info: dict[str, Any], i: int, n: int) -> dict[str, Any]:
 
 
 class BatchedTrainingEnv(VecEnv):
-    """Training envs in the domain's batched env, one per entry of ``draw_seeds`` (see the module's docstring).
+    """Training envs in the domain's batched env, one per entry of ``draws`` (see the module's docstring).
 
     Args:
-        domain: the domain (its env id, training ranges and tasks).
-        draw_seeds: each env's seed of its parameter draws, as ``make_env`` gives ``PerturbParameters``
-            (None: from the OS's entropy).
+        domain: the domain (its env id and env settings).
+        draws: each env's parameter draws, (generator, sampler) as ``make_env`` gives them to
+            ``PerturbParameters``.
         episodes: inner episodes per agent episode (``TaskAsEpisode``'s).
     """
 
-    def __init__(self, domain: Domain, draw_seeds: Sequence[np.random.SeedSequence | None], episodes: int):
+    def __init__(self, domain: Domain, draws: Sequence[tuple[np.random.Generator, Sampler]], episodes: int):
         from cskill.evaluation.engine import make_vector_env
-        from envs.wrappers import task_sampler
 
-        n_envs = len(draw_seeds)
+        n_envs = len(draws)
         self.venv = make_vector_env(domain, n_envs)
-        ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
-        self._rngs = [np.random.default_rng(s) for s in draw_seeds]
-        self._samplers = [task_sampler(ranges, domain.cfg.episodes_per_task) for _ in range(n_envs)]
+        self._rngs = [rng for rng, _ in draws]
+        self._samplers = [sampler for _, sampler in draws]
         if episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
         self.episodes = episodes
