@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -165,6 +166,19 @@ class Evolution:
             evo._tell(off, parents, X, told[lo:hi])
             evo.generation += 1
         return evo
+
+    def operators(self) -> dict[str, dict[str, Any]]:
+        """The variation operators' settings as the pymoo objects hold them (plain numbers, for the summary)."""
+
+        def settings(op, names: tuple[str, ...]) -> dict[str, Any]:
+            values = {n: getattr(op, n) for n in names}
+            return {"name": op.name, **{n: float(getattr(v, "value", v)) for n, v in values.items()}}
+
+        mating = self.algorithm.mating
+        return {
+            "crossover": settings(mating.crossover, ("prob", "prob_var", "eta", "prob_exch", "prob_bin")),
+            "mutation": settings(mating.mutation, ("prob", "prob_var", "eta")),
+        }
 
     def genomes(self) -> np.ndarray:
         """The current population's genomes (P, n_params), float32."""

@@ -252,6 +252,7 @@ class Trainer:
             "protocol": cfg.protocol.value,
             "sampling": cfg.tasks.sampling.value,
             "n_params": self.n_params,
+            "operators": evo.operators(),  # the SBX and mutation settings the run's pymoo objects held
             "generations": evo.generation,
             "rule_met": stop_at is not None,
             "rule_met_at": stop_at,

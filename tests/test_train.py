@@ -60,6 +60,11 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
     summary = json.loads((run / "final/summary.json").read_text())
     assert (summary["arch"], summary["seed"], summary["generations"], summary["protocol"]) == ("s", 3, 3, "paper")
     assert summary["rule_met"] is False and summary["rule_met_at"] is None and summary["rule_recheck"] is None
+    # the operators as DEAP applies them (the spec's settings), read off the run's own pymoo objects
+    assert summary["operators"] == {
+        "crossover": {"name": "SBX", "prob": 0.9, "prob_var": 0.5, "eta": 20.0, "prob_exch": 1.0, "prob_bin": 0.5},
+        "mutation": {"name": "PM", "prob": 1.0, "prob_var": 1.0 / 287, "eta": 20.0},
+    }
     assert summary["validation"]["episodes"] == 4 and set(summary["validation"]["scores"]) == {
         "hits",
         "pipes",
