@@ -2,6 +2,7 @@
 
 import json
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -261,3 +262,19 @@ def test_the_ppo_arch_campaign_has_its_own_plan_and_code_and_names_runs_by_archi
     assert re.fullmatch(r"[0-9a-f]{40}", [w for w in commit if not w.startswith("#")][-1])
     status.main(["--campaign", str(tmp_path), "--plan", "ppo_arch", "--remaining"])
     assert capsys.readouterr().out.split("\n")[:-1] == lines
+
+
+def test_the_ll_campaign_is_the_paper_protocol_on_todays_operators_from_a_commit_that_records_them(no_results):
+    """LL's evolved runs again: cs/c/s, seeds 0-4, interleaved by seed, from a commit whose summaries record the
+    SBX and mutation settings (``Evolution.operators``, added in that commit: it must be an ancestor of HEAD)."""
+    lines = status.plan(status.plan_file("ll"))
+    assert lines == [f"ll {a} {s}" for s in range(5) for a in ("cs", "c", "s")]
+    commit = [w for w in (status.HERE / "code_commit_ll.txt").read_text().split() if not w.startswith("#")][-1]
+    assert re.fullmatch(r"[0-9a-f]{40}", commit)
+    got = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-t", commit], capture_output=True, text=True)
+    if got.returncode != 0:
+        pytest.skip("a shallow clone without the campaign's commit")
+    source = subprocess.run(
+        ["git", "-C", str(ROOT), "show", f"{commit}:cskill/trainer.py"], capture_output=True, text=True, check=True
+    ).stdout
+    assert '"operators": evo.operators()' in source
