@@ -9,6 +9,7 @@ import math
 from typing import Any
 
 from cskill.config import (
+    ARCH_ALGOS,
     Algo,
     Arch,
     BaselineConfig,
@@ -258,13 +259,13 @@ def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> 
         a.n_stack,
         "must be 1 for recurrent_ppo (its LSTM is the memory)",
     )
-    if a.kind is Algo.ppo_arch:
-        archs = [x.value for x in Arch]
-        _need(e, a.arch in archs, "arch", a.arch, f"must be one of {', '.join(archs)} for algo=ppo_arch")
-        _need(e, a.name == f"ppo-{a.arch}", "algo.name", a.name, f"must be ppo-{a.arch} (its group in a study)")
-        _need(e, a.n_stack == 1, "algo.n_stack", a.n_stack, "must be 1 for ppo_arch (its context is the memory)")
+    if a.kind.value in ARCH_ALGOS:
+        archs, k, prefix = [x.value for x in Arch], a.kind.value, ARCH_ALGOS[a.kind.value]
+        _need(e, a.arch in archs, "arch", a.arch, f"must be one of {', '.join(archs)} for algo={k}")
+        _need(e, a.name == f"{prefix}-{a.arch}", "algo.name", a.name, f"must be {prefix}-{a.arch} (its study group)")
+        _need(e, a.n_stack == 1, "algo.n_stack", a.n_stack, f"must be 1 for {k} (its context is the memory)")
     else:
-        _need(e, cfg.arch is None, "arch", cfg.arch, f"is for algo=ppo_arch; algo={a.name} has its own network")
+        _need(e, cfg.arch is None, "arch", cfg.arch, f"is for algo=rppo_arch; algo={a.name} has its own network")
     _need(e, all(h >= 1 for h in a.net_arch), "algo.net_arch", a.net_arch, "hidden sizes must be >= 1")
     if all(h >= 1 for h in a.net_arch):
         e += agent_size_errors(list(a.net_arch), 1, 1, int(a.lstm_hidden_size) if a.kind is Algo.recurrent_ppo else 0)

@@ -245,6 +245,7 @@ class Algo(Choice):
     ppo = "ppo"  # PPO with an MLP policy (memory only through algo.n_stack stacked frames)
     recurrent_ppo = "recurrent_ppo"  # sb3-contrib RecurrentPPO: an LSTM policy
     ppo_arch = "ppo_arch"  # this package's Context/Skill/Controller as the actor (algo.arch), trained by PPO
+    rppo_arch = "rppo_arch"  # the same actor, every architecture by one RecurrentPPO with one critic
 
 
 @dataclass
@@ -355,6 +356,9 @@ def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
     return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
 
 
+ARCH_ALGOS = {"ppo_arch": "ppo", "rppo_arch": "rppo"}  # algos whose actor is an architecture: kind -> group prefix
+
+
 def load_algo(name: str, conf_dir: str | Path = CONF_DIR, arch: str | None = None) -> AlgoConfig:
     """A baseline agent's YAML (conf/algo/NAME.yaml) as a typed config, without Hydra (``arch``: ppo_arch's
     architecture, as the command line's ``arch=``; default cs)."""
@@ -365,11 +369,12 @@ def load_algo(name: str, conf_dir: str | Path = CONF_DIR, arch: str | None = Non
         raise ValueError(f"unknown algo {name!r}; available: {available('algo', conf_dir)}")
     data = yaml.safe_load(path.read_text()) or {}
     data.pop("defaults", None)
-    if data.get("kind") == Algo.ppo_arch.value:  # what its interpolations give under Hydra
+    prefix = ARCH_ALGOS.get(str(data.get("kind")))
+    if prefix is not None:  # what its interpolations give under Hydra
         data["arch"] = arch or "cs"
-        data["name"] = f"ppo-{data['arch']}"
+        data["name"] = f"{prefix}-{data['arch']}"
     elif arch is not None:
-        raise ValueError(f"arch={arch} is for algo=ppo_arch, not {name}")
+        raise ValueError(f"arch={arch} is for algo=rppo_arch or ppo_arch, not {name}")
     return typed(AlgoConfig, data)
 
 

@@ -278,3 +278,20 @@ def test_the_ll_campaign_is_the_paper_protocol_on_todays_operators_from_a_commit
         ["git", "-C", str(ROOT), "show", f"{commit}:cskill/trainer.py"], capture_output=True, text=True, check=True
     ).stdout
     assert '"operators": evo.operators()' in source
+
+
+def test_the_tuning_campaign_gives_every_architecture_the_same_grid_seed_and_budget(tmp_path, no_results):
+    """rppo_arch's tuning: per domain, cs, c and s each on the same three learning rates, one seed outside 0-4,
+    one budget; a line's run is rppo-ARCH_seed7 in its setting's folder."""
+    lines = status.plan(status.plan_file("rppo_tune"))
+    budget = {"ll": 3_000_000, "fb": 5_000_000}
+    assert lines == [
+        f"baseline {d}_tune_lr{lr} rppo_arch 7 arch={a} algo.learning_rate={lr} total_timesteps={budget[d]}"
+        for d in ("ll", "fb")
+        for lr in ("1e-4", "3e-4", "1e-3")
+        for a in ("cs", "c", "s")
+    ]
+    assert status.where(lines[1], tmp_path) == (
+        tmp_path / "baseline_ll_tune_lr1e-4" / "ll_rppo-c_seed7",
+        no_results / "ll_tune_lr1e-4" / "rppo-c_seed7",
+    )

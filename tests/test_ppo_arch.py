@@ -31,14 +31,15 @@ def _tasks(domain: Domain, n_tasks: int, n_episodes: int) -> TaskSet:
 
 
 @pytest.mark.parametrize(
-    "domain_name,arch",
-    [("fb", "cs"), ("fb", "c"), ("fb", "s"), ("ll", "cs"), ("ll", "c"), ("ll", "s")],
+    "domain_name,arch,algo_name",
+    [(d, a, k) for k in ("rppo_arch", "ppo_arch") for d in ("fb", "ll") for a in ("cs", "c", "s")],
 )
-def test_the_trained_actor_is_the_evolved_network_and_plays_as_sb3_does(domain_name, arch):
+def test_the_trained_actor_is_the_evolved_network_and_plays_as_sb3_does(domain_name, arch, algo_name):
     """SB3's own loop (predict with RecurrentPPO's state and episode_start, on single envs), the engine's agent
-    player, and the evolved engine playing the actor's genome: the same episodes, to the last step."""
+    player, and the evolved engine playing the actor's genome: the same episodes, to the last step (for
+    rppo_arch's ``s`` too: memoryless inside RecurrentPPO, its actor LSTM running beside it unread)."""
     domain = Domain(load_domain(domain_name))
-    algo = load_algo("ppo_arch", arch=arch)
+    algo = load_algo(algo_name, arch=arch)
     model = _noisy_model(domain, algo, seed=5, scale=1.0)
     genome = actor_genome(model.policy, arch)
     assert genome.shape == (count_params(arch, domain.n_obs, domain.n_act),)
@@ -52,10 +53,51 @@ def test_the_trained_actor_is_the_evolved_network_and_plays_as_sb3_does(domain_n
     assert len({(r["length"], r["return"]) for r in ref}) > 1  # the shaken actor does not play every episode alike
 
 
+def test_rppo_arch_trains_every_architecture_by_one_algorithm_with_one_critic():
+    """cs, c and s: the same algorithm class, rollout and minibatch settings, and a critic of the same code,
+    configuration and shapes (its own LSTM of 10 on the observation, then the MLP) that holds no actor tensor;
+    only the actor's tensors differ with the architecture."""
+    domain = Domain(load_domain("fb"))
+    models = {a: _noisy_model(domain, load_algo("rppo_arch", arch=a), seed=2, scale=0.5) for a in ("cs", "c", "s")}
+    from sb3_contrib import RecurrentPPO
+
+    assert all(type(m) is RecurrentPPO for m in models.values())
+    hyper = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "ent_coef", "clip_range", "n_envs")
+    settings = {a: tuple(str(getattr(m, k)) for k in hyper if k != "clip_range") for a, m in models.items()}
+    assert len(set(settings.values())) == 1
+
+    def critic(model):
+        sd = model.policy.state_dict()
+        keys = [k for k in sd if k.startswith(("lstm_critic.", "mlp_extractor.critic.", "value_net."))]
+        return {k: tuple(sd[k].shape) for k in keys}
+
+    shapes = {a: critic(m) for a, m in models.items()}
+    assert shapes["cs"] == shapes["c"] == shapes["s"]
+    assert {k.split(".")[0] for k in shapes["cs"]} == {"lstm_critic", "mlp_extractor", "value_net"}
+    assert shapes["cs"]["lstm_critic.weight_ih_l0"] == (40, domain.n_obs)  # 4 gates x 10, on the observation
+    assert shapes["cs"]["mlp_extractor.critic.0.weight"] == (64, 10 + domain.n_obs)  # [critic's h_t, obs_t]
+    for m in models.values():
+        p = m.policy
+        assert p.lstm_critic is not p.lstm_actor and not p.shared_lstm and p.enable_critic_lstm
+        assert type(p.mlp_extractor.critic) is torch.nn.Sequential
+        assert p.mlp_extractor.critic[0].in_features == 10 + domain.n_obs
+    # the critic's value does not move when the actor's context weights do (it never reads them)
+    m = models["cs"]
+    obs = torch.randn(5, domain.n_obs)
+    state = (torch.zeros(1, 5, 10), torch.zeros(1, 5, 10))
+    starts = torch.ones(5)
+    before = m.policy.predict_values(obs, state, starts)
+    with torch.no_grad():
+        for p in m.policy.lstm_actor.parameters():
+            p.add_(1.0)
+    torch.testing.assert_close(m.policy.predict_values(obs, state, starts), before)
+
+
 @pytest.mark.parametrize("arch", ["cs", "c", "s", "s_large"])
-def test_the_genome_holds_the_actors_weights_in_the_documented_layout(arch):
+@pytest.mark.parametrize("algo_name", ["rppo_arch", "ppo_arch"])
+def test_the_genome_holds_the_actors_weights_in_the_documented_layout(arch, algo_name):
     domain = Domain(load_domain("ll"))
-    model = _noisy_model(domain, load_algo("ppo_arch", arch=arch), seed=1, scale=0.5)
+    model = _noisy_model(domain, load_algo(algo_name, arch=arch), seed=1, scale=0.5)
     genome = actor_genome(model.policy, arch)
     net = genome_to_module(genome, arch, domain.n_obs, domain.n_act)
     sd = model.policy.state_dict()
@@ -72,7 +114,7 @@ def test_the_genome_holds_the_actors_weights_in_the_documented_layout(arch):
     want = torch.stack([net.act(o) for o in obs])
     ext = model.policy.mlp_extractor
     with torch.no_grad():
-        if arch in ("cs", "c"):
+        if arch in ("cs", "c") or algo_name == "rppo_arch":  # rppo_arch's s: the LSTM's h_t is there, unread
             h, _ = model.policy.lstm_actor(obs[:, None, :])  # (seq, batch 1, 10)
             latent = torch.cat([h[:, 0], obs], -1)
         else:
@@ -121,18 +163,19 @@ def test_the_action_distribution_stands_on_the_controller_outputs():
     assert "action_net.log_scale" not in policy.state_dict()  # a Gaussian has SB3's log_std, no scale
 
 
-def test_a_ppo_arch_run_trains_resumes_and_its_agent_reads_back(tmp_path):
-    cfg = _cfg(algo="ppo_arch")
-    cfg.algo = load_algo("ppo_arch", arch="c")
+@pytest.mark.parametrize(("algo_name", "arch", "group"), [("ppo_arch", "c", "ppo-c"), ("rppo_arch", "s", "rppo-s")])
+def test_an_arch_run_trains_resumes_and_its_agent_reads_back(tmp_path, algo_name, arch, group):
+    cfg = _cfg(algo=algo_name)
+    cfg.algo = load_algo(algo_name, arch=arch)
     cfg.algo.n_steps, cfg.algo.batch_size = 64, 32
-    s = BaselineTrainer(cfg, tmp_path / "c").run()
-    assert s["arch"] == "ppo-c" and s["algo"] == "ppo_arch" and s["timesteps"] == 256
-    agent = read_agent(tmp_path / "c" / "final" / "agent.pt")
-    assert agent.arch == "ppo-c" and agent.algo["arch"] == "c"
-    genome = actor_genome(agents.rebuild_policy(Domain(agent.domain), cfg.algo, agent.state_dict), "c")
-    fresh = ContextSkillNet("c", 6, 2)
+    s = BaselineTrainer(cfg, tmp_path / arch).run()
+    assert s["arch"] == group and s["algo"] == algo_name and s["timesteps"] == 256
+    agent = read_agent(tmp_path / arch / "final" / "agent.pt")
+    assert agent.arch == group and agent.algo["arch"] == arch
+    genome = actor_genome(agents.rebuild_policy(Domain(agent.domain), cfg.algo, agent.state_dict), arch)
+    fresh = ContextSkillNet(arch, 6, 2)
     assert genome.shape == (sum(p.numel() for p in fresh.parameters()),)
-    more = BaselineTrainer(_with(cfg, total_timesteps=384), tmp_path / "c").run()
+    more = BaselineTrainer(_with(cfg, total_timesteps=384), tmp_path / arch).run()
     assert more["timesteps"] == 384
 
 
@@ -149,9 +192,9 @@ def test_arch_is_checked_with_its_algo(tmp_path):
         BaselineTrainer(cfg, tmp_path / "a")
     cfg = _cfg(algo="recurrent_ppo")
     cfg.arch = "c"
-    with pytest.raises(ConfigError, match="arch='c': is for algo=ppo_arch"):
+    with pytest.raises(ConfigError, match="arch=.c.: is for algo=rppo_arch"):
         BaselineTrainer(cfg, tmp_path / "b")
-    with pytest.raises(ValueError, match="arch=c is for algo=ppo_arch"):
+    with pytest.raises(ValueError, match="arch=c is for algo=rppo_arch or ppo_arch"):
         load_algo("recurrent_ppo", arch="c")
 
 

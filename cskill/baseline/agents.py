@@ -98,12 +98,16 @@ def spaces_of(domain: Domain, algo: AlgoConfig) -> tuple[gymnasium.Space, gymnas
 
 
 def is_recurrent(algo: AlgoConfig) -> bool:
-    """True when the agent has an LSTM (RecurrentPPO): recurrent_ppo, and ppo_arch with a context module."""
-    return algo.kind is Algo.recurrent_ppo or (algo.kind is Algo.ppo_arch and has_context(algo.arch))
+    """True when the agent is trained by RecurrentPPO: recurrent_ppo, rppo_arch, and ppo_arch with a context."""
+    if algo.kind in (Algo.recurrent_ppo, Algo.rppo_arch):
+        return True
+    return algo.kind is Algo.ppo_arch and has_context(algo.arch)
 
 
 def policy_kwargs(algo: AlgoConfig, domain: Domain) -> dict[str, Any]:
     """The policy's constructor arguments (plain values, from the algo and the domain's action units)."""
+    if algo.kind is Algo.rppo_arch:
+        return {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch), "own_critic_lstm": True}
     if algo.kind is Algo.ppo_arch:
         return {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch)}
     out: dict[str, Any] = {"net_arch": list(algo.net_arch)}
@@ -114,10 +118,10 @@ def policy_kwargs(algo: AlgoConfig, domain: Domain) -> dict[str, Any]:
 
 def policy_class(algo: AlgoConfig):
     """The SB3 policy class of an algorithm."""
-    if algo.kind is Algo.ppo_arch:
+    if algo.kind in (Algo.ppo_arch, Algo.rppo_arch):
         from cskill.baseline.arch_policy import ArchPolicy, ArchRecurrentPolicy
 
-        return ArchRecurrentPolicy if has_context(algo.arch) else ArchPolicy
+        return ArchRecurrentPolicy if is_recurrent(algo) else ArchPolicy
     if algo.kind is Algo.recurrent_ppo:
         from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 

@@ -1,4 +1,4 @@
-"""``algo=ppo_arch``: this package's Context, Skill and Controller, trained by PPO instead of evolved.
+"""``algo=rppo_arch`` (and ``algo=ppo_arch``): this package's Context, Skill and Controller, trained by PPO.
 
 The actor is exactly an evolved network of the chosen architecture (:class:`~cskill.networks.ContextSkillNet`:
 the Context LSTM cell of 10 on the observation, the Skill MLP 10-5, the Controller of 20 with tanh outputs),
@@ -19,10 +19,17 @@ to the same actions. What PPO adds around it:
   its mode, so it is not part of the genome.
 - **Memory**: the context is the policy's one-layer LSTM of 10 units (the same gates as ``nn.LSTMCell``),
   zeroed where every baseline's is, at each task's start (``TaskAsEpisode``), exactly where evolution zeroes
-  it. ``s`` has no context and trains with plain PPO.
-- **The critic** is its own MLP (``algo.net_arch``, tanh) on the observation and, for ``cs`` and ``c``, the
-  actor's context ``h_t`` (sb3-contrib's ``shared_lstm``: the critic reads the context, its gradient does not
-  flow into it). It is used in training only.
+  it.
+- **One algorithm and one critic** (``rppo_arch``): all three architectures are trained by sb3-contrib's
+  RecurrentPPO, with the same rollouts, the same minibatches of whole sequences and the same settings. ``s``'s
+  actor is memoryless inside it: its skill reads the observation only, and the actor LSTM's output is never
+  read (its weights get no gradient and are not part of the genome). The critic is the same network for the
+  three: its own LSTM of 10 units on the observation (sb3-contrib's ``enable_critic_lstm``, not shared with
+  the actor), then an MLP (``algo.net_arch``, tanh) on ``[its h_t, obs_t]``. It never sees the actor's context,
+  so the actor's architecture is the only difference between the three. It is used in training only.
+- ``ppo_arch`` is the earlier arm, kept so that its runs can be read: ``cs`` and ``c`` by RecurrentPPO with a
+  critic reading the actor's context ``h_t`` (``shared_lstm``), ``s`` by plain PPO with a critic on the
+  observation alone. Its optimizer and critic differ with the architecture.
 
 Weights start as torch's defaults (as a fresh :class:`~cskill.networks.ContextSkillNet`), not SB3's orthogonal
 initialization.
@@ -63,14 +70,16 @@ class ActorCritic(nn.Module):
     ``forward_actor`` returns the controller's tanh outputs (``latent_dim_pi`` = action units).
     """
 
-    def __init__(self, arch: str, n_obs: int, n_act: int, critic: list[int]):
+    def __init__(self, arch: str, n_obs: int, n_act: int, critic: list[int], critic_context: bool | None = None):
         super().__init__()
         net = ContextSkillNet(arch, n_obs, n_act)  # its modules, with their torch default initialization
         self.arch, self.n_obs = arch, n_obs
         self.context_in = has_context(arch)
         self.skill = net.skill if net.has_skill else None
         self.controller = net.controller
-        layers, width = [], (CONTEXT_SIZE if self.context_in else 0) + n_obs
+        # the critic reads [h_t, obs_t]: its own LSTM's h_t (critic_context True), the actor's (legacy cs, c) or none
+        critic_context = self.context_in if critic_context is None else critic_context
+        layers, width = [], (CONTEXT_SIZE if critic_context else 0) + n_obs
         for h in critic:
             layers += [nn.Linear(width, h), nn.Tanh()]
             width = h
@@ -110,13 +119,13 @@ class ActionHead(nn.Module):
 class _Arch:
     """What both policies share: the arch's extractor and the action head on its outputs."""
 
-    def _setup(self, arch: str, n_act: int | None, critic) -> None:
-        self.arch, self.critic_arch = arch, list(critic)
+    def _setup(self, arch: str, n_act: int | None, critic, critic_context: bool | None = None) -> None:
+        self.arch, self.critic_arch, self.critic_context = arch, list(critic), critic_context
         self.n_units, self.combos = _action_units(self.action_space, n_act)
 
     def _build_mlp_extractor(self) -> None:
         n_obs = int(np.prod(self.observation_space.shape))
-        self.mlp_extractor = ActorCritic(self.arch, n_obs, self.n_units, self.critic_arch)
+        self.mlp_extractor = ActorCritic(self.arch, n_obs, self.n_units, self.critic_arch, self.critic_context)
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
@@ -125,7 +134,7 @@ class _Arch:
 
 
 class ArchPolicy(_Arch, ActorCriticPolicy):
-    """``s`` (and ``s_large``): no memory, trained by PPO."""
+    """``ppo_arch``'s ``s`` (and ``s_large``): no memory, trained by plain PPO."""
 
     def __init__(self, observation_space, action_space, lr_schedule, arch: str, n_act=None, critic=(64, 64), **kw):
         if has_context(arch):
@@ -136,13 +145,29 @@ class ArchPolicy(_Arch, ActorCriticPolicy):
 
 
 class ArchRecurrentPolicy(_Arch, RecurrentActorCriticPolicy):
-    """``cs`` and ``c``: the context is the policy's LSTM of 10; the actor sees ``[h_t, obs_t]``."""
+    """The actor of any architecture in RecurrentPPO: the context is the policy's actor LSTM of 10, and the actor
+    sees ``[h_t, obs_t]`` (``s``: ``obs_t`` alone).
 
-    def __init__(self, observation_space, action_space, lr_schedule, arch: str, n_act=None, critic=(64, 64), **kw):
-        if not has_context(arch):
-            raise ValueError(f"{arch!r} has no context module: use ArchPolicy")
+    ``own_critic_lstm`` (``rppo_arch``): the critic has its own LSTM of 10 on the observation and reads
+    ``[its h_t, obs_t]``, the same for every architecture. False (``ppo_arch``, ``cs`` and ``c`` only): the critic
+    reads the actor's ``h_t`` (``shared_lstm``).
+    """
+
+    def __init__(
+        self,
+        observation_space,
+        action_space,
+        lr_schedule,
+        arch: str,
+        n_act=None,
+        critic=(64, 64),
+        own_critic_lstm: bool = False,
+        **kw,
+    ):
+        if not own_critic_lstm and not has_context(arch):
+            raise ValueError(f"{arch!r} has no context module to share with a critic: use own_critic_lstm")
         self.observation_space, self.action_space = observation_space, action_space
-        self._setup(arch, n_act, critic)
+        self._setup(arch, n_act, critic, critic_context=True)
         super().__init__(
             observation_space,
             action_space,
@@ -150,14 +175,15 @@ class ArchRecurrentPolicy(_Arch, RecurrentActorCriticPolicy):
             ortho_init=False,
             lstm_hidden_size=CONTEXT_SIZE,
             n_lstm_layers=1,
-            shared_lstm=True,
-            enable_critic_lstm=False,
+            shared_lstm=not own_critic_lstm,
+            enable_critic_lstm=own_critic_lstm,
             **kw,
         )
 
     @staticmethod
     def _process_sequence(features, lstm_states, episode_starts, lstm):
-        """sb3-contrib's LSTM pass, its output joined by the observation (the skill's input): ``[h_t, obs_t]``."""
+        """sb3-contrib's LSTM pass (the actor's or the critic's), its output joined by the observation:
+        ``[h_t, obs_t]``."""
         out, states = RecurrentActorCriticPolicy._process_sequence(features, lstm_states, episode_starts, lstm)
         return torch.cat([out, features], -1), states
 

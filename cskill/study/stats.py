@@ -55,6 +55,14 @@ PAIRS = (
     ("c", "ppo-c"),
     ("s", "ppo-s"),
     ("ppo-cs", "recurrent_ppo"),
+    # the same, every architecture by one RecurrentPPO with one critic (algo=rppo_arch)
+    ("rppo-cs", "rppo-c"),
+    ("rppo-cs", "rppo-s"),
+    ("rppo-c", "rppo-s"),
+    ("cs", "rppo-cs"),
+    ("c", "rppo-c"),
+    ("s", "rppo-s"),
+    ("rppo-cs", "recurrent_ppo"),
 )
 _EXACT_LIMIT = 200_000  # permutations enumerated exactly up to this many
 
@@ -344,8 +352,15 @@ def _two_samples(x: np.ndarray, y: np.ndarray, sense: str, seed: int, n_boot: in
 
 # the paper's claim: Context+Skill beats each of its ablations; read for the evolved networks always, and for
 # the same architectures trained by PPO (ppo_arch) when a study has them
-CLAIM_PAIRS = (("cs", "c"), ("cs", "s"), ("ppo-cs", "ppo-c"), ("ppo-cs", "ppo-s"))
-OPTIONAL_CLAIM = "ppo-"  # the pairs of this prefix are read only when one of their groups is in the study
+CLAIM_PAIRS = (
+    ("cs", "c"),
+    ("cs", "s"),
+    ("rppo-cs", "rppo-c"),
+    ("rppo-cs", "rppo-s"),
+    ("ppo-cs", "ppo-c"),
+    ("ppo-cs", "ppo-s"),
+)
+OPTIONAL_CLAIM = ("ppo-", "rppo-")  # the pairs of these prefixes are read only when one of their groups is there
 ANALYSES = {  # name: (what it is, where its groups and seed tests are in a study's stats)
     "primary": ("runs that met their rule (the paper's grouping)", ("groups",), ("seed_tests",)),
     "all_runs": ("all runs of each architecture", ("all_runs", "groups"), ("all_runs", "seed_tests")),
