@@ -381,9 +381,10 @@ def load_algo(name: str, conf_dir: str | Path = CONF_DIR, arch: str | None = Non
 def _domain_yaml(name: str, conf_dir: Path) -> dict:
     import yaml
 
+    known = available("domain", conf_dir)
+    if not isinstance(name, str) or name not in known:  # a closed set: a name is never a path
+        raise ValueError(f"unknown domain {str(name)[:80]!r}; available: {known}")
     path = conf_dir / "domain" / f"{name}.yaml"
-    if not path.exists():
-        raise ValueError(f"unknown domain {name!r}; available: {available('domain', conf_dir)}")
     data = yaml.safe_load(path.read_text()) or {}
     merged: dict = {}
     for parent in data.pop("defaults", []):

@@ -18,9 +18,9 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import DomainConfig, plain
+from cskill.config import DomainConfig, available, plain
 from cskill.networks import ContextSkillNet, count_params, genome_to_module
-from cskill.trust import typed_from_file
+from cskill.trust import closed_name, typed_from_file
 
 FORMAT = "cskill-network/2"
 
@@ -158,7 +158,25 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
             f"{path}: its genome has shape {net.genome.shape} (architecture {net.arch!r} needs "
             f"{need}) or non-finite genes"
         )
+    try:  # names from the file pick installed things only: a domain by its name, never a path
+        closed_name(net.domain.name, available("domain"), "domain.name", str(path))
+    except ValueError as err:
+        raise NetworkFileError(str(err)) from None
+    _check_state_dict(path, net, blob.get("state_dict"))
     return net
+
+
+def _check_state_dict(path: Path, net: Network, state_dict) -> None:
+    """The file's ``state_dict`` must be its genome's module, tensor for tensor (only the genome is played: a file
+    whose two disagree is not what it says it is)."""
+    want = genome_to_module(net.genome, net.arch, net.n_obs, net.n_act).state_dict()
+    if not isinstance(state_dict, dict) or set(state_dict) != set(want):
+        got = sorted(state_dict)[:4] if isinstance(state_dict, dict) else type(state_dict).__name__
+        raise NetworkFileError(f"{path}: its state_dict ({got}) is not the module of its genome ({sorted(want)[:4]})")
+    for k, v in want.items():
+        other = state_dict[k]
+        if not isinstance(other, torch.Tensor) or other.shape != v.shape or not torch.equal(other.to(v.dtype), v):
+            raise NetworkFileError(f"{path}: its state_dict's {k} differs from its genome's; the file is refused")
 
 
 def load_network(path: str | Path) -> ContextSkillNet:

@@ -29,17 +29,22 @@ class RunDirBusy(RuntimeError):
 class RunLock:
     """``with RunLock(run_dir):`` holds ``run_dir/.lock`` (flock) for the block; a killed holder frees it.
 
-    The lock file stays (it records the last holder's pid); only the kernel lock matters.
+    The lock file stays (it records the last holder's pid); only the kernel lock matters. Removing it on release
+    would let a third process lock a new file while a second still holds the old one. A directory that holds a
+    symlink is refused before anything is written (a received run directory could point a writer elsewhere).
     """
 
-    def __init__(self, run_dir: Path, choose: str = "hydra.run.dir", remove: bool = False):
+    def __init__(self, run_dir: Path, choose: str = "hydra.run.dir"):
         self.path = Path(run_dir) / ".lock"
-        self.choose, self.remove = choose, remove  # the setting to change; remove the file when released
+        self.choose = choose  # the setting to change
         self._fd: int | None = None
 
     def __enter__(self) -> RunLock:
+        from cskill.trust import refuse_symlinks
+
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        refuse_symlinks(self.path.parent)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -56,8 +61,6 @@ class RunLock:
 
     def __exit__(self, *exc) -> None:
         if self._fd is not None:
-            if self.remove:
-                self.path.unlink(missing_ok=True)
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None

@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 from cskill.config import DomainConfig, load_domain, plain, typed
@@ -67,4 +69,76 @@ def _refuse_differences(embedded: DomainConfig, against: DomainConfig, source: s
             + "; ".join(diffs)
             + ". Pass the file's settings on the command line (for example "
             "domain.env_kwargs.KEY=VALUE) if they are what you mean to play"
+        )
+
+
+# ------------------------------------------------------------------ names and paths from files
+def run_groups() -> tuple[str, ...]:
+    """Every name a run's ``arch`` (its study group) may have: the evolved architectures, the installed
+    baselines' names and each architecture trained by an algo whose actor is one (``rppo-cs``, ``ppo-s``)."""
+    from cskill.config import ARCH_ALGOS, available, load_algo
+    from cskill.networks import ARCHS
+
+    names = list(ARCHS)
+    for algo in available("algo"):
+        try:
+            cfg = load_algo(algo)
+        except Exception:  # an installed algo file that does not load names no group
+            continue
+        if cfg.kind.value in ARCH_ALGOS:
+            names += [f"{ARCH_ALGOS[cfg.kind.value]}-{a}" for a in ARCHS]
+        else:
+            names.append(cfg.name)
+    return tuple(dict.fromkeys(names))
+
+
+def closed_name(value: Any, allowed: tuple[str, ...] | list[str], key: str, source: str) -> str:
+    """``value`` when it is one of ``allowed`` (a name read from a file, used to build a path or pick code),
+    else a one-line ValueError naming the file and the key."""
+    if not isinstance(value, str) or value not in allowed:
+        shown = repr(value)[:80]
+        raise ValueError(f"{source}: {key}={shown} is not one of {', '.join(allowed)}")
+    return value
+
+
+def inside(base: Path, name: str, source: str, key: str) -> Path:
+    """``base/name`` for a relative name from a file that stays inside ``base`` (no ``..``, no absolute path,
+    no symlink on the way), else a one-line ValueError naming the file and the key."""
+    parts = PurePosixPath(name).parts if isinstance(name, str) else ()
+    if not parts or PurePosixPath(name).is_absolute() or any(p in ("..", ".") for p in parts) or "\\" in name:
+        raise ValueError(f"{source}: {key}={str(name)[:80]!r} must be a file name inside {base}")
+    path, here = Path(base), Path(base)
+    for p in parts:
+        here = here / p
+        if here.is_symlink():
+            raise ValueError(f"{source}: {key}={name!r} goes through the symlink {here}; it is not followed")
+    return path.joinpath(*parts)
+
+
+def symlinks_in(directory: Path, limit: int = 5) -> list[Path]:
+    """Up to ``limit`` symlinks inside ``directory`` (not the directory itself), never followed."""
+    found: list[Path] = []
+    if not Path(directory).is_dir():
+        return found
+    for root, dirs, files in os.walk(directory, followlinks=False):
+        for name in dirs + files:
+            p = Path(root) / name
+            if p.is_symlink():
+                found.append(p)
+                if len(found) >= limit:
+                    return found
+    return found
+
+
+class SymlinkInRunDir(ValueError):
+    """A run or study directory holding a symlink: no writer or collector follows one."""
+
+
+def refuse_symlinks(directory: Path, what: str = "run directory") -> None:
+    """Refuse a directory that holds a symlink (a received run directory could point a writer elsewhere)."""
+    links = symlinks_in(directory)
+    if links:
+        raise SymlinkInRunDir(
+            f"{links[0]} is a symlink inside the {what} {directory}; cskill never writes or copies through one. "
+            "Replace it by the file itself (or remove it) and run again"
         )

@@ -15,6 +15,7 @@ import pytest
 from cskill.config import load_domain, plain
 from cskill.network_file import NetworkFileError, read_network, save_network
 from cskill.networks import count_params
+from cskill.run import RunLock
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = "cskill_probe_module"
@@ -146,7 +147,9 @@ def test_a_second_study_on_the_same_out_is_refused_at_once(tmp_path):
         _, err = first.communicate(timeout=600)
     assert first.returncode == 0, err[-2000:]
     assert (out / "stats.json").exists() and (out / "report.md").exists()
-    assert not (out / "INCOMPLETE").exists() and not (out / ".lock").exists()
+    assert not (out / "INCOMPLETE").exists()
+    with RunLock(out, choose="out="):  # the lock file stays, released: the next study takes it
+        pass
 
 
 @pytest.mark.parametrize("kind", ["file", "read-only"])

@@ -24,7 +24,6 @@ committed file is what ``--readme`` writes.
 from __future__ import annotations
 
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -386,26 +385,52 @@ def facts(run: Path) -> str:
     )
 
 
+def _destination(summary_path: Path, s, out: Path) -> Path:
+    """results/FOLDER/ARCH_seedN for a summary read from a received run: its ``arch`` one of the known groups and
+    its ``seed`` a whole number, so the name built from them never leaves ``out`` (else a one-line ValueError)."""
+    from cskill.trust import closed_name, run_groups
+
+    if not isinstance(s, dict):
+        raise ValueError(f"{summary_path}: not a run summary (a JSON object)")
+    arch = closed_name(s.get("arch"), run_groups(), "arch", str(summary_path))
+    seed = s.get("seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**32:
+        raise ValueError(f"{summary_path}: seed={str(seed)[:40]!r} is not a whole number in [0, 2**32)")
+    return out / f"{arch}_seed{seed}"
+
+
 def collect(campaign: Path, out: Path) -> None:
+    """Copy each finished run's small outputs into ``out`` (never through a symlink, never outside ``out``)."""
+    from cskill.trust import refuse_symlinks
+
     done, going = [], []
-    for run in sorted(p for p in campaign.iterdir() if p.is_dir()):
+    for run in sorted(p for p in campaign.iterdir() if p.is_dir() and not p.is_symlink()):
         summary = run / "final" / "summary.json"
         if not summary.exists():
             going.append(run.name)
             continue
+        refuse_symlinks(run)
         s = json.loads(summary.read_text())
-        dest = out / f"{s['arch']}_seed{s['seed']}"
+        dest = _destination(summary, s, out)
         dest.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(run / "config.yaml", dest / "config.yaml")
+        refuse_symlinks(dest, "results folder")
+        _copy(run / "config.yaml", dest / "config.yaml")
         weights = "agent.pt" if (run / "final" / "agent.pt").exists() else "network.pt"
         for name in ("summary.json", weights, "curve.csv"):
-            shutil.copy2(run / "final" / name, dest / name)
+            _copy(run / "final" / name, dest / name)
         if (run / "final" / "population.npz").exists():  # an evolved run's last population (0.1 MB): rescoring
-            shutil.copy2(run / "final" / "population.npz", dest / "population.npz")
+            _copy(run / "final" / "population.npz", dest / "population.npz")
         budget = f"{s['generations']} generations" if "generations" in s else f"{s['timesteps']} env steps"
         rule = f"met at {s['rule_met_at']}" if s["rule_met"] else f"not met in {budget}"
         done.append(f"{dest.name}: rule {rule}, {s['wall_time_s'] / 60:.0f} min")
     print("\n".join(["finished:", *done, "still going:", *going]))
+
+
+def _copy(src: Path, dest: Path) -> None:
+    """A file's bytes, written atomically to ``dest`` (replacing, never writing through, a link there)."""
+    from cskill.checkpoint import write_atomic
+
+    write_atomic(dest, src.read_bytes(), what="result file")
 
 
 if __name__ == "__main__":
@@ -419,6 +444,11 @@ if __name__ == "__main__":
         target.write_text(readme(target))
         print(f"{target}: generated tables rewritten")
     elif len(sys.argv) == 3:
-        collect(Path(sys.argv[1]), Path(sys.argv[2]))
+        from cskill.checkpoint import CheckpointError
+
+        try:
+            collect(Path(sys.argv[1]), Path(sys.argv[2]))
+        except (ValueError, OSError, CheckpointError) as err:
+            sys.exit(f"error: {err}")
     else:
         sys.exit(__doc__)

@@ -17,10 +17,10 @@ import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
-from cskill.config import Algo, AlgoConfig, DomainConfig, plain, typed
+from cskill.config import Algo, AlgoConfig, DomainConfig, available, plain, typed
 from cskill.domain import Domain
 from cskill.limits import agent_size_errors
-from cskill.trust import trusted_domain, typed_from_file
+from cskill.trust import closed_name, run_groups, trusted_domain, typed_from_file
 
 FORMAT = "cskill-agent/1"
 FILE = "agent.pt"
@@ -123,7 +123,12 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
         )
     except Exception as err:
         raise AgentFileError(f"{path} is not a readable cskill agent ({type(err).__name__}: {err})") from None
-    bad = [k for k, v in agent.state_dict.items() if not torch.isfinite(v).all()]
+    try:  # names from the file pick installed things only (its group names its cache entries and folders)
+        closed_name(agent.arch, run_groups(), "algo.name", str(path))
+        closed_name(agent.domain.name, available("domain"), "domain.name", str(path))
+    except ValueError as err:
+        raise AgentFileError(str(err)) from None
+    bad = [k for k, v in agent.state_dict.items() if not isinstance(v, torch.Tensor) or not torch.isfinite(v).all()]
     if bad:
         raise AgentFileError(f"{path}: non-finite weights in {bad[:3]}")
     too_big = agent_size_errors(

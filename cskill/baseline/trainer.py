@@ -13,6 +13,7 @@ checkpoint, not identical to an uninterrupted run: the envs' episodes restart).
 from __future__ import annotations
 
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,7 @@ from cskill.run import RunLock, code_version, flatten, interruptible, study_only
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
 _CHECK_STREAM = 0xC4EC
 STATE = "state.json"
+MODEL_NAME = re.compile(r"model_[0-9]{1,15}\.zip")  # the only files a checkpoint's state may name
 
 
 def is_free(key: str) -> bool:
@@ -72,21 +74,33 @@ class BaselineTrainer:
     # ------------------------------------------------------------ checkpoint
     def _read_checkpoint(self) -> dict[str, Any] | None:
         path = self.ckpt / STATE
-        if not path.exists():
+        if not path.exists() and not path.is_symlink():
             return None
+        fix = "it was left untouched. Move the checkpoint/ folder away to start afresh"
+        if path.is_symlink() or not path.is_file():
+            raise CheckpointError(f"{path} is not a plain file; {fix}")
         try:
             state = json.loads(path.read_text())
-            state["timesteps"], state["config"]  # noqa: B018
-        except (ValueError, KeyError) as err:
+        except (ValueError, UnicodeDecodeError, RecursionError) as err:
+            raise CheckpointError(f"{path} is not a readable baseline checkpoint ({str(err)[:80]}); {fix}") from None
+        if not isinstance(state, dict) or not isinstance(state.get("config"), dict):
+            raise CheckpointError(f"{path} is not a baseline checkpoint (no config mapping); {fix}")
+        steps = state.get("timesteps")
+        if not isinstance(steps, int) or isinstance(steps, bool) or not 0 <= steps <= 10**15:
+            raise CheckpointError(f"{path}: timesteps={str(steps)[:40]!r} is not a whole number of env steps; {fix}")
+        model = state.get("model")
+        if not isinstance(model, str) or not MODEL_NAME.fullmatch(model) or (self.ckpt / model).is_symlink():
             raise CheckpointError(
-                f"{path} is not a readable baseline checkpoint ({err}); it was left untouched. "
-                "Move the checkpoint/ folder away to start afresh"
-            ) from None
-        if not (self.ckpt / state.get("model", "")).is_file():
-            raise CheckpointError(
-                f"the model {state.get('model')!r} that {path} names is missing; move the "
-                "checkpoint/ folder away to start afresh"
+                f"{path}: model={str(model)[:80]!r} is not a checkpoint of this run (model_STEP.zip in {self.ckpt}); "
+                + fix
             )
+        if not (self.ckpt / model).is_file():
+            raise CheckpointError(
+                f"the model {model!r} that {path} names is missing; move the checkpoint/ folder away to start afresh"
+            )
+        for key, kind in (("checks", list), ("rule_met_at", (int, type(None))), ("train_seconds", (int, float))):
+            if key in state and not isinstance(state[key], kind):
+                raise CheckpointError(f"{path}: {key}={str(state[key])[:40]!r} has the wrong type; {fix}")
         checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
         return state
 
@@ -100,7 +114,7 @@ class BaselineTrainer:
         model.save(str(tmp))
         tmp.replace(self.ckpt / state["model"])
         write_atomic(self.ckpt / STATE, json.dumps(state, indent=1).encode(), what="checkpoint state")
-        if old and old != state["model"]:
+        if isinstance(old, str) and MODEL_NAME.fullmatch(old) and old != state["model"]:  # only this run's own
             (self.ckpt / old).unlink(missing_ok=True)
 
     # ------------------------------------------------------------------ run

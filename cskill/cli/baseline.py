@@ -38,6 +38,7 @@ def main(cfg: DictConfig) -> dict:
     from cskill.checkpoint import CheckpointError
     from cskill.config import ConfigError
     from cskill.run import RunDirBusy
+    from cskill.trust import SymlinkInRunDir
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
@@ -45,7 +46,7 @@ def main(cfg: DictConfig) -> dict:
     try:
         given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
         summary = BaselineTrainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
-    except (ConfigError, CheckpointError, RunDirBusy) as err:
+    except (ConfigError, CheckpointError, RunDirBusy, SymlinkInRunDir) as err:
         if run_dir.is_dir() and not any(run_dir.iterdir()):
             run_dir.rmdir()
         sys.exit(f"error: {err}")

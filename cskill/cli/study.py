@@ -74,6 +74,7 @@ def prepare(cfg):
 def main(cfg: DictConfig) -> dict:
     from cskill.checkpoint import fix_for
     from cskill.run import RunDirBusy, RunLock
+    from cskill.trust import SymlinkInRunDir
 
     cfg = OmegaConf.to_object(cfg)
     try:
@@ -83,11 +84,11 @@ def main(cfg: DictConfig) -> dict:
     out = Path(cfg.out)
     if out.exists() and not out.is_dir():
         sys.exit(f"error: out={out} is a file, not a directory; choose another out=")
-    lock = RunLock(out, choose="out=", remove=True)
+    lock = RunLock(out, choose="out=")
     try:
         out.mkdir(parents=True, exist_ok=True)
         lock.__enter__()  # one writer per study directory: a second study on the same out= is refused at once
-    except RunDirBusy as err:
+    except (RunDirBusy, SymlinkInRunDir) as err:
         sys.exit(f"error: {err}")
     except OSError as err:
         sys.exit(f"error: cannot write the study into out={out} ({err.strerror or err}); {fix_for(err)}")

@@ -45,13 +45,14 @@ def main(cfg: DictConfig) -> dict:
     from cskill.evaluation import EvaluatorError
     from cskill.run import RunDirBusy
     from cskill.trainer import Trainer
+    from cskill.trust import SymlinkInRunDir
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
     try:
         given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
         summary = Trainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
-    except (ConfigError, CheckpointError, RunDirBusy, EvaluatorError) as err:
+    except (ConfigError, CheckpointError, RunDirBusy, SymlinkInRunDir, EvaluatorError) as err:
         _fail(str(err), run_dir)
     except KeyboardInterrupt:
         sys.exit(130)
