@@ -4,6 +4,7 @@ defaults)."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from typing import Any
@@ -145,14 +146,52 @@ def _apply(
 
 
 def command_line_keys(overrides: list[str]) -> frozenset[str]:
-    """The keys a Hydra command line sets (``evolution.population=8`` -> ``evolution.population``)."""
-    return frozenset(o.split("=", 1)[0].lstrip("+~") for o in overrides if "=" in o)
+    """The keys a Hydra command line sets, in every override form: ``evolution.population=8`` ->
+    ``evolution.population``; ``evolution={population:8,generations:1}`` -> both nested keys (and
+    ``evolution``); ``+key=...``, ``++key=...`` and ``~key`` name ``key``."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    keys: set[str] = set()
+    try:
+        parsed = OverridesParser.create().parse_overrides(list(overrides))
+    except Exception:  # Hydra refuses what it cannot parse before this runs; a plain reading as a fallback
+        return frozenset(o.split("=", 1)[0].lstrip("+~") for o in overrides if "=" in o)
+    for o in parsed:
+        key = o.key_or_group
+        keys.add(key)
+        try:
+            value = o.value()
+        except Exception:
+            continue
+        keys.update(_nested_keys(value, key))
+    return frozenset(keys)
 
 
-def apply_domain_evolution(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> list[str]:
-    """Put the domain's own evolution settings (``domain.evolution``) into ``cfg.evolution``, where the command
-    line (``given``) did not set them."""
-    return _apply(cfg.domain.evolution, cfg.evolution, "evolution", given=given, block="evolution")
+def _nested_keys(value: Any, where: str) -> list[str]:
+    if isinstance(value, dict):
+        return [w for k, v in value.items() for w in [f"{where}.{k}", *_nested_keys(v, f"{where}.{k}")]]
+    return []
+
+
+def _changed_keys(obj: Any, default: Any, where: str) -> set[str]:
+    """The keys of a Python caller's config whose values differ from ``default``'s (what the caller set)."""
+    a, b = plain(obj), plain(default)
+    return {f"{where}.{k}" for k in a if a.get(k) != b.get(k)}
+
+
+def resolve_train(cfg: TrainConfig, given: frozenset[str] | None = None) -> TrainConfig:
+    """The training config to run: a copy of ``cfg`` with the domain's own evolution settings
+    (``domain.evolution``) where ``given`` did not set them. Command line > domain file > defaults.
+
+    ``given``: the keys the command line set (:func:`command_line_keys`); None for a Python caller, whose
+    settings are every evolution value that differs from the schema's default."""
+    from cskill.config import EvolutionConfig
+
+    out = copy.deepcopy(cfg)
+    if given is None:
+        given = frozenset(_changed_keys(cfg.evolution, EvolutionConfig(), "evolution"))
+    _apply(out.domain.evolution, out.evolution, "evolution", given=given, block="evolution")
+    return out
 
 
 def nonfinite_numbers(data: Any, where: str = "") -> list[str]:
@@ -175,10 +214,10 @@ def seed_errors(seed: Any, key: str = "seed") -> list[str]:
     return [] if ok else [f"{key}: {seed!r} must be an integer in [0, 2^63 - 1] (numpy seeds are non-negative)"]
 
 
-def check_train(cfg: TrainConfig, given: frozenset[str] = frozenset()) -> None:
-    """Refuse a training config with any value it may not have (all problems at once). The domain's own
-    evolution settings apply where the command line (``given``) did not set them."""
-    apply_domain_evolution(cfg, given)
+def check_train(cfg: TrainConfig) -> None:
+    """Refuse a training config with any value it may not have (all problems at once). A pure check: it changes
+    nothing (:func:`resolve_train` puts the domain's own settings in first)."""
+    _apply(cfg.domain.evolution, copy.deepcopy(cfg.evolution), "evolution", block="evolution")  # unknown keys
     ev, log = cfg.evolution, cfg.log
     e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
     _need(
@@ -228,16 +267,35 @@ def check_study(cfg: StudyConfig) -> None:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
 
 
-def apply_domain_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> list[str]:
-    """Put the domain's own baseline settings (``domain.baseline``) into ``cfg.algo``, where the command line
-    (``given``) did not set them."""
-    return _apply(cfg.domain.baseline, cfg.algo, "baseline", fixed=("name", "kind"), given=given, block="algo")
+def resolve_baseline(cfg: BaselineConfig, given: frozenset[str] | None = None) -> tuple[BaselineConfig, list[str]]:
+    """(a copy of ``cfg`` with the domain's own baseline settings (``domain.baseline``) in ``algo`` where
+    ``given`` did not set them, the keys applied). ``given`` None (a Python caller): every algo value that
+    differs from the installed algo file of its kind counts as set."""
+    out = copy.deepcopy(cfg)
+    if given is None:
+        given = frozenset(_changed_keys(cfg.algo, _algo_defaults(cfg.algo), "algo"))
+    applied = _apply(out.domain.baseline, out.algo, "baseline", fixed=("name", "kind"), given=given, block="algo")
+    return out, applied
 
 
-def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> list[str]:
-    """Refuse a baseline config with any value it may not have (all problems at once). The domain's own
-    baseline settings apply where the command line (``given``) did not set them; returns those applied."""
-    applied = apply_domain_baseline(cfg, given)
+def _algo_defaults(algo: Any) -> Any:
+    """The installed algo file of ``algo``'s kind, as ``load_algo`` gives it (the schema's defaults if none)."""
+    from cskill.config import AlgoConfig, available, load_algo
+
+    for name in available("algo"):
+        try:
+            cand = load_algo(name, arch=algo.arch or None) if algo.kind.value in ARCH_ALGOS else load_algo(name)
+        except ValueError:
+            continue
+        if cand.kind is algo.kind:
+            return cand
+    return AlgoConfig(name=algo.name, kind=algo.kind)
+
+
+def check_baseline(cfg: BaselineConfig) -> None:
+    """Refuse a baseline config with any value it may not have (all problems at once). A pure check: it changes
+    nothing (:func:`resolve_baseline` puts the domain's own settings in first)."""
+    _apply(cfg.domain.baseline, copy.deepcopy(cfg.algo), "baseline", fixed=("name", "kind"), block="algo")
     a = cfg.algo
     e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
     _need(e, cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1")
@@ -286,4 +344,3 @@ def check_baseline(cfg: BaselineConfig, given: frozenset[str] = frozenset()) -> 
     e += domain_errors(cfg.domain)
     if e:
         raise ConfigError("invalid settings:\n  " + "\n  ".join(e))
-    return applied

@@ -14,7 +14,7 @@ import yaml
 from tqdm import tqdm
 
 from cskill import checkpoint
-from cskill.checks import check_train
+from cskill.checks import check_train, resolve_train
 from cskill.config import EvaluatorKind, TrainConfig, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
@@ -66,9 +66,12 @@ class Trainer:
         cfg: TrainConfig,
         run_dir: Path,
         hydra_files: dict[str, str] | None = None,
-        given: frozenset[str] = frozenset(),
+        given: frozenset[str] | None = None,
     ):
-        check_train(cfg, given)  # given: the keys the command line set (they win over the domain's own)
+        # given: the keys the command line set (they win over the domain's own); None: a Python caller's config,
+        # whose values that differ from the defaults win
+        cfg = resolve_train(cfg, given)
+        check_train(cfg)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)

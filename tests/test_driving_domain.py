@@ -88,15 +88,15 @@ def test_selection_rules(drive):
 def test_domain_sets_its_population_and_refuses_unknown_keys():
     from omegaconf import OmegaConf
 
-    from cskill.checks import apply_domain_evolution
+    from cskill.checks import check_train, resolve_train
     from cskill.config import ConfigError, TrainConfig, typed
 
     cfg = typed(TrainConfig, {"domain": OmegaConf.to_container(OmegaConf.structured(load_domain("drive")))})
-    apply_domain_evolution(cfg)
-    assert cfg.evolution.population == 48
+    assert resolve_train(cfg).evolution.population == 48
+    assert cfg.evolution.population == 96  # resolving copies: the config it was given is unchanged
     cfg.domain.evolution = {"populaton": 10}
     with pytest.raises(ConfigError, match="populaton"):
-        apply_domain_evolution(cfg)
+        check_train(cfg)
 
 
 @pytest.mark.e2e

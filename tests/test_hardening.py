@@ -329,20 +329,18 @@ def test_an_agent_file_missing_a_weight_names_it(tmp_path):
 
 
 def test_the_command_line_wins_over_the_domain_file_and_every_number_is_checked(tmp_path):
-    from cskill.checks import check_baseline, check_train, command_line_keys
+    from cskill.checks import check_baseline, command_line_keys, resolve_baseline, resolve_train
     from cskill.config import BaselineConfig, ConfigError, TrainConfig, load_algo
 
     cfg = TrainConfig(domain=load_domain("drive"))
     cfg.evolution.population = 8  # as Hydra composes evolution.population=8
-    check_train(cfg, command_line_keys(["+domain=drive", "evolution.population=8"]))
-    assert cfg.evolution.population == 8  # the command line's, not the domain file's 48
+    assert resolve_train(cfg, command_line_keys(["+domain=drive", "evolution.population=8"])).evolution.population == 8
     cfg = TrainConfig(domain=load_domain("drive"))
-    check_train(cfg)
-    assert cfg.evolution.population == 48  # the domain file's, over the default 96
+    assert resolve_train(cfg).evolution.population == 48  # the domain file's, over the default 96
     b = BaselineConfig(domain=load_domain("fb"), algo=load_algo("ppo_stack"))
     b.algo.gamma, b.algo.ent_coef = float("nan"), float("inf")
     with pytest.raises(ConfigError) as err:
-        check_baseline(b, command_line_keys(["algo.gamma=nan", "algo.ent_coef=inf"]))
+        check_baseline(resolve_baseline(b, command_line_keys(["algo.gamma=nan", "algo.ent_coef=inf"]))[0])
     assert "algo.gamma" in str(err.value) and "algo.ent_coef" in str(err.value)
     run = tmp_path / "run"
     res = _run(

@@ -27,7 +27,7 @@ from cskill import checkpoint
 from cskill.baseline import agents
 from cskill.baseline.agent_file import FILE, AgentSpec, save_agent
 from cskill.checkpoint import CheckpointError, write_atomic
-from cskill.checks import check_baseline
+from cskill.checks import check_baseline, resolve_baseline
 from cskill.config import BaselineConfig, Sampling, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
@@ -53,9 +53,11 @@ class BaselineTrainer:
         cfg: BaselineConfig,
         run_dir: Path,
         hydra_files: dict[str, str] | None = None,
-        given: frozenset[str] = frozenset(),
+        given: frozenset[str] | None = None,
     ):
-        self.applied = check_baseline(cfg, given)  # given: the keys the command line set (they win)
+        # given: the keys the command line set (they win); None: a Python caller's, whose changed values win
+        cfg, self.applied = resolve_baseline(cfg, given)
+        check_baseline(cfg)
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)

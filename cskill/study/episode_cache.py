@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import importlib.util
+import io
 import json
 from pathlib import Path
 
@@ -109,24 +110,52 @@ def path_of(cache_dir: Path, domain: Domain, net, k: str) -> Path:
     return Path(cache_dir) / f"{domain.name}_{net.arch}_seed{net.seed}_{k}.npz"
 
 
-def load(path: Path, n_rows: int) -> Table | None:
-    """A stored table, or None when there is none or it is unreadable or of the wrong size (it is then
-    played again and overwritten)."""
+DIGEST = "_digest"  # an entry's SHA-256 of its key and its columns: an entry is used only when it matches
+
+
+def content_digest(k: str, table: Table) -> np.ndarray:
+    """The digest an entry of key ``k`` holding ``table`` carries (each column's name, dtype, shape and bytes)."""
+    h = hashlib.sha256(k.encode())
+    for name in sorted(table):
+        a = np.ascontiguousarray(table[name])
+        h.update(json.dumps([name, a.dtype.str, list(a.shape)]).encode())
+        h.update(a.tobytes())
+    return np.frombuffer(h.digest(), dtype=np.uint8).copy()
+
+
+def load(path: Path, n_rows: int, k: str, columns: tuple[str, ...] = ("f0", "f1"), warn=print) -> Table | None:
+    """A stored table, or None when there is none; an entry that is unreadable, of the wrong size, without the
+    columns ``columns`` or whose digest does not match its key and content is played again (and overwritten),
+    with a one-line warning."""
     if not path.exists():
         return None
+    problem = None
     try:
-        with np.load(path) as z:
-            table = {k: z[k] for k in z.files}
-    except Exception:  # a truncated or foreign file: play the network again
-        return None
-    if not table or any(len(v) != n_rows for v in table.values()):
+        with np.load(path, allow_pickle=False) as z:
+            table = {name: z[name] for name in z.files}
+    except Exception as err:  # a truncated or foreign file: play the network again
+        table, problem = {}, f"unreadable ({type(err).__name__})"
+    digest = table.pop(DIGEST, None)
+    if problem is None:
+        missing = [c for c in columns if c not in table]
+        if missing:
+            problem = f"no column {missing[0]}"
+        elif any(v.ndim != 1 or len(v) != n_rows or v.dtype.kind not in "biuf" for v in table.values()):
+            problem = f"not {n_rows} numeric rows per column"
+        elif digest is None or not np.array_equal(digest, content_digest(k, table)):
+            problem = "its digest does not match its key and content"
+    if problem is not None:
+        if warn:
+            warn(f"warning: episode cache entry {path}: {problem}; the network is played again")
         return None
     return table
 
 
-def save(path: Path, table: Table) -> None:
-    """Write a table atomically (a reader never sees half a file)."""
+def save(path: Path, table: Table, k: str) -> None:
+    """Write a table with its digest atomically (a reader never sees half a file)."""
+    from cskill.checkpoint import write_atomic
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, **table)
-    tmp.replace(path)
+    buf = io.BytesIO()
+    np.savez(buf, **table, **{DIGEST: content_digest(k, table)})
+    write_atomic(path, buf.getvalue(), what="episode cache entry")

@@ -30,6 +30,7 @@ import numpy as np
 
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Table
+from cskill.study import episode_cache
 from cskill.study.episode_cache import tasks_digest
 
 FLOOR, TOP = "heuristic", "planner"
@@ -62,10 +63,10 @@ def evaluate(domain: Domain, tasks: TaskSet, cache_dir: Path, progress=print) ->
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     cols = ["f0", "f1", *domain.metric_names]
     for name, target in domain.cfg.references.items():
-        path = Path(cache_dir) / f"{domain.name}_{name}_{_key(domain, name, target, tasks)}.npz"
-        if path.exists():
-            res = dict(np.load(path))
-        else:
+        k = _key(domain, name, target, tasks)
+        path = Path(cache_dir) / f"{domain.name}_{name}_{k}.npz"
+        res = episode_cache.load(path, tasks.n_episodes, k, tuple(cols), warn=progress or print)
+        if res is None:
             module, _, fn = target.partition(":")
             if progress:
                 progress(f"reference {name!r} ({target}) on {tasks.n_episodes} episodes -> {path}")
@@ -80,10 +81,7 @@ def evaluate(domain: Domain, tasks: TaskSet, cache_dir: Path, progress=print) ->
                 c: np.asarray(raw[s[5:] if s.startswith("info:") else s], dtype=np.float64)
                 for c, s in zip(cols, sources)
             }
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez_compressed(tmp, **res)
-            tmp.replace(path)
+            episode_cache.save(path, res, k)
         out[name] = {c: res[c].reshape(tasks.seeds.shape) for c in cols}
     return out
 

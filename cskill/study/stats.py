@@ -85,13 +85,14 @@ def evaluate_networks(
     """
     cached: dict[int, Table] = {}
     paths: dict[int, Path] = {}
+    keys: dict[int, str] = {}
+    need = tuple(f"f{j}" for j in range(len(domain.obj_names))) + tuple(domain.metric_names) + ("task", "episode")
     if cache_dir is not None:
         fingerprint = episode_cache.code_fingerprint(domain)
         for i, n in enumerate(nets):
-            paths[i] = episode_cache.path_of(
-                Path(cache_dir), domain, n, episode_cache.key(n, domain, tasks, fingerprint)
-            )
-            part = episode_cache.load(paths[i], tasks.n_episodes)
+            keys[i] = episode_cache.key(n, domain, tasks, fingerprint)
+            paths[i] = episode_cache.path_of(Path(cache_dir), domain, n, keys[i])
+            part = episode_cache.load(paths[i], tasks.n_episodes, keys[i], need)
             if part is not None:
                 cached[i] = part
                 if progress:
@@ -103,7 +104,7 @@ def evaluate_networks(
         parts.append(part)
         for i in idx[np.isin(idx, list(paths))]:  # stored at once: a later interruption keeps it
             rows = part["network"] == i
-            episode_cache.save(paths[int(i)], {k: v[rows] for k, v in part.items() if k != "network"})
+            episode_cache.save(paths[int(i)], {k: v[rows] for k, v in part.items() if k != "network"}, keys[int(i)])
 
     per_batch = max(1, -(-batch_episodes // tasks.n_episodes)) if cache_dir is not None else len(nets)
     evolved = [i for i, n in enumerate(nets) if not is_agent(n) and i not in cached]
