@@ -117,6 +117,7 @@ def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             f"{path} is corrupt (checksum mismatch); it was left untouched. "
             "Move it away to start afresh, or restore a copy"
         )
+    _refuse_inflation(path, payload)
     try:
         with np.load(io.BytesIO(payload), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -129,6 +130,24 @@ def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             "it was left untouched. Move it away to start afresh"
         ) from None
     return meta, arrays
+
+
+def _refuse_inflation(path: Path, payload: bytes) -> None:
+    """A checkpoint's arrays are stored, never compressed (``np.savez``): a member that is compressed or claims
+    more bytes than the file holds (a small file that would inflate to gigabytes) is refused before it is read."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(io.BytesIO(payload)) as z:
+            members = z.infolist()
+    except zipfile.BadZipFile as err:
+        raise CheckpointError(f"{path} could not be read as a cskill checkpoint ({err}); move it away") from None
+    total = sum(m.file_size for m in members)
+    if any(m.compress_type != zipfile.ZIP_STORED for m in members) or total > len(payload):
+        raise CheckpointError(
+            f"{path} holds compressed or oversized arrays ({total:,} bytes in a {len(payload):,}-byte file), which "
+            "cskill never writes; it was left untouched. Move it away to start afresh"
+        )
 
 
 def check_compatible(saved: dict[str, Any], current: dict[str, Any], free: Callable[[str], bool]) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -116,10 +117,20 @@ class Trainer:
                 {k[4:]: v for k, v in arrays.items() if k.startswith("evo_")},
             )
             genome = arrays.get("stop_genome")
+            history = _checked_history(meta["history"], evo.generation)
+            stop_at = meta["stop_generation"]
+            if stop_at is not None and (
+                not isinstance(stop_at, int) or isinstance(stop_at, bool) or not 0 <= stop_at < evo.generation
+            ):
+                raise ValueError(f"stop_generation={str(stop_at)[:40]} is not one of its {evo.generation} generations")
+            if stop_at is not None and (genome is None or genome.shape != (self.n_params,)):
+                raise ValueError(f"stop_genome is missing or not of {self.n_params} genes")
+            if genome is not None and not np.isfinite(genome).all():
+                raise ValueError("stop_genome has non-finite genes")
             return {
                 "evolution": evo,
-                "history": list(meta["history"]),
-                "stop_generation": meta["stop_generation"],
+                "history": history,
+                "stop_generation": stop_at,
                 "stop_genome": None if genome is None else genome.astype(np.float32),
             }
         except (KeyError, TypeError, ValueError, ReplayError) as err:
@@ -179,11 +190,12 @@ class Trainer:
             if saved_at != len(history):  # keep every finished generation; never a half-done one
                 checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
             what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
-            print(
-                f"\n{what}: checkpoint of generation {len(history)} in {self.ckpt}; "
-                "run the same command again to resume",
-                file=sys.stderr,
+            kept = (
+                f"checkpoint of generation {len(history)} in {self.ckpt}; run the same command again to resume"
+                if history
+                else "no generation had finished, so there is no checkpoint; the same command starts afresh"
             )
+            print(f"\n{what}: {kept}", file=sys.stderr)
             raise
         finally:
             progress.close()
@@ -354,3 +366,23 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+HISTORY_KEYS = ("time/generation_s", "time/env_steps")  # what the summary adds up from a checkpoint's history
+
+
+def _checked_history(history: Any, generations: int) -> list[dict[str, Any]]:
+    """A checkpoint's per-generation history, refused (ValueError) unless it is one mapping per generation, each
+    with finite counts for the keys the summary reads and no value other than a number, a string or null."""
+    if not isinstance(history, list) or len(history) != generations:
+        raise ValueError(f"history is not a list of its {generations} generations")
+    for i, h in enumerate(history):
+        if not isinstance(h, dict) or any(k not in h for k in HISTORY_KEYS):
+            raise ValueError(f"history[{i}] is not a generation's record (with {', '.join(HISTORY_KEYS)})")
+        for k, v in h.items():
+            number = isinstance(v, (int, float)) and not isinstance(v, bool)
+            if not isinstance(k, str) or not (number or isinstance(v, str) or v is None):
+                raise ValueError(f"history[{i}][{str(k)[:40]!r}] = {str(v)[:40]} is not a number")
+            if k in HISTORY_KEYS and not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"history[{i}][{k!r}] = {v} is not a finite count")
+    return list(history)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import glob
 import json
+import math
+import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,8 +31,57 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
                 )
         else:
             hits = [p]
-        out += [h for h in hits if h not in out]
-    return out
+        out += [h for h in hits if os.path.realpath(h) not in {os.path.realpath(o) for o in out}]
+    return out  # one run once, however it is spelled (``x``, ``x/``, ``./x``)
+
+
+# the fields of a run's summary.json a study reads, and the types each must have (a received file is data)
+_INT = (int,)
+SUMMARY_TYPES: dict[str, tuple[type, ...]] = {
+    "domain": (str,),
+    "arch": (str,),
+    "seed": _INT,
+    "rule_met": (bool,),
+    "rule_met_at": (int, type(None)),
+    "stopped_by_rule": (bool,),
+    "stop_early": (bool,),
+    "generations": _INT,
+    "timesteps": _INT,
+    "env_steps": _INT,
+    "eval_env_steps": _INT,
+    "wall_time_s": (int, float),
+    "check_seconds": (int, float),
+    "final": (dict,),
+    "validation": (dict,),
+    "rule_recheck": (dict, type(None)),
+}
+
+
+def read_summary(path: Path) -> dict:
+    """A run's summary.json, every field a study reads type-checked; a one-line ValueError names the file and
+    the field (a list, a directory, a 100,000-deep nesting or ``"rule_met": "false"`` is refused)."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    if not path.is_file():
+        raise ValueError(f"{path} is not a file")
+    try:
+        data = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError, RecursionError) as err:
+        raise ValueError(f"{path} is not a readable run summary ({type(err).__name__})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a run summary: a JSON object is expected, not a {type(data).__name__}")
+    for key, kinds in SUMMARY_TYPES.items():
+        if key not in data:
+            continue
+        v = data[key]
+        ok = isinstance(v, kinds) and not (isinstance(v, bool) and bool not in kinds)
+        if ok and isinstance(v, float) and not math.isfinite(v):
+            ok = False
+        if not ok:
+            want = " or ".join("null" if k is type(None) else k.__name__ for k in kinds)
+            raise ValueError(f"{path}: {key}={json.dumps(v)[:60]} must be {want}")
+    return data
 
 
 def rule_met(net: Network) -> bool:
@@ -120,11 +171,18 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
     unless asked for."""
     nets = []
     for run in find_runs(patterns):
-        summary_path = run_files(run)[1]
-        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+        summary = read_summary(run_files(run)[1])
         if summary and "stop_early" not in summary:  # older summaries: their run's config.yaml says it
             summary["stop_early"] = _stop_early(Path(run))
         nets.append(read_final(run, summary))
+    seen: dict[tuple[str, int], str] = {}
+    for n in nets:
+        other = seen.setdefault((family(n), n.seed), n.run)
+        if other != n.run:
+            raise ValueError(
+                f"{other} and {n.run} are both {family(n)} seed {n.seed}: a study counts one run per architecture "
+                "and seed (pass a run of another protocol under ablations=)"
+            )
     names = {n.domain.name for n in nets}
     if len(names) > 1:
         raise ValueError(f"the runs come from different domains {sorted(names)}; study one domain at a time")
