@@ -71,6 +71,25 @@ def write_atomic(path: Path, data: bytes, what: str = "checkpoint") -> None:
         ) from err
 
 
+def write_text_atomic(path: Path, text: str, what: str = "file") -> None:
+    """:func:`write_atomic` for text (UTF-8)."""
+    write_atomic(path, text.encode(), what=what)
+
+
+def savez_atomic(path: Path, what: str = "array file", **arrays) -> None:
+    """``np.savez_compressed`` to ``path`` atomically: a full disk leaves the previous file, never half of one."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    write_atomic(path, buf.getvalue(), what=what)
+
+
+def savefig_atomic(fig, path: Path, what: str = "figure", **kw) -> None:
+    """A matplotlib figure saved atomically (its format from the path's suffix)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", **kw)
+    write_atomic(path, buf.getvalue(), what=what)
+
+
 def fix_for(err: OSError) -> str:
     """What to do about a failed write, by its cause."""
     import errno

@@ -21,7 +21,14 @@ from cskill.config import (
     TrainConfig,
     plain,
 )
-from cskill.limits import agent_size_errors, study_size_errors
+from cskill.limits import (
+    MAX_GENE,
+    MAX_LSTM,
+    MAX_STACK,
+    agent_size_errors,
+    episodes_errors,
+    study_size_errors,
+)
 
 
 def _need(errors: list[str], ok: bool, key: str, value: Any, allowed: str) -> None:
@@ -241,10 +248,24 @@ def check_train(cfg: TrainConfig) -> None:
         ev.gene_bound,
         "must be > 0 (genes live in [-bound, bound])",
     )
-    _need(e, _finite(ev.init_std) and ev.init_std > 0, "evolution.init_std", ev.init_std, "must be > 0")
+    _need(
+        e,
+        _finite(ev.gene_bound) and ev.gene_bound <= MAX_GENE,
+        "evolution.gene_bound",
+        ev.gene_bound,
+        f"must be <= {MAX_GENE:g} (genes are float32)",
+    )
+    _need(
+        e,
+        _finite(ev.init_std) and 0 < ev.init_std <= MAX_GENE,
+        "evolution.init_std",
+        ev.init_std,
+        f"must be in (0, {MAX_GENE:g}] (genes are float32)",
+    )
+
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core, 1 = in-process)")
     e += evaluator_errors(cfg.evaluator)
-    _need(e, cfg.validation_episodes >= 1, "validation_episodes", cfg.validation_episodes, "must be >= 1")
+    e += episodes_errors(cfg.validation_episodes, "validation_episodes")
     for key in ("checkpoint_every", "pareto_image_every", "tables_every", "print_every"):
         v = getattr(log, key)
         _need(e, v >= 1, f"log.{key}", v, "must be >= 1 (a number of generations)")
@@ -292,6 +313,14 @@ def _algo_defaults(algo: Any) -> Any:
     return AlgoConfig(name=algo.name, kind=algo.kind)
 
 
+def algo_size_errors(a: Any, key: str = "algo") -> list[str]:
+    """Bounds on an agent's sizes read before anything is built (a config or an agent file)."""
+    e: list[str] = []
+    _need(e, 1 <= a.n_stack <= MAX_STACK, f"{key}.n_stack", a.n_stack, f"must be in [1, {MAX_STACK}]")
+    _need(e, 1 <= a.lstm_hidden_size <= MAX_LSTM, f"{key}.lstm_hidden_size", a.lstm_hidden_size, f"<= {MAX_LSTM}")
+    return e
+
+
 def check_baseline(cfg: BaselineConfig) -> None:
     """Refuse a baseline config with any value it may not have (all problems at once). A pure check: it changes
     nothing (:func:`resolve_baseline` puts the domain's own settings in first)."""
@@ -299,8 +328,10 @@ def check_baseline(cfg: BaselineConfig) -> None:
     a = cfg.algo
     e = nonfinite_numbers(plain(cfg)) + seed_errors(cfg.seed)
     _need(e, cfg.n_envs >= 1, "n_envs", cfg.n_envs, "must be >= 1")
-    for key in ("total_timesteps", "check_every", "checkpoint_every", "validation_episodes"):
+    for key in ("total_timesteps", "check_every", "checkpoint_every"):
         _need(e, getattr(cfg, key) >= 1, key, getattr(cfg, key), "must be >= 1")
+    e += episodes_errors(cfg.validation_episodes, "validation_episodes")
+    e += algo_size_errors(a)
     for key in ("n_stack", "n_steps", "n_epochs", "lstm_hidden_size"):
         _need(e, getattr(a, key) >= 1, f"algo.{key}", getattr(a, key), "must be >= 1")
     _need(

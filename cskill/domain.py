@@ -105,7 +105,17 @@ class Domain:
             spec = gymnasium.spec(self.env_id)
         except gymnasium.error.Error as err:
             raise ConfigError(f"domain {self.name!r}: unknown env id {self.env_id!r} ({err})") from err
-        env = gymnasium.make(self.env_id, **self.cfg.env_kwargs)
+        if "render_mode" in self.cfg.env_kwargs:
+            raise ConfigError(
+                f"domain.env_kwargs.render_mode: cskill plays {self.env_id} without rendering; envs.record renders"
+            )
+        try:
+            env = gymnasium.make(self.env_id, **self.cfg.env_kwargs)
+        except (TypeError, ValueError) as err:  # an argument the env does not take, or a value it refuses
+            first = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ConfigError(
+                f"domain.env_kwargs {dict(self.cfg.env_kwargs)!r}: {self.env_id} refuses them ({first[:160]})"
+            ) from None
         try:
             obs, act = env.observation_space, env.action_space
             self.specs = dict(getattr(env.unwrapped, "parameter_specs", None) or {})

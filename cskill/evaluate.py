@@ -15,6 +15,7 @@ import numpy as np
 from cskill.checks import seed_errors
 from cskill.domain import Domain
 from cskill.evaluation import make_evaluator
+from cskill.limits import episodes_errors
 from cskill.study.runs import load_networks
 from cskill.study.stats import evaluate_networks
 from cskill.trust import trusted_domain
@@ -34,13 +35,15 @@ def _seed(text: str) -> int:
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", help="run directories (or glob patterns) holding final/network.pt")
-    ap.add_argument("--episodes", type=positive_int, default=100, help="fresh episodes per network")
+    ap.add_argument("--episodes", type=positive_int, default=100, help="fresh episodes per network (default: 100)")
     ap.add_argument("--param", action="append", default=[], help="NAME=VALUE, others nominal (repeatable)")
-    ap.add_argument("--seed", type=_seed, default=2026, help="seed of the episodes (an integer >= 0)")
-    ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
+    ap.add_argument("--seed", type=_seed, default=2026, help="seed of the episodes, an integer >= 0 (default: 2026)")
+    ap.add_argument("--workers", type=int, default=0, help="processes (default: 0, one per core)")
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers must be >= 0, got {args.workers}")
+    if episodes_errors(args.episodes, "--episodes"):
+        ap.error(episodes_errors(args.episodes, "--episodes")[0])
     try:
         nets = load_networks(args.runs, include_unfinished=True)
         domain = Domain(trusted_domain(nets[0].domain, source=nets[0].run))

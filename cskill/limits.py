@@ -72,3 +72,31 @@ def agent_size_errors(
         f"{key}: {list(net_arch)} makes an agent of about {n:,} parameters ({4 * n / 2**30:,.1f} GB), more than "
         f"the {MAX_AGENT_PARAMS:,} this package builds; use smaller hidden sizes"
     ]
+
+
+MAX_EPISODES = 1_000_000  # episodes of one validation or evaluation: hours of play, megabytes of table, never more
+MAX_GENE = 1e6  # genes are float32 and pass through tanh and sigmoid: a larger spread only overflows
+MAX_STACK = 1024  # observations a frame-stack agent may stack
+MAX_LSTM = 4096  # an agent's LSTM units
+BYTES_PER_GENOME_COPY = 4 * 8  # pymoo keeps about four float64 copies of each genome (population, offspring, ...)
+
+
+def episodes_errors(value: int, key: str) -> list[str]:
+    """A message when a count of episodes is beyond what one run plays (checked before anything is drawn)."""
+    if isinstance(value, int) and 1 <= value <= MAX_EPISODES:
+        return []
+    return [f"{key}={value}: must be a whole number of episodes in [1, {MAX_EPISODES:,}]"]
+
+
+def evolution_size_errors(population: int, n_params: int, episodes_per_individual: int) -> list[str]:
+    """A message when a generation (its genomes and its per-episode table) would not fit in this machine's
+    available memory (checked before the run writes anything)."""
+    need = int(population) * (int(n_params) * BYTES_PER_GENOME_COPY + int(episodes_per_individual) * 2 * 160)
+    have = memory_available()
+    if need <= 0.5 * have:
+        return []
+    return [
+        f"evolution.population={population}: a generation of {population:,} genomes of {n_params:,} genes "
+        f"would take about {need / 2**30:,.1f} GB, more than half of this machine's {have / 2**30:,.1f} GB "
+        "available; use a smaller population"
+    ]

@@ -70,12 +70,14 @@ def write_config(run_dir: Path, plain: dict, hydra_files: dict[str, str]) -> Non
     """The run's resolved ``config.yaml`` and, from a Hydra launch, ``.hydra/`` (written once the directory is ours)."""
     import yaml
 
+    from cskill.checkpoint import write_text_atomic
+
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(plain, sort_keys=False))
+    write_text_atomic(run_dir / "config.yaml", yaml.safe_dump(plain, sort_keys=False), what="run config")
     if hydra_files:
         (run_dir / ".hydra").mkdir(exist_ok=True)
         for name, text in hydra_files.items():
-            (run_dir / ".hydra" / name).write_text(text)
+            write_text_atomic(run_dir / ".hydra" / name, text, what="Hydra record")
 
 
 def output_dir_problem(path: Path, key: str) -> str | None:
@@ -244,12 +246,17 @@ def code_version() -> dict[str, Any]:
 
 
 def write_curve(path: Path, history: list[dict]) -> None:
-    """The per-generation numbers as a small CSV (a learning curve)."""
+    """The per-generation numbers as a small CSV (a learning curve), written atomically."""
+    import io
+
+    from cskill.checkpoint import write_text_atomic
+
     if not history:
         return
     keys = list(history[0])
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow([k.replace("/", "_") for k in keys])
-        for h in history:
-            w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow([k.replace("/", "_") for k in keys])
+    for h in history:
+        w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])
+    write_text_atomic(Path(path), buf.getvalue(), what="learning curve")

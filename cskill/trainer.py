@@ -16,11 +16,12 @@ from tqdm import tqdm
 
 from cskill import checkpoint
 from cskill.checks import check_train, resolve_train
-from cskill.config import EvaluatorKind, TrainConfig, plain
+from cskill.config import ConfigError, EvaluatorKind, TrainConfig, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
 from cskill.evolution import Evolution, Generation, ReplayError
+from cskill.limits import evolution_size_errors
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
 from cskill.networks import count_params
@@ -78,6 +79,10 @@ class Trainer:
         self.domain = Domain(cfg.domain)
         self.arch = cfg.arch.value
         self.n_params = count_params(self.arch, self.domain.n_obs, self.domain.n_act)
+        per_individual = self.domain.training_tasks(np.random.default_rng(0)).n_episodes  # one generation's tasks
+        too_big = evolution_size_errors(cfg.evolution.population, self.n_params, per_individual)
+        if too_big:  # before anything is allocated or written
+            raise ConfigError("invalid settings:\n  " + too_big[0])
         self.ckpt = self.run_dir / "checkpoint.npz"
 
     # ------------------------------------------------------------------ run
@@ -256,8 +261,8 @@ class Trainer:
         )
         front_X, front_scores = evo.pareto_front(d)
         names = np.array(d.obj_names)
-        np.savez_compressed(final / "population.npz", X=X, scores=scores, objectives=names)
-        np.savez_compressed(final / "pareto.npz", X=front_X, scores=front_scores, objectives=names)
+        checkpoint.savez_atomic(final / "population.npz", "final population", X=X, scores=scores, objectives=names)
+        checkpoint.savez_atomic(final / "pareto.npz", "Pareto front", X=front_X, scores=front_scores, objectives=names)
         validation = self._validate(X[best], evaluator)
         recheck = self._recheck(evaluator) if self.stop_genome is not None else None
         summary = {
@@ -282,7 +287,7 @@ class Trainer:
             "env_steps": int(sum(h["time/env_steps"] for h in history)),
             "code": code_version(),
         }
-        (final / "summary.json").write_text(json.dumps(summary, indent=2))
+        checkpoint.write_text_atomic(final / "summary.json", json.dumps(summary, indent=2), what="run summary")
         write_curve(final / "curve.csv", history)
         board.hparams(
             {

@@ -8,7 +8,7 @@ import os
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from cskill.config import DomainConfig, load_domain, plain, typed
+from cskill.config import DomainConfig, available, load_domain, plain, typed
 
 
 def _interpolations(data: Any, where: str = "") -> list[str]:
@@ -51,9 +51,19 @@ def trusted_domain(embedded: DomainConfig, given: DomainConfig | None = None, so
     game variant) or from ``given`` in anything that decides play (``PLAY_KEYS``, the env id among them).
     """
     if given is None:
-        installed = load_domain(embedded.name)
+        try:
+            installed = load_domain(closed_name(embedded.name, available("domain"), "domain.name", source))
+        except ValueError as err:
+            raise ValueError(f"{source}: {err}") from None
         check = dataclasses.replace(installed, env_kwargs=dict(embedded.env_kwargs))
         _refuse_differences(embedded, check, source)
+        if dict(embedded.env_kwargs) != dict(installed.env_kwargs):  # arguments the installed env may not take
+            from cskill.domain import Domain
+
+            try:
+                Domain(check)
+            except ValueError as err:
+                raise ValueError(f"{source}: {err}") from None
         return dataclasses.replace(embedded, references=dict(installed.references))
     if given.name != embedded.name:
         raise ValueError(f"{source} was trained on {embedded.name!r}, not {given.name!r}")

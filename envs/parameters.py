@@ -68,9 +68,18 @@ def check_num_envs(num_envs: Any) -> int:
     return int(num_envs)
 
 
+def reset_options(options: Any) -> dict[str, Any]:
+    """``reset``'s options as a new dict: None or a mapping, else a ValueError that says so."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"reset options must be a dict (such as {{'params': {{...}}}}), got {type(options).__name__}")
+    return dict(options)
+
+
 def single_reset_params(options: Mapping[str, Any] | None) -> Mapping[str, Any] | None:
     """The ``params`` of a single env's ``reset`` options; any other key is refused (as the vector envs do)."""
-    options = dict(options or {})
+    options = reset_options(options)
     params = options.pop("params", None)
     if options:
         raise ValueError(f"unknown reset options {sorted(options)}; known: params")
@@ -91,7 +100,7 @@ def vector_reset_args(specs: Mapping[str, ParameterSpec], n: int, seed, options:
     ``seed``: None, an int (``seed + i`` for env i) or a sequence of n ints/None;
     ``options``: ``params`` (see :func:`resolve_params`) and ``reset_mask`` (n bools).
     """
-    options = dict(options or {})
+    options = reset_options(options)
     mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
     if mask.shape != (n,):
         raise ValueError(f"reset_mask must have shape ({n},), got {mask.shape}")

@@ -25,6 +25,16 @@ import envs  # noqa: F401
 from envs.parameters import parse_assignments, positive_int
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, 2**63), got {value}")
+    return value
+
+
 def heuristic(obs: np.ndarray) -> np.ndarray:
     """Flap when below the next gap's centre; forward when slow."""
     y, vy, vx, _, top, bottom = obs
@@ -82,7 +92,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="flappy_ball.gif", help="output file (.gif or .mp4)")
     ap.add_argument("--env", default="cskill/FlappyBall-v0", help="env id (a run: policy brings its own)")
-    ap.add_argument("--seed", type=int, default=0, help="episode seed")
+    ap.add_argument("--seed", type=_seed, default=0, help="episode seed, an integer >= 0 (default: 0)")
     ap.add_argument("--param", action="append", default=[], help="physical parameter NAME=VALUE (repeatable)")
     ap.add_argument("--option", action="append", default=[], help="another reset option KEY=VALUE, e.g. track=B")
     ap.add_argument("--steps", type=positive_int, default=1000, help="most steps to record")
@@ -97,7 +107,15 @@ def main(argv: list[str] | None = None) -> None:
         if not sep:
             raise SystemExit(f"error: expected KEY=VALUE, got {item!r}")
         options[key] = value
-    env = gymnasium.make(env_id, render_mode="rgb_array", **kwargs)
+    if "render_mode" in kwargs:
+        raise SystemExit(f"error: the policy's env kwargs name render_mode={kwargs['render_mode']!r}; recording sets it")
+    try:
+        env = gymnasium.make(env_id, render_mode="rgb_array", **kwargs)
+    except gymnasium.error.Error as err:
+        known = ", ".join(k for k in gymnasium.registry if k.startswith("cskill/"))
+        raise SystemExit(f"error: --env {env_id}: {err} (cskill's envs: {known})") from None
+    except (TypeError, ValueError) as err:
+        raise SystemExit(f"error: {env_id} refuses the env kwargs {kwargs!r} ({str(err).splitlines()[0]})") from None
     try:
         obs, _ = env.reset(seed=args.seed, options={**options, "params": parse_assignments(args.param)})
     except ValueError as err:
@@ -109,9 +127,10 @@ def main(argv: list[str] | None = None) -> None:
         frames.append(env.render())
         if terminated or truncated:
             break
-    imageio.mimsave(args.out, frames, fps=args.fps) if args.out.endswith(".mp4") else imageio.mimsave(
-        args.out, frames, duration=1000 / args.fps, loop=0
-    )
+    if Path(args.out).suffix.lower() == ".mp4":
+        imageio.mimsave(args.out, frames, fps=args.fps)
+    else:
+        imageio.mimsave(args.out, frames, duration=1000 / args.fps, loop=0)
     shown = {k: v for k, v in info.items() if isinstance(v, (int, float, bool, np.integer, np.floating))}
     print(
         f"saved {len(frames)} frames to {args.out}: "

@@ -26,6 +26,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from envs.parameters import reset_options
+
 Params = Mapping[str, float]
 Sampler = Callable[[np.random.Generator], Params]
 
@@ -85,7 +87,7 @@ class PerturbParameters(gym.Wrapper):
         self._rng = np.random.default_rng(seed)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = {**(options or {}), "params": self._source(self._rng)}
+        options = {**reset_options(options), "params": self._source(self._rng)}
         return self.env.reset(seed=seed, options=options)
 
 
@@ -188,7 +190,7 @@ class GroupEpisodesByTask(gym.Wrapper):
         ti, ei = self._order[self._next]
         self._next += 1
         ep = self._tasks[ti][ei]
-        obs, info = self.env.reset(seed=ep.seed, options={**(options or {}), "params": dict(ep.params)})
+        obs, info = self.env.reset(seed=ep.seed, options={**reset_options(options), "params": dict(ep.params)})
         return obs, {**info, "task_start": ei == 0, "task": ti, "episode": ei}
 
 
@@ -280,7 +282,7 @@ class _DriveEpisodes(VectorWrapper):
         mask = mask & self.active  # a sub-env with nothing left to play stays finished (and costs nothing)
         obs, info = self.env.reset(
             seed=seeds if seeds is not None else seed,
-            options={**(options or {}), **self._episode_options(), "params": params, "reset_mask": mask},
+            options={**reset_options(options), **self._episode_options(), "params": params, "reset_mask": mask},
         )
         return obs, {**info, **extra, "episode_start": mask}
 

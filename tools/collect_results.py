@@ -343,8 +343,16 @@ def workers(run: Path) -> int:
     import yaml
 
     cfg = run / "config.yaml"
-    value = (yaml.safe_load(cfg.read_text()) or {}).get("workers", 1) if cfg.exists() else 1
-    return int(value if value is not None else 1)
+    try:
+        data = yaml.safe_load(cfg.read_text()) if cfg.is_file() else {}
+    except (yaml.YAMLError, RecursionError) as err:
+        raise ValueError(f"{cfg} is not a readable config ({type(err).__name__})") from None
+    value = (data if isinstance(data, dict) else {}).get("workers", 1)
+    if value is None:
+        return 1
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise ValueError(f"{cfg}: workers={str(value)[:40]!r} is not a whole number >= 0")
+    return value
 
 
 def load(folder: Path) -> list[dict]:

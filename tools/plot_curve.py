@@ -35,13 +35,37 @@ def _curve(run: Path) -> tuple[dict[str, list[float]], dict]:
         cols = {k: [float(r[k]) for r in rows] for k in rows[0]}
         if "generation" not in cols:
             raise ValueError("it has no 'generation' column")
-        cfg = yaml.safe_load((run / "config.yaml").read_text())
-        cfg["domain"]["objectives"]  # noqa: B018
-    except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError) as err:
+        cfg = _config(yaml.safe_load((run / "config.yaml").read_text()))
+    except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError, csv.Error, RecursionError) as err:
         raise SystemExit(
             f"error: {path} (or its config.yaml) is not a readable learning curve ({type(err).__name__}: {err})"
         ) from None
     return cols, cfg
+
+
+def _config(cfg) -> dict:
+    """The parts of a run's config.yaml the plot reads, type-checked (a received file is data): ``arch``, ``seed``,
+    ``domain.name``, ``domain.objectives`` (each with a ``name``) and ``domain.stop`` (each a mapping with an
+    ``objective``, an ``op`` and a numeric ``value``)."""
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("domain"), dict):
+        raise ValueError("its config.yaml has no domain mapping")
+    d = cfg["domain"]
+    if (
+        not isinstance(cfg.get("arch"), str)
+        or not isinstance(cfg.get("seed"), int)
+        or not isinstance(d.get("name"), str)
+    ):
+        raise ValueError("its config.yaml needs arch, seed and domain.name")
+    objectives = d.get("objectives")
+    if not isinstance(objectives, list) or not all(
+        isinstance(o, dict) and isinstance(o.get("name"), str) for o in objectives
+    ):
+        raise ValueError("its domain.objectives is not a list of objectives with names")
+    for rule in d.get("stop") or []:
+        ok = isinstance(rule, dict) and isinstance(rule.get("objective"), str) and isinstance(rule.get("op"), str)
+        if not ok or not isinstance(rule.get("value"), (int, float)) or isinstance(rule.get("value"), bool):
+            raise ValueError(f"its domain.stop entry {str(rule)[:60]} is not objective/op/value")
+    return cfg
 
 
 def main(argv=None) -> None:

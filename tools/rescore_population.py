@@ -186,9 +186,13 @@ def main(argv=None) -> list[dict]:
     if args.merge and args.json.exists():
         try:
             old = json.loads(args.json.read_text())
-        except json.JSONDecodeError as err:
+            if not isinstance(old, list) or not all(isinstance(r, dict) and isinstance(r.get("run"), str) for r in old):
+                raise ValueError("a list of rows, each with its run, is expected")
+            table(old)  # every row must render: checked before any replay
+        except (ValueError, RecursionError, KeyError, TypeError, AttributeError) as err:
             raise SystemExit(
-                f"error: {args.json} is not a rescore table ({err}); fix it or rescore every run without --merge"
+                f"error: {args.json} is not a rescore table ({type(err).__name__}: {str(err)[:100]}); fix it or "
+                "rescore every run without --merge"
             ) from None
     try:
         results = [rescore(run, args.workers) for run in args.runs]
@@ -197,11 +201,16 @@ def main(argv=None) -> list[dict]:
     if args.merge:
         results = merged(old, results)
     print(table(results))
-    if args.md:
-        note = FAIR_NOTE if "fair" in protocols([r["run"] for r in results]) else ""
-        args.md.write_text(MD_HEAD + note + table(results) + "\n")
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2))
+    from cskill.checkpoint import CheckpointError, write_atomic
+
+    try:
+        if args.md:
+            note = FAIR_NOTE if "fair" in protocols([r["run"] for r in results]) else ""
+            write_atomic(args.md, (MD_HEAD + note + table(results) + "\n").encode(), what="rescore table")
+        if args.json:
+            write_atomic(args.json, json.dumps(results, indent=2).encode(), what="rescore numbers")
+    except CheckpointError as err:
+        raise SystemExit(f"error: {err}") from None
     return results
 
 

@@ -131,7 +131,9 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
     bad = [k for k, v in agent.state_dict.items() if not isinstance(v, torch.Tensor) or not torch.isfinite(v).all()]
     if bad:
         raise AgentFileError(f"{path}: non-finite weights in {bad[:3]}")
-    too_big = agent_size_errors(
+    from cskill.checks import algo_size_errors
+
+    too_big = algo_size_errors(algo, "its algo") + agent_size_errors(
         list(algo.net_arch),
         1,
         1,

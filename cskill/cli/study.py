@@ -101,6 +101,7 @@ def main(cfg: DictConfig) -> dict:
 def _run(cfg, nets, domain, tasks, out: Path) -> dict:
     from tqdm import tqdm
 
+    from cskill.checkpoint import CheckpointError
     from cskill.evaluation import make_evaluator
     from cskill.run import interruptible
     from cskill.study import pipeline
@@ -131,6 +132,9 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
     except KeyboardInterrupt:
         interrupted = True
         sys.exit(f"\ninterrupted: {out} is incomplete (it holds {pipeline.MARKER}); run the study again")
+    except CheckpointError as err:  # a write that failed (a full disk): the files before it are whole
+        interrupted = True
+        sys.exit(f"error: {err}")
     finally:
         evaluator.close(force=interrupted)
     for name, result in results.items():

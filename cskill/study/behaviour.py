@@ -12,12 +12,14 @@ are compared over their common steps.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import gymnasium
 import numpy as np
 import torch
 
+from cskill.checkpoint import write_atomic
 from cskill.domain import ActionMap, Domain
 from cskill.network_file import Network
 
@@ -96,7 +98,9 @@ def analyse(chosen: dict[str, Network], domain: Domain, seed: int, out: Path, an
         if animate and general["frames"]:
             import imageio.v2 as imageio
 
-            imageio.mimsave(out / f"behaviour_{arch}.gif", general["frames"][::2], duration=66, loop=0)
+            buf = io.BytesIO()
+            imageio.mimsave(buf, general["frames"][::2], format="GIF", duration=66, loop=0)
+            write_atomic(out / f"behaviour_{arch}.gif", buf.getvalue(), what="behaviour animation")
     return {
         "rows": rows,
         "actions": actions,

@@ -262,5 +262,9 @@ def _mark_training_box(ax, domain: Domain, x: str, y: str) -> None:
 
 def save(fig, path: Path) -> None:
     """Save a figure as PNG and close it."""
-    fig.savefig(path, bbox_inches="tight")
-    plt.close(fig)
+    from cskill.checkpoint import savefig_atomic
+
+    try:
+        savefig_atomic(fig, path, bbox_inches="tight")
+    finally:
+        plt.close(fig)

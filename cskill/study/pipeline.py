@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from cskill.checkpoint import savez_atomic, write_text_atomic
 from cskill.config import StudyConfig
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain, TaskSet
@@ -48,7 +49,7 @@ def run(
     """Evaluate, test, draw, write; returns the stats with a one-paragraph headline."""
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    (out / MARKER).write_text("This study was interrupted or failed before it finished; its files are partial.\n")
+    write_text_atomic(out / MARKER, "This study was interrupted or failed before it finished; its files are partial.\n")
     table = evaluate_networks(nets, domain, tasks, evaluator, progress, cfg.episode_cache)
     eval_seconds = time.perf_counter() - start
     save_table(out / "episodes.npz", table, nets)
@@ -97,7 +98,7 @@ def run(
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
     st["total_seconds"] = time.perf_counter() - start
-    (out / "report.md").write_text(report.markdown(domain, nets, st, beh, figures))
+    write_text_atomic(out / "report.md", report.markdown(domain, nets, st, beh, figures), what="study report")
     dump_json(out / "stats.json", st)
     _tensorboard(out, figures)
     (out / MARKER).unlink()
@@ -180,8 +181,9 @@ def _tensorboard(out: Path, figures: list[str]) -> None:
 
 def save_table(path: Path, table: Table, nets: list[Network]) -> None:
     """The per-episode table plus the list of networks it refers to."""
-    np.savez_compressed(
+    savez_atomic(
         path,
+        "per-episode table",
         **table,
         network_run=np.array([n.run for n in nets]),
         network_arch=np.array([n.arch for n in nets]),
@@ -210,7 +212,7 @@ def write_index(out: Path, domain: Domain, results: dict[str, dict]) -> None:
             for f in ("map_" + domain.obj_names[0] + ".png", "map_" + domain.obj_names[1] + ".png")
             if (out / name / f).exists()
         ] + [""]
-    (out / "report.md").write_text("\n".join(lines))
+    write_text_atomic(out / "report.md", "\n".join(lines), what="study index")
 
 
 def dump_json(path: Path, obj) -> None:
@@ -227,7 +229,7 @@ def dump_json(path: Path, obj) -> None:
             return None
         return o
 
-    path.write_text(json.dumps(fix(obj), indent=2))
+    write_text_atomic(path, json.dumps(fix(obj), indent=2), what="study numbers")
 
 
 def headline(st: dict) -> str:

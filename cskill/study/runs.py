@@ -161,7 +161,7 @@ def _stop_early(run: Path) -> bool:
         if path.exists():
             try:
                 return (yaml.safe_load(path.read_text()) or {}).get("stop_early", True) is not False
-            except yaml.YAMLError:
+            except (yaml.YAMLError, RecursionError, AttributeError):  # not a mapping, or too deep to read
                 return True
     return True
 

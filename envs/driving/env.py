@@ -40,7 +40,7 @@ from highway_env.vehicle.kinematics import Vehicle
 from envs import actions as check_actions
 from envs.driving import physics as ph
 from envs.driving import track as tk
-from envs.parameters import check_num_envs, resolve_params, vector_autoreset_mode, vector_reset_args
+from envs.parameters import check_num_envs, reset_options, resolve_params, vector_autoreset_mode, vector_reset_args
 
 RAY_ANGLES = np.radians([70.0, 35.0, 0.0, -35.0, -70.0])
 RAY_RANGE = 25.0  # m
@@ -161,7 +161,7 @@ class DrivingEnv(AbstractEnv):
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         gym.Env.reset(self, seed=seed)
-        options = dict(options or {})
+        options = reset_options(options)
         name = _track_of(options, self.default_track)
         params = resolve_params(ph.PARAMETERS, options.pop("params", None), 1)
         if options:
@@ -363,7 +363,7 @@ class DrivingVectorEnv(VectorEnv):
         self._started = False
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        options = dict(options or {})
+        options = reset_options(options)
         tracks = options.pop("track", self.default_track)
         mask, _, params = vector_reset_args(ph.PARAMETERS, self.num_envs, seed, options)
         idx = tk.track_index(tracks)
