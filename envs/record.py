@@ -108,7 +108,9 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"error: expected KEY=VALUE, got {item!r}")
         options[key] = value
     if "render_mode" in kwargs:
-        raise SystemExit(f"error: the policy's env kwargs name render_mode={kwargs['render_mode']!r}; recording sets it")
+        raise SystemExit(
+            f"error: the policy's env kwargs name render_mode={kwargs['render_mode']!r}; envs.record sets it"
+        )
     try:
         env = gymnasium.make(env_id, render_mode="rgb_array", **kwargs)
     except gymnasium.error.Error as err:
