@@ -101,10 +101,12 @@ def test_the_claim_and_ablation_tables_are_read_off_a_studys_stats(tmp_path):
             "primary": {
                 "rows": [
                     {**row, "pair": "cs@public-c@public", "mean_diff": -51.6, "perm_p": 0.32, "pooled_sd": 80.0,
-                     "detectable_80": 152.49},
+                     "detectable_80": 152.49, "holm_p": 0.64, "bh_q": 0.32, "advantage_bound95": 80.5,
+                     "bound_share": 0.5},
                     {**row, "pair": "ppo-cs-ppo-s", "seeds": [2, 2], "mean_diff": 1.0, "perm_p": 1.0, "pooled_sd": 3.0,
                      "detectable_80": None},
-                ]
+                ],
+                "tests": 2,
             }
         },
         "groups": {"cs@public": {"hits": {"per_seed": {"0": 1, "1": 2}}}, "cs": {"hits": {"per_seed": {"0": 3}}}},
@@ -113,11 +115,13 @@ def test_the_claim_and_ablation_tables_are_read_off_a_studys_stats(tmp_path):
     (tmp_path / "stats.json").write_text(json.dumps(st))
     claim = collect_results.block("claim", tmp_path)
     assert claim[2] == (
-        "| primary | cs@public vs c@public | hits (min) | **not reproduced** | 6 vs 6 | -51.60 | 0.32 | 152.49 |"
+        "| primary (2) | cs@public vs c@public | hits (min) | **not reproduced** | 6 vs 6 | -51.60 | 0.32 | 0.64 | "
+        "0.32 | 80.5 (50 %) | 152.49 |"
     )
-    assert claim[3].startswith("| primary | ppo-cs vs ppo-s |") and "none (no p below 0.05" in claim[3]
+    assert claim[3].startswith("| primary (2) | ppo-cs vs ppo-s |") and "none (no p below 0.05" in claim[3]
     ablations = collect_results.block("ablations", tmp_path)
-    assert ablations[2] == "| cs@public vs cs | hits | 2 vs 1 | -2.00 [-3.00, -1.00] | 0.5 |"
+    # public: the paper protocol's own runs at generation 250, compared paired by the seed they share (one: "0")
+    assert ablations[2] == "| cs@public vs cs | hits | 2 vs 1 | -2.00 [-3.00, -1.00] | 0.5 | n/a, p = n/a (1 pairs) |"
 
 
 def test_the_baselines_table_is_read_off_a_studys_stats(tmp_path):
@@ -188,3 +192,41 @@ def test_the_ppo_arch_table_sets_each_evolved_architecture_beside_its_ppo_traine
         groups.pop(name)
     (tmp_path / "stats.json").write_text(json.dumps(st))
     assert collect_results.block("ppo_arch", tmp_path) == ["*(no architecture trained by PPO in this study)*"]
+
+
+def test_the_forest_plot_and_verdict_table_are_the_stats_files_numbers(tmp_path):
+    """Every point of results/forest.png is a claim row of a committed stats.json, signed to the paper's direction
+    (CS's advantage: -(CS - other) for a minimised objective), with its interval and family; the verdict table's
+    family sizes and smallest adjusted p are those rows'."""
+    import forest
+
+    rows = forest.rows()
+    assert rows and (ROOT / "results" / "forest.png").stat().st_size > 10_000
+    seen = 0
+    for label, rel in forest.STUDIES:
+        st = json.loads((ROOT / "results" / rel).read_text())
+        for analysis in forest.ANALYSES:
+            c = st["claim"].get(analysis)
+            if not c:
+                continue
+            mine = [r for r in rows if r["stats"] == rel and r["analysis"] == analysis]
+            theirs = [r for r in c["rows"] if r["verdict"] != "not testable"]
+            assert len(mine) == len(theirs) and all(r["family_size"] == c["tests"] for r in mine)
+            for m, t in zip(mine, theirs):
+                sign = -1.0 if t["sense"] == "min" else 1.0
+                assert (m["pair"], m["objective"]) == (t["pair"], t["objective"])
+                assert m["advantage"] == sign * t["mean_diff"] and m["p"] == t["perm_p"]
+                assert sorted([m["low"], m["high"]]) == sorted(sign * v for v in t["ci95"])
+                assert m["holm_p"] == t["holm_p"] and m["bh_q"] == t["bh_q"] and m["holm_p"] >= m["p"]
+                seen += 1
+    assert seen == len(rows)
+    table = forest.verdict_table(rows)
+    fb = next(line for line in table if line.startswith("| Flappy Ball | rule met |"))
+    fb_rows = [r for r in rows if r["study"] == "Flappy Ball" and r["analysis"] == "primary"]
+    assert f"| {fb_rows[0]['family_size']} |" in fb
+    assert f"| {forest._fmt(min(r['holm_p'] for r in fb_rows))} |" in fb
+    fam = forest.report_family(forest.rows(analyses=forest.FAMILY_ANALYSES))
+    assert fam["tests"] + fam["repeated"] == len(forest.rows(analyses=forest.FAMILY_ANALYSES))
+    assert fam["smallest_holm"] >= fam["smallest_p"] * 1.0 and fam["below_05"] >= fam["reversed_below_05"]
+    forest.plot(rows, tmp_path / "f.png")  # it draws from these rows alone
+    assert (tmp_path / "f.png").stat().st_size > 10_000

@@ -710,3 +710,34 @@ def test_references_on_a_sub_grid_are_compared_on_those_points_only(ll_domain, t
     better = (table["f0"][on] > floor["return"]).mean()  # one episode per point: the point's mean is the episode
     assert st["references"]["better_than_floor"]["s"]["reward"] == pytest.approx(better)
     assert "The references played 8 of the 27 grid points" in (tmp_path / "study" / "report.md").read_text()
+
+
+def test_family_adjustments_are_holms_and_benjamini_hochbergs():
+    """Hand-computed: p = (0.01, 0.04, 0.03, 0.005). Holm: sorted 0.005x4, 0.01x3, 0.03x2, 0.04x1, each at least
+    the one before; BH: p x 4 / rank from the largest down, each at most the one after. BH also equals scipy's."""
+    from scipy.stats import false_discovery_control
+
+    from cskill.study.stats import benjamini_hochberg, holm
+
+    p = [0.01, 0.04, 0.03, 0.005]
+    assert holm(p) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert benjamini_hochberg(p) == pytest.approx([0.02, 0.04, 0.04, 0.02])
+    r = list(np.random.default_rng(3).uniform(size=25))
+    np.testing.assert_allclose(benjamini_hochberg(r), false_discovery_control(np.array(r)))
+
+
+def test_the_advantage_bound_is_welchs_one_sided_95_percent_bound():
+    """CS (first) against an ablation, a minimised objective: advantage = other's mean - CS's mean; the bound adds
+    t(0.95, Welch's df) standard errors (scipy's Welch t-test gives the same df through its confidence interval)."""
+    from scipy import stats as sps
+
+    from cskill.study.stats import advantage_bound
+
+    cs, other = {"0": 10.0, "1": 12.0, "2": 14.0}, {"0": 11.0, "1": 15.0, "2": 19.0, "3": 15.0}
+    got = advantage_bound(cs, other, "min")
+    res = sps.ttest_ind(list(other.values()), list(cs.values()), equal_var=False, alternative="less")
+    high = res.confidence_interval(0.95).high  # the one-sided 95 % upper bound on mean(other) - mean(cs)
+    assert got["advantage"] == pytest.approx(15.0 - 12.0)
+    assert got["advantage_bound95"] == pytest.approx(high)
+    assert got["bound_share"] == pytest.approx(high / 15.0)
+    assert advantage_bound(cs, other, "max")["advantage"] == pytest.approx(-3.0)

@@ -116,24 +116,55 @@ def claim_table(study: Path, analyses: tuple[str, ...] = ("primary", "all_runs")
     difference of per-seed means, the permutation p and the smallest difference the test detects at 80 % power."""
     st = json.loads((study / "stats.json").read_text())
     out = [
-        "| analysis | pair | objective | verdict | seeds | mean difference | permutation p "
-        "| detectable at 80 % power |",
-        "|---|---|---|---|---|---|---|---|",
+        "| analysis (family size) | pair | objective | verdict | seeds | mean difference | uncorrected p "
+        "| Holm p | BH q | CS's largest compatible advantage (share) | detectable at 80 % power |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in analyses:
-        for r in st.get("claim", {}).get(name, {}).get("rows", []):
+        c = st.get("claim", {}).get(name, {})
+        for r in c.get("rows", []):
             out.append(
-                f"| {name} | {r['pair'].replace('-', ' vs ', 1) if r['pair'].count('-') == 1 else _pair(r['pair'])} | "
+                f"| {name} ({c.get('tests', 'n/a')}) | "
+                f"{r['pair'].replace('-', ' vs ', 1) if r['pair'].count('-') == 1 else _pair(r['pair'])} | "
                 f"{r['objective']} ({r['sense']}) | **{r['verdict']}** | {r['seeds'][0]} vs {r['seeds'][1]} | "
-                f"{_num(r.get('mean_diff'), '.2f')} | {_num(r.get('perm_p'))} | {_detectable(r)} |"
+                f"{_num(r.get('mean_diff'), '.2f')} | {_num(r.get('perm_p'))} | {_num(r.get('holm_p'))} | "
+                f"{_num(r.get('bh_q'))} | {_bound(r)} | {_detectable(r)} |"
             )
     return out
+
+
+def _bound(r: dict) -> str:
+    if r.get("advantage_bound95") is None:
+        return "n/a"
+    share = r.get("bound_share")
+    return f"{r['advantage_bound95']:.3g}" + (f" ({100 * share:.0f} %)" if share is not None else "")
 
 
 def _detectable(r: dict) -> str:
     if r.get("detectable_80") is not None:
         return f"{r['detectable_80']:.2f}"
     return "none (no p below 0.05 with so few seeds)" if "pooled_sd" in r else "n/a"
+
+
+# ablations whose runs are the paper protocol's own runs at an earlier point (results/fb_public: the fb runs at
+# generation 250, with the same seeds): they are compared paired by seed, never as independent groups
+PAIRED_ABLATIONS = ("public",)
+
+
+def paired_difference(first: dict, second: dict) -> tuple[float | None, float | None]:
+    """(mean of the per-seed differences first - second over the seeds both have, the exact two-sided sign-flip
+    permutation p of that mean), or (None, None) with fewer than two common seeds."""
+    import itertools
+
+    import numpy as np
+
+    seeds = sorted(set(first) & set(second))
+    if len(seeds) < 2:
+        return None, None
+    d = np.array([first[k] - second[k] for k in seeds], float)
+    t = abs(d.mean())
+    flips = np.array(list(itertools.product((1.0, -1.0), repeat=len(d))))
+    return float(d.mean()), float(np.mean(np.abs((flips * d).mean(1)) >= t - 1e-12))
 
 
 def ablation_table(study: Path) -> list[str]:
@@ -144,8 +175,9 @@ def ablation_table(study: Path) -> list[str]:
     tests = st.get("all_runs", {}).get("seed_tests") or st.get("seed_tests", {})
     groups = st.get("all_runs", {}).get("groups") or st.get("groups", {})
     out = [
-        "| ablation vs paper protocol | objective | seeds | mean difference [95 % interval] | permutation p |",
-        "|---|---|---|---|---|",
+        "| ablation vs paper protocol | objective | seeds | mean difference [95 % interval] | permutation p | "
+        "paired by seed (the same runs): mean of differences, sign-flip p |",
+        "|---|---|---|---|---|---|",
     ]
     objectives = {r["objective"] for c in st.get("claim", {}).values() for r in c.get("rows", [])}
     for key, entry in tests.items():
@@ -157,9 +189,14 @@ def ablation_table(study: Path) -> list[str]:
                 continue
             n = [len(groups[g][obj]["per_seed"]) for g in (a, b)]
             ci = e.get("ci95") or [None, None]
+            paired = "n/a (independent runs)"
+            if a.partition("@")[2] in PAIRED_ABLATIONS:
+                x, y = groups[a][obj]["per_seed"], groups[b][obj]["per_seed"]
+                d, p = paired_difference(x, y)
+                paired = f"{_num(d, '.2f')}, p = {_num(p)} ({len(set(x) & set(y))} pairs)"
             out.append(
                 f"| {a} vs {b} | {obj} | {n[0]} vs {n[1]} | {_num(e.get('mean_diff'), '.2f')} "
-                f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e.get('perm_p'))} |"
+                f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e.get('perm_p'))} | {paired} |"
             )
     return out
 
@@ -312,6 +349,13 @@ def block(kind: str, folder: Path) -> list[str]:
         if not (folder / "stats.json").exists():
             return ["*(the study is not built yet: `make results`)*"]
         return STUDY_TABLES[kind](folder)
+    if kind == "verdict":  # the current studies, all of them (the folder names none: "all")
+        return _verdict()
+    if kind == "claims":  # the paper's claims point by point, from the current studies
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import forest
+
+        return forest.claims_table()
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
@@ -321,7 +365,17 @@ def block(kind: str, folder: Path) -> list[str]:
         return costs(found)
     if kind == "luck":
         return luck(found)
-    raise ValueError(f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen)")
+    raise ValueError(
+        f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen, verdict)"
+    )
+
+
+def _verdict() -> list[str]:
+    """The report's opening table and its report-wide family (tools/forest.py, from the current studies)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import forest
+
+    return forest.verdict_table(forest.rows()) + [""] + forest.summary_lines()
 
 
 def readme(path: Path) -> str:

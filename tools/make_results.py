@@ -25,6 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
+sys.path.insert(0, str(ROOT / "tools"))  # forest.py beside this file
 SMALL = ["grid_steps=3", "episodes=1", "bootstrap=1000", "workers=1"]  # one worker: the same batches anywhere
 VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not results
 
@@ -143,6 +144,7 @@ def main(argv=None) -> None:
         for folder in args.domains or studied():
             for path in refresh_claims(folder):
                 print(f"{path.relative_to(ROOT)}: claim tables recomputed")
+        write_forest()
         return
     episodes = None if args.episode_cache.lower() == "none" else Path(args.episode_cache)
     for domain in args.domains or domains():
@@ -153,9 +155,20 @@ def main(argv=None) -> None:
         for folder in [domain, *ABLATIONS.get(domain, {}).values()]:
             if not args.small_only and rescore(folder):
                 print(f"{folder}: results/{folder}/rescored.md rebuilt")
+    if not args.small_only:
+        write_forest()
 
 
 CLAIM_HEADING = "## The paper's claim"
+FOREST = RESULTS / "forest.png"
+
+
+def write_forest() -> None:
+    """results/forest.png: every CS vs ablation difference of the current studies (tools/forest.py)."""
+    import forest
+
+    forest.plot(forest.rows(), FOREST)
+    print(f"{FOREST.relative_to(ROOT)} rebuilt")
 
 
 def refresh_claims(folder: str) -> list[Path]:

@@ -221,6 +221,14 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
     return out
 
 
+def _bound(r: dict) -> str:
+    """CS's largest compatible advantage (one-sided 95 %) and its share of the other's mean, or n/a."""
+    if r.get("advantage_bound95") is None:
+        return "n/a"
+    share = r.get("bound_share")
+    return f"{r['advantage_bound95']:.3g}" + (f" ({100 * share:.0f} %)" if share is not None else "")
+
+
 def _claim(st: dict) -> list[str]:
     """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`)."""
     if not st.get("claim"):
@@ -231,8 +239,12 @@ def _claim(st: dict) -> list[str]:
         "",
         "Read off the seed-level tests of this report (the unit is the training seed): **holds** when CS is "
         "better with exact permutation p < 0.05, **reversed** when it is worse with p < 0.05, **not "
-        "reproduced** otherwise, **not testable** with fewer than two seeds on a side. No correction for "
-        "multiple comparisons; each analysis says how many tests it has. Effect sizes: Hedges' g of the "
+        "reproduced** otherwise, **not testable** with fewer than two seeds on a side; the verdict reads the "
+        "uncorrected p. Each analysis is one family of tests: beside its uncorrected p, each test has Holm's "
+        "adjusted p (the family-wise error rate) and Benjamini-Hochberg's q (the false discovery rate) within "
+        "that family. CS's advantage bound: the largest advantage of CS over the other architecture that the "
+        "data leave standing (one-sided 95 %, Welch's t on the per-seed means), in the objective's units and "
+        "as a share of the other's mean; a negative bound rules out any advantage. Effect sizes: Hedges' g of the "
         "per-seed means (CS minus the other, in pooled standard deviations: negative when CS scores less) "
         "and the probability that a CS seed beats a seed of the other architecture in the objective's sense "
         "(0.5 = no difference). Power: the smallest difference of per-seed means the test detects with 80 % "
@@ -244,11 +256,13 @@ def _claim(st: dict) -> list[str]:
     for name, c in st["claim"].items():
         out += [
             "",
-            f"`{name}`: {c['what']}; {c['tests']} test{'' if c['tests'] == 1 else 's'}.",
+            f"`{name}`: {c['what']}; a family of {c['tests']} test{'' if c['tests'] == 1 else 's'}"
+            f"{' (' + c['family'] + ')' if c.get('family') else ''}.",
             "",
-            "| pair | objective | verdict | seeds | mean diff [95 % interval] | permutation p (\\|T\\| p) | "
+            "| pair | objective | verdict | seeds | mean diff [95 % interval] | uncorrected permutation p "
+            "(\\|T\\| p) | Holm p | BH q | CS's advantage: largest compatible (share of the other's mean) | "
             "detectable at 80 % power | Hedges' g | P(CS seed better) |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in c["rows"]:
             ci = r.get("ci95", [float("nan")] * 2)
@@ -257,6 +271,8 @@ def _claim(st: dict) -> list[str]:
                 f"| {r['pair']} | {r['objective']} ({r['sense']}) | **{r['verdict']}** | "
                 f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))}"
                 f"{' (' + _p(r['perm_p_abs']) + ')' if 'perm_p_abs' in r else ''} | "
+                f"{_p(r['holm_p']) if 'holm_p' in r else 'n/a'} | {_p(r['bh_q']) if 'bh_q' in r else 'n/a'} | "
+                f"{_bound(r)} | "
                 f"{_f(r.get('detectable_80'))} | {_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |"
             )
     return out
