@@ -203,7 +203,7 @@ def test_the_forest_plot_and_verdict_table_are_the_stats_files_numbers(tmp_path)
     rows = forest.rows()
     assert rows and (ROOT / "results" / "forest.png").stat().st_size > 10_000
     seen = 0
-    for label, rel in forest.STUDIES:
+    for _label, rel in forest.STUDIES:
         st = json.loads((ROOT / "results" / rel).read_text())
         for analysis in forest.ANALYSES:
             c = st["claim"].get(analysis)
