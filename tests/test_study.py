@@ -277,7 +277,7 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
     ] * 2
     md = "\n".join(_claim({"claim": c}))
     assert f"| {row['mean_diff']:.3f} [" in md and f"| {row['detectable_80']:.3f} |" in md
-    assert "`primary`: runs that met their rule (the paper's grouping); 2 tests." in md
+    assert "`primary`: runs that met their rule (the paper's grouping); a family of 2 tests (fb/primary)." in md
     assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md
 
 
@@ -717,7 +717,7 @@ def test_family_adjustments_are_holms_and_benjamini_hochbergs():
     the one before; BH: p x 4 / rank from the largest down, each at most the one after. BH also equals scipy's."""
     from scipy.stats import false_discovery_control
 
-    from cskill.study.stats import benjamini_hochberg, holm
+    from cskill.study.families import benjamini_hochberg, holm
 
     p = [0.01, 0.04, 0.03, 0.005]
     assert holm(p) == pytest.approx([0.03, 0.06, 0.06, 0.02])
@@ -731,7 +731,7 @@ def test_the_advantage_bound_is_welchs_one_sided_95_percent_bound():
     t(0.95, Welch's df) standard errors (scipy's Welch t-test gives the same df through its confidence interval)."""
     from scipy import stats as sps
 
-    from cskill.study.stats import advantage_bound
+    from cskill.study.families import advantage_bound
 
     cs, other = {"0": 10.0, "1": 12.0, "2": 14.0}, {"0": 11.0, "1": 15.0, "2": 19.0, "3": 15.0}
     got = advantage_bound(cs, other, "min")

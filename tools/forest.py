@@ -192,7 +192,7 @@ def verdict_table(found: list[dict]) -> list[str]:
 def report_family(found: list[dict]) -> dict:
     """Every distinct test of the report as one family: a comparison that two analyses repeat (the same pair,
     objective, seeds and numbers in one study) counts once; Holm and BH over all of them."""
-    from cskill.study.stats import benjamini_hochberg, holm
+    from cskill.study.families import benjamini_hochberg, holm
 
     distinct: dict[tuple, dict] = {}
     for r in found:
