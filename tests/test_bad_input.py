@@ -111,3 +111,71 @@ def test_record_refuses_a_non_positive_step_count(steps, tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--out", str(tmp_path / "a.gif"), "--steps", steps])
     assert "--steps" in capsys.readouterr().err and not (tmp_path / "a.gif").exists()
+
+
+def test_baseline_without_its_libraries_says_which_extra_to_install_and_writes_nothing(tmp_path):
+    """A plain ``pip install .`` has no stable-baselines3: the command refuses in one line before Hydra or the run
+    writes anything. The libraries are hidden from a real subprocess by a path entry that shadows them."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    shadow = tmp_path / "shadow"
+    for name in ("stable_baselines3", "sb3_contrib"):
+        (shadow / name).mkdir(parents=True)
+    # a namespace package without a spec origin is still found: make find_spec return None instead
+    (shadow / "sitecustomize.py").write_text(
+        "import importlib.util, sys\n"
+        "_real = importlib.util.find_spec\n"
+        "def find_spec(name, package=None):\n"
+        "    return None if name.split('.')[0] in ('stable_baselines3', 'sb3_contrib') else _real(name, package)\n"
+        "importlib.util.find_spec = find_spec\n"
+    )
+    env = {**os.environ, "PYTHONPATH": f"{shadow}{os.pathsep}{root}"}
+    run = tmp_path / "run"
+    res = subprocess.run(
+        [sys.executable, "baseline.py", "+domain=fb", f"hydra.run.dir={run}"],
+        cwd=root, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert res.returncode != 0 and "pip install 'cskill[baseline]'" in res.stderr
+    assert "Traceback" not in res.stderr and not run.exists()
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize(
+    ("arg", "said"),
+    [
+        ("evolution.generatoins=5", "did you mean evolution.generations?"),
+        ("+evolution.generatoins=5", "did you mean evolution.generations?"),  # Hydra's own hint, refused too
+        ("+typo_top=1", "no setting 'typo_top'"),
+        ("evolution={population:8,generatoins:1}", "did you mean evolution.generations?"),
+    ],
+)
+def test_a_misspelt_key_never_starts_a_run(tmp_path, arg, said):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    run = tmp_path / "run"
+    res = subprocess.run(
+        [sys.executable, "train.py", "+domain=fb", arg, f"hydra.run.dir={run}"],
+        cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert res.returncode != 0 and said in res.stderr and "Traceback" not in res.stderr
+    assert not run.exists()  # refused before anything was written
+
+
+def test_every_key_of_the_schemas_and_their_free_mappings_is_known():
+    from cskill.cli import unknown_key
+    from cskill.config import BaselineConfig, StudyConfig, TrainConfig
+
+    for key in ("evolution.population", "domain.env_kwargs.rules", "domain.parameters.flap.train", "log.print_every"):
+        assert unknown_key(key, TrainConfig) is None, key
+    assert unknown_key("algo.learning_rate", BaselineConfig) is None
+    assert unknown_key("grid_steps", StudyConfig) is None
+    assert "did you mean log.print_every" in unknown_key("log.print_evry", TrainConfig)
+    assert "not a block" in unknown_key("seed.x", TrainConfig)

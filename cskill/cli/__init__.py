@@ -3,8 +3,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
+import typing
 from collections.abc import Callable
+from typing import Any
 
 HELP = ("--help", "-h", "--hydra-help", "--info")
 
@@ -24,12 +27,70 @@ def no_domain(program: str) -> None:
     )
 
 
-def launch(main: Callable[[], object], program: str) -> None:
-    """A training command's start: a domain must be chosen, and the run or sweep directory must be writable
-    (one line each, before Hydra creates anything); then the Hydra app."""
+GROUPS = ("domain", "evaluator", "algo")  # config groups chosen by name (``+domain=fb``, ``algo=ppo_stack``)
+
+
+def _field_types(tp: Any) -> dict[str, Any] | None:
+    """A dataclass's fields and their types, or None for a type that is not one."""
+    if dataclasses.is_dataclass(tp):
+        hints = typing.get_type_hints(tp)
+        return {f.name: hints[f.name] for f in dataclasses.fields(tp)}
+    return None
+
+
+def unknown_key(key: str, schema: type) -> str | None:
+    """Why a command-line key names no setting of ``schema`` (with the closest known key), or None when it does.
+    Keys under a mapping of free names (``domain.env_kwargs.*``, ``domain.parameters.NAME.*``) are accepted."""
+    import difflib
+
+    tp, seen = schema, []
+    for part in key.split("."):
+        fields = _field_types(tp)
+        if fields is None:
+            origin = typing.get_origin(tp)
+            if origin in (dict, typing.Dict) or tp in (dict, typing.Any):  # noqa: UP006
+                args = typing.get_args(tp)
+                tp = args[1] if len(args) == 2 else typing.Any
+                seen.append(part)
+                continue
+            if origin is typing.Union:
+                inner = [a for a in typing.get_args(tp) if a is not type(None)]
+                tp = inner[0] if inner else typing.Any
+                fields = _field_types(tp)
+            if fields is None:
+                return None if tp is typing.Any else f"{'.'.join(seen)} is a {getattr(tp, '__name__', tp)}, not a block"
+        if part not in fields:
+            near = difflib.get_close_matches(part, list(fields), n=1)
+            here = ".".join([*seen, near[0]]) if near else None
+            return f"no setting {key!r}" + (f"; did you mean {here}?" if here else f"; known here: {sorted(fields)}")
+        tp, seen = fields[part], [*seen, part]
+    return None
+
+
+def check_keys(argv: list[str], schema: type) -> None:
+    """Refuse, before anything is written, a command line key that no setting of ``schema`` has (with or without
+    ``+``), naming the closest known one; Hydra's own keys and the config groups are left to Hydra."""
+    from cskill.checks import command_line_keys
+
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg and not arg.startswith("~"):
+            continue
+        for key in sorted(command_line_keys([arg])):
+            if key.startswith(("hydra", "+hydra")) or key in GROUPS or "/" in key:
+                continue
+            why = unknown_key(key, schema)
+            if why:
+                sys.exit(f"error: {arg}: {why}")
+
+
+def launch(main: Callable[[], object], program: str, schema: type | None = None) -> None:
+    """A command's start: a domain must be chosen, every key must be a setting, and the run or sweep directory
+    must be writable (one line each, before Hydra creates anything); then the Hydra app."""
     from cskill.run import check_output_args
 
     if not has_domain(sys.argv[1:]):
         no_domain(program)
+    if schema is not None:
+        check_keys(sys.argv[1:], schema)
     check_output_args(sys.argv[1:])
     main()

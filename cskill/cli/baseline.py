@@ -56,9 +56,28 @@ def main(cfg: DictConfig) -> dict:
     return summary
 
 
+BASELINE_LIBRARIES = ("stable_baselines3", "sb3_contrib")
+
+
+def missing_libraries() -> list[str]:
+    """The gradient-RL libraries the baselines need that are not installed."""
+    import importlib.util
+
+    return [m for m in BASELINE_LIBRARIES if importlib.util.find_spec(m) is None]
+
+
 def entry() -> None:
-    """The command's entry point (also the console script)."""
-    launch(main, "baseline.py")
+    """The command's entry point (also the console script): refuses at once, before anything is written, when the
+    baselines' libraries are missing."""
+    missing = missing_libraries()
+    if missing and not set(sys.argv[1:]) & {"--help", "-h"}:
+        sys.exit(
+            f"The baselines need {', '.join(missing)}, which are not installed: pip install 'cskill[baseline]' "
+            "(or, in a checkout, make install)"
+        )
+    from cskill.config import BaselineConfig
+
+    launch(main, "baseline.py", BaselineConfig)
 
 
 if __name__ == "__main__":

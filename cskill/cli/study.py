@@ -76,6 +76,11 @@ def main(cfg: DictConfig) -> dict:
     from cskill.run import RunDirBusy, RunLock
     from cskill.trust import SymlinkInRunDir
 
+    if OmegaConf.is_missing(cfg, "runs"):
+        sys.exit(
+            "No runs given: a study tests finished runs. Pass runs=[DIR,...] or a glob, e.g.:\n"
+            "  python generalize.py runs='[runs/fb/cs/seed0,runs/fb/c/seed0]'   or   runs='runs/sweeps/DATE/*'"
+        )
     cfg = OmegaConf.to_object(cfg)
     try:
         nets, domain, tasks = prepare(cfg)

@@ -68,7 +68,9 @@ def main(cfg: DictConfig) -> dict:
 
 def entry() -> None:
     """The command's entry point (also the console script)."""
-    launch(main, "train.py")
+    from cskill.config import TrainConfig
+
+    launch(main, "train.py", TrainConfig)
 
 
 if __name__ == "__main__":
