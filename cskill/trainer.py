@@ -281,6 +281,7 @@ class Trainer:
             "final": result,
             "final_scores_are": _scores_are(cfg),
             "final_is_safe": bool(d.safe(scores[best : best + 1])[0]),
+            "final_chosen_by": d.cfg.selection.value,  # one individual: not each objective's best of the progress lines
             "validation": validation,
             "rule_recheck": recheck,
             "wall_time_s": float(sum(h["time/generation_s"] for h in history)),

@@ -52,7 +52,7 @@ def main(cfg: DictConfig) -> dict:
         sys.exit(f"error: {err}")
     except KeyboardInterrupt:
         sys.exit(130)
-    print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
+    print(f"TensorBoard:   tensorboard --logdir {run_dir}   (then open http://localhost:6006)")
     return summary
 
 

@@ -58,12 +58,32 @@ def main(cfg: DictConfig) -> dict:
         sys.exit(130)
     rule = f"met at generation {summary['rule_met_at']}" if summary["rule_met"] else "not met"
     print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}  (stopping rule {rule})")
+    print(f"  {selection_note(str(getattr(cfg.domain.selection, 'value', cfg.domain.selection)))}")
+    asked, got = cfg.validation_episodes, summary["validation"]["episodes"]
     print(
-        f"validation on {summary['validation']['episodes']} fresh episodes: "
+        f"validation on {got} fresh episodes"
+        + (f" ({asked} asked, rounded up to whole task sets)" if got != asked else "")
+        + ": "
         + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary["validation"]["scores"].items())
     )
-    print("TensorBoard:   tensorboard --logdir runs   (then open http://localhost:6006)")
+    print(f"TensorBoard:   tensorboard --logdir {run_dir}   (then open http://localhost:6006)")
     return summary
+
+
+SELECTIONS = {
+    "best_performance_among_safe": "the best in performance among the individuals that meet its safety rule "
+    "(the safest one when none does)",
+    "nearest_origin": "the individual nearest the ideal point of the two normalized objectives",
+    "weighted_squares": "the individual with the smallest weighted sum of squared objectives",
+}
+
+
+def selection_note(selection: str) -> str:
+    """Why the final network's scores are not the progress lines' best: the domain's choice of one individual."""
+    return (
+        f"(the domain's final choice: {SELECTIONS.get(selection, selection)}; the progress lines' two best "
+        "columns are each objective's best over the population, often two other individuals)"
+    )
 
 
 def entry() -> None:
