@@ -47,3 +47,20 @@ def test_no_source_file_names_a_path_outside_the_checkout():
                 text = path.read_text()
                 for bad in outside:
                     assert bad not in text, f"{path.relative_to(ROOT)} names {bad}"
+
+
+def _python_blocks(page: Path) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
+
+
+BLOCKS = [(p, i, code) for p in PAGES for i, code in enumerate(_python_blocks(p))]
+
+
+@pytest.mark.parametrize(("page", "index", "code"), BLOCKS, ids=[f"{p.name}-{i}" for p, i, _ in BLOCKS])
+def test_every_python_example_of_the_readme_and_the_docs_runs_as_written(page, index, code, tmp_path):
+    """Each ```python block, exactly as a reader copies it, in a fresh interpreter at the checkout's root."""
+    import os
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "SDL_AUDIODRIVER": "dummy", "MPLBACKEND": "Agg"}
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, f"{page.relative_to(ROOT)} block {index}:\n{code}\n{res.stderr[-2000:]}"
