@@ -34,14 +34,19 @@ VOLATILE = ("evaluation_seconds", "total_seconds")  # wall-clock fields, not res
 ABLATIONS = {"fb": {"public": "fb_public", "fair": "fb_fair"}}
 
 
+TUNING = "_tune_"  # folders of tuning runs (DOMAIN_tune_SETTING): they choose a setting on validation episodes only
+
+
 def domains() -> list[str]:
-    """The folders of results/ that get a study of their own (an ablation's folder is studied with its main one)."""
+    """The folders of results/ that get a study of their own (an ablation's folder is studied with its main one;
+    a tuning folder never is: its runs never see the test grid)."""
     inside = {f for ab in ABLATIONS.values() for f in ab.values()}
     return sorted(
         p.name
         for p in RESULTS.iterdir()
         if p.is_dir()
         and p.name not in inside
+        and TUNING not in p.name
         and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt")))
     )
 
