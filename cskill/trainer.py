@@ -63,6 +63,8 @@ class Trainer:
     directory is then locked (one writer) for the whole run.
     """
 
+    resume_hint = "run the same command again to resume"  # a sweep's command line sets its own
+
     def __init__(
         self,
         cfg: TrainConfig,
@@ -159,7 +161,7 @@ class Trainer:
         print(
             f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
             f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
-            "run the same command again to resume)",
+            f"{self.resume_hint})",
             flush=True,
         )
         board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if state else None)
@@ -196,7 +198,7 @@ class Trainer:
                 checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
             what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
             kept = (
-                f"checkpoint of generation {len(history)} in {self.ckpt}; run the same command again to resume"
+                f"checkpoint of generation {len(history)} in {self.ckpt}; {self.resume_hint}"
                 if history
                 else "no generation had finished, so there is no checkpoint; the same command starts afresh"
             )

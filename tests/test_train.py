@@ -292,3 +292,20 @@ def test_a_real_generation_plays_the_papers_tasks(tmp_path):
         mine = t["individual"] == p
         for col in ["task", "episode", "seed", *names]:
             np.testing.assert_array_equal(t[col][mine], t[col][first])
+
+
+def test_a_sweeps_resume_hint_is_true(tmp_path):
+    """A sweep's directory holds its launch time: each run names the command that resumes it, and that command
+    does resume it (the second launch finds the first one's checkpoints)."""
+    import re
+    import shutil
+
+    args = ["-m", "+domain=fb", "arch=s", "seed=0", *TINY, "evolution.generations=1"]
+    first = train(*args).stdout
+    hint = re.search(r"run the same command with (hydra\.sweep\.dir=\S+) to resume this sweep", first)
+    assert hint, first
+    try:
+        again = train(*args, hint.group(1)).stdout
+        assert "resuming at generation 1" in again, again
+    finally:
+        shutil.rmtree(ROOT / hint.group(1).split("=", 1)[1], ignore_errors=True)

@@ -48,6 +48,8 @@ def is_free(key: str) -> bool:
 class BaselineTrainer:
     """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``."""
 
+    resume_hint = "run the same command again to resume"  # a sweep's command line sets its own
+
     def __init__(
         self,
         cfg: BaselineConfig,
@@ -161,7 +163,7 @@ class BaselineTrainer:
         print(
             f"run directory: {self.run_dir}  ({self.label}, "
             f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
-            "run the same command again to resume)",
+            f"{self.resume_hint})",
             flush=True,
         )
         if self.applied:
@@ -208,7 +210,7 @@ class BaselineTrainer:
         except KeyboardInterrupt:
             print(
                 f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
-                f"{_saved_steps(self.ckpt)}; run the same command again to resume",
+                f"{_saved_steps(self.ckpt)}; {self.resume_hint}",
                 file=sys.stderr,
             )
             raise

@@ -94,3 +94,15 @@ def launch(main: Callable[[], object], program: str, schema: type | None = None)
         check_keys(sys.argv[1:], schema)
     check_output_args(sys.argv[1:])
     main()
+
+
+def resume_hint() -> str:
+    """What to run to resume this run: the same command, or for a sweep (its directory holds the launch time)
+    the same command with this sweep's directory named."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    if hc.mode is RunMode.MULTIRUN and "hydra.sweep.dir" not in " ".join(hc.overrides.hydra):
+        return f"run the same command with hydra.sweep.dir={hc.sweep.dir} to resume this sweep"
+    return "run the same command again to resume"

@@ -18,7 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from cskill.checks import command_line_keys
-from cskill.cli import launch, no_domain
+from cskill.cli import launch, no_domain, resume_hint
 from cskill.config import CONF_DIR, register
 
 register()
@@ -45,7 +45,9 @@ def main(cfg: DictConfig) -> dict:
     files = {"hydra.yaml": OmegaConf.to_yaml(hc), "overrides.yaml": OmegaConf.to_yaml(list(hc.overrides.task))}
     try:
         given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
-        summary = BaselineTrainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
+        trainer = BaselineTrainer(OmegaConf.to_object(cfg), run_dir, files, given)
+        trainer.resume_hint = resume_hint()
+        summary = trainer.run()
     except (ConfigError, CheckpointError, RunDirBusy, SymlinkInRunDir) as err:
         if run_dir.is_dir() and not any(run_dir.iterdir()):
             run_dir.rmdir()

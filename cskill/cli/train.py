@@ -17,7 +17,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from cskill.checks import command_line_keys
-from cskill.cli import launch, no_domain
+from cskill.cli import launch, no_domain, resume_hint
 from cskill.config import CONF_DIR, register
 
 register()
@@ -51,7 +51,9 @@ def main(cfg: DictConfig) -> dict:
     files = {"config.yaml": OmegaConf.to_yaml(cfg, resolve=True), **_hydra_files()}
     try:
         given = command_line_keys(list(HydraConfig.get().overrides.task))  # these win over the domain's own
-        summary = Trainer(OmegaConf.to_object(cfg), run_dir, files, given).run()
+        trainer = Trainer(OmegaConf.to_object(cfg), run_dir, files, given)
+        trainer.resume_hint = resume_hint()
+        summary = trainer.run()
     except (ConfigError, CheckpointError, RunDirBusy, SymlinkInRunDir, EvaluatorError) as err:
         _fail(str(err), run_dir)
     except KeyboardInterrupt:
