@@ -18,31 +18,37 @@ hydra:
   job:
     chdir: false
   help:
-    app_name: baseline.py
+    app_name: cskill-baseline
     template: |-
-      Train a gradient-RL baseline (stable-baselines3 / sb3-contrib) with domain randomization over the
-      domain's training ranges: one parameter varied per task, a fresh value per episode, as evolution.
+      cskill-baseline (python baseline.py): train a gradient-RL agent (stable-baselines3 / sb3-contrib) with
+      domain randomization over the domain's training ranges, one parameter varied per task and a fresh value
+      per episode, as evolution trains; its final agent enters a study next to evolved networks.
 
       Usage:
-        python baseline.py +domain=fb [algo=recurrent_ppo|ppo_stack|rppo_arch] [arch=cs|c|s] [seed=0]
-        python baseline.py -m +domain=ll algo=recurrent_ppo,ppo_stack seed=0,1,2      (a sweep)
-        python baseline.py -m +domain=fb algo=rppo_arch arch=cs,c,s seed=0,1,2,3,4      (evolution's networks, by PPO)
-        python baseline.py +domain=fb hydra.run.dir=runs/mine                        (run again to resume)
+        cskill-baseline +domain=fb [algo=recurrent_ppo|ppo_stack|rppo_arch] [arch=cs|c|s] [seed=0]
+        cskill-baseline -m +domain=ll algo=recurrent_ppo,ppo_stack seed=0,1,2      (a sweep)
+        cskill-baseline -m +domain=fb algo=rppo_arch arch=cs,c,s seed=0,1,2,3,4     (evolution's networks, by PPO)
+        cskill-baseline +domain=fb hydra.run.dir=runs/mine                       (run again to resume)
 
-      algo=recurrent_ppo: an LSTM policy whose state lasts a task (zeroed where the context module's is);
-      algo=ppo_stack: an MLP on the last 4 observations;
-      algo=rppo_arch arch=cs|c|s: the evolved architecture's own Context/Skill/Controller as the actor
-      (study group rppo-cs, rppo-c, rppo-s), its memory zeroed where evolution zeroes it; all three trained
-      by the same RecurrentPPO with the same critic (its own LSTM on the observation);
-      algo=ppo_arch: the earlier arm (cs and c by RecurrentPPO with a critic reading the actor's context,
-      s by plain PPO), kept to read its runs.
-      Reward: the env's own (FB: pipes - hits per step;
-      LL: Gymnasium's). Every check_every env steps the deterministic policy plays one fresh generation's
-      tasks; when it meets the domain's stopping rule training stops (stop_early=false: it goes on).
+      Domains (+domain=NAME): fb, ll, llc, drive. Algorithms (algo=): recurrent_ppo, an LSTM policy whose
+      state lasts a task; ppo_stack, an MLP on the last 4 observations; rppo_arch, the evolved architecture's
+      own Context/Skill/Controller as the actor (arch=cs, c or s; group rppo-ARCH), all three trained by the
+      same RecurrentPPO with the same critic; ppo_arch, the earlier arm (cs and c by RecurrentPPO with a
+      critic reading the actor's context, s by plain PPO), kept to read its runs.
 
-      Outputs go to runs/DOMAIN/ALGO/seedN: final/agent.pt and final/summary.json (the study reads them
-      next to evolved runs: python generalize.py runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]' ...),
-      checkpoint/ (resume), tb/ (tensorboard --logdir runs).
+      The settings changed most:
+        algo (default recurrent_ppo): the agent and its algorithm
+        arch (default null, cs for rppo_arch): the actor's architecture of an arch algo
+        seed (default 0): every random draw of the run derives from it
+        total_timesteps (default 3000000): env steps of training, the budget
+        check_every (default 50000): env steps between checks of the domain's stopping rule
+        stop_early (default true): stop once a check meets the stopping rule
+        n_envs (default 8): envs stepped together, in one process
+        algo.learning_rate (default: the algo's): Adam's step size
+        algo.ent_coef (default: the algo's or the domain's): the entropy bonus
+        validation_episodes (default 100): fresh episodes scoring the final agent (whole task sets)
 
-      == Settings and their defaults ==
-      $CONFIG
+      Outputs go to runs/DOMAIN/ALGO/seedN: final/agent.pt and final/summary.json, checkpoint/ (resume), tb/
+      (tensorboard --logdir runs). A study reads them next to evolved runs:
+        cskill-study runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]'
+      Every setting: docs/configuration.md; the resolved config: --cfg job.

@@ -15,28 +15,32 @@ hydra:
   job:
     chdir: false
   help:
-    app_name: generalize.py
+    app_name: cskill-study
     template: |-
-      The generalization study of cskill: final networks on paired test episodes far outside
-      their training ranges, seed-level statistics, maps and behaviour analysis.
+      cskill-study (python generalize.py): the generalization study. Every final network on the same paired
+      test episodes far outside its training ranges, seed-level statistics of the paper's claim, maps,
+      a behaviour analysis and reference controllers, into a report.
 
       Usage:
-        python generalize.py runs='[runs/fb/cs/seed0,runs/fb/c/seed0,runs/fb/s/seed0]' [out=DIR]
-        python generalize.py runs='runs/sweeps/DATE/*' grid_steps=3 episodes=1   (a quick look)
-        python generalize.py runs='runs/sweeps/DATE/*' include_unfinished=true  (runs that missed their rule, apart)
-        python generalize.py runs='runs/paper/*' ablations='{fair: "runs/fair/*"}'   (an ablation: groups ARCH@fair)
+        cskill-study runs='[runs/fb/cs/seed0,runs/fb/c/seed0,runs/fb/s/seed0]' [out=DIR]
+        cskill-study runs='runs/sweeps/DATE/*' grid_steps=3 episodes=1      (a quick look)
+        cskill-study runs='runs/sweeps/DATE/*' include_unfinished=true     (runs that missed their rule, apart)
+        cskill-study runs='runs/paper/*' ablations='{fair: "runs/fair/*"}'   (an ablation: groups ARCH@fair)
 
-      Only runs whose stopping rule was met are studied unless include_unfinished=true (a gradient-RL
-      baseline run of baseline.py, and a run with its rule off, stop_early=false, count as finished at
-      the end of their budget). Runs of baseline.py
-      enter next to evolved ones: runs='[runs/fb/cs/seed0,runs/fb/recurrent_ppo/seed0]'.
-      Runs trained under another protocol (an ablation) enter by name through ablations={NAME: DIRS}: their
-      groups are ARCH@NAME, with the claim read among them and each tested against the paper's ARCH.
-      The domain's reference controllers (a planner that knows the physics, a fixed heuristic) play the
-      same episodes (references=false skips them); their results are cached in reference_cache.
-      Each network's episodes are kept in episode_cache once played (null: off), so an interrupted
-      study, or one with a run added, plays only what it has not played with the same code.
-      An interrupted study leaves out/INCOMPLETE; a finished one has no such file.
+      Runs of any domain (fb, ll, llc, drive) and architecture (cs, c, s, s_large), and baseline runs of
+      cskill-baseline, next to each other; one domain per study.
 
-      == Settings and their defaults ==
-      $CONFIG
+      The settings changed most:
+        runs (no default): run directories or glob patterns
+        out (default runs/study/DATE): where the report, stats.json and figures go
+        grid_steps (default: the domain's): points per parameter axis of the test grid
+        episodes (default: the domain's): episodes per grid point
+        include_unfinished (default false): also study runs that missed their rule, as their own groups
+        ablations (default null): runs of other protocols by name, {NAME: DIRS}
+        references (default true): play the domain's reference controllers on the same episodes
+        workers (default 0): evaluation processes (0: one per core)
+        episode_cache (default runs/cache/episodes): networks' episodes kept once played (null: off)
+        seed (default 12345): the test episodes' seed, the same for every network
+
+      An interrupted study leaves out/INCOMPLETE and resumes from its episode cache. Every setting:
+      docs/configuration.md; the resolved config: --cfg job.

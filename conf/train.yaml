@@ -18,24 +18,32 @@ hydra:
   job:
     chdir: false
   help:
-    app_name: train.py
+    app_name: cskill-train
     template: |-
-      Evolve Context+Skill networks with NSGA-II (cskill).
+      cskill-train (python train.py): evolve Context+Skill networks with two-objective NSGA-II on a domain
+      whose physics change from episode to episode, as the paper does. Resumable; logs to TensorBoard.
 
       Usage:
-        python train.py +domain=fb [arch=cs|c|s|s_large] [protocol=paper|fair] [seed=0] [key=value ...]
-        python train.py -m +domain=fb arch=cs,c,s seed=0,1,2,3,4,5     (a seed sweep)
-        python train.py +domain=fb hydra.run.dir=runs/mine             (run again to resume)
+        cskill-train +domain=fb [arch=cs] [seed=0] [key=value ...]
+        cskill-train -m +domain=fb arch=cs,c,s seed=0,1,2,3,4             (a seed sweep)
+        cskill-train +domain=fb hydra.run.dir=runs/mine                    (run again to resume)
 
-      Domains: the files of conf/domain (+domain=NAME). protocol=paper (default) evaluates only the
-      offspring, as the paper; protocol=fair replays the parents on the same fresh episodes.
-      tasks.sampling=per_episode (default, the paper) draws a fresh parameter value per episode;
-      per_task one value per task. evaluator=auto|local|process|ray picks where rollouts run
-      (evaluator=ray evaluator.address=auto joins a Ray cluster; unset: a local one).
+      Domains (+domain=NAME): fb (Flappy Ball), ll (LunarLander), llc (LunarLander, continuous), drive
+      (driving). Architectures (arch=): cs (Context+Skill), c (Context only), s (Skill only), s_large
+      (Skill only, about as many parameters as cs).
 
-      Outputs go to runs/DOMAIN/ARCH/seedN (sweeps: runs/sweeps/DATE/...); watch them with
-        tensorboard --logdir runs
-      Print the resolved config with --cfg job.
+      The settings changed most:
+        arch (default cs): the network's architecture
+        seed (default 0): every random draw of the run derives from it
+        protocol (default paper): paper plays only the offspring; fair replays the parents too
+        evolution.population (default 96): individuals per generation (a domain may set its own)
+        evolution.generations (default 2500): the limit; the domain's stopping rule usually ends a run sooner
+        stop_early (default true): end the run when the domain's stopping rule is met
+        tasks.sampling (default per_episode): a fresh parameter value per episode, or per_task
+        workers (default 0): evaluation processes (0: one per core, 1: in this process)
+        validation_episodes (default 100): fresh episodes scoring the final network (whole task sets)
+        hydra.run.dir (default runs/DOMAIN/ARCH/seedN): where the run writes; the same one resumes it
 
-      == Settings and their defaults ==
-      $CONFIG
+      Outputs: config.yaml, checkpoint.npz, tables/, tb/ (tensorboard --logdir runs), final/network.pt and
+      final/summary.json. Every setting, with its meaning: docs/configuration.md; the resolved config of a
+      command line: --cfg job.

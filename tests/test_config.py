@@ -86,3 +86,37 @@ def test_plain_and_typed_round_trip():
     assert p["arch"] == "s_large" and p["protocol"] == "paper" and p["domain"]["objectives"][0]["sense"] == "min"
     assert p["domain"]["stop"][0]["op"] == "<="
     assert typed(TrainConfig, p) == c
+
+
+@pytest.mark.parametrize(
+    ("config", "overrides"),
+    [("train", ["+domain=fb"]), ("generalize", ["runs=[x]"]), ("baseline", ["+domain=fb"])],
+)
+def test_help_lists_the_settings_people_change_with_their_true_defaults(config, overrides):
+    """Each ``KEY (default VALUE): meaning`` line of a command's --help, where VALUE is literal, is the value
+    Hydra composes for KEY; the help names no raw YAML dump and points to the configuration page."""
+    import re
+
+    import yaml
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from cskill.config import CONF_DIR, register
+
+    register()
+    template = yaml.safe_load((CONF_DIR / f"{config}.yaml").read_text())["hydra"]["help"]["template"]
+    assert "$CONFIG" not in template and "docs/configuration.md" in template
+    lines = re.findall(r"^\s+([a-z_.]+) \((?:default:? ([^)]*)|no default)\): \S", template, flags=re.M)
+    assert len(lines) == 10, lines
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name=config, overrides=overrides)
+    checked = 0
+    for key, default in lines:
+        if key.startswith("hydra.") or not default or "the " in default or " " in default or "/" in default:
+            continue  # not literal: the domain's, the algo's, a path with the date
+        value = OmegaConf.select(cfg, key)
+        value = getattr(value, "value", value)
+        want = yaml.safe_load(default)
+        assert value == want or (key == "algo" and cfg.algo.name == want), f"{config}: {key} is {value}, not {default}"
+        checked += 1
+    assert checked >= 5
