@@ -295,3 +295,25 @@ def test_the_tuning_campaign_gives_every_architecture_the_same_grid_seed_and_bud
         tmp_path / "baseline_ll_tune_lr1e-4" / "ll_rppo-c_seed7",
         no_results / "ll_tune_lr1e-4" / "rppo-c_seed7",
     )
+
+
+def test_a_tuning_setting_is_chosen_on_validation_by_the_domains_own_rule(tmp_path):
+    """LL: among the settings whose run meets the safety rule on validation (reward >= 200), the fastest lander;
+    none does: the highest reward. The test grid is never read (no study in a tuning folder)."""
+    import tuning
+
+    def run(setting: str, arch: str, reward: float, landing: float) -> None:
+        d = tmp_path / f"ll_tune_{setting}" / f"{arch}_seed7"
+        d.mkdir(parents=True)
+        scores = {"reward": {"mean": reward}, "landing_time": {"mean": landing}}
+        (d / "summary.json").write_text(
+            json.dumps({"arch": arch, "rule_met": True, "rule_met_at": 1, "timesteps": 1, "validation": {"scores": scores}})
+        )
+
+    run("lr1e-4", "rppo-cs", 210.0, 400.0)
+    run("lr3e-4", "rppo-cs", 230.0, 450.0)  # safer, slower: not chosen
+    run("lr1e-3", "rppo-cs", 150.0, 100.0)  # fastest but unsafe: not chosen
+    run("lr1e-4", "rppo-s", 120.0, 300.0)
+    run("lr3e-4", "rppo-s", 180.0, 500.0)  # none safe: the highest reward
+    found = tuning.runs("ll", tmp_path)
+    assert tuning.choose("ll", found) == {"rppo-cs": "lr1e-4", "rppo-s": "lr3e-4"}
