@@ -307,7 +307,9 @@ def test_a_tuning_setting_is_chosen_on_validation_by_the_domains_own_rule(tmp_pa
         d.mkdir(parents=True)
         scores = {"reward": {"mean": reward}, "landing_time": {"mean": landing}}
         (d / "summary.json").write_text(
-            json.dumps({"arch": arch, "rule_met": True, "rule_met_at": 1, "timesteps": 1, "validation": {"scores": scores}})
+            json.dumps(
+                {"arch": arch, "rule_met": True, "rule_met_at": 1, "timesteps": 1, "validation": {"scores": scores}}
+            )
         )
 
     run("lr1e-4", "rppo-cs", 210.0, 400.0)
