@@ -2,6 +2,8 @@ site_name: cskill
 site_description: Context+Skill agents, evolved with NSGA-II on games whose physics change
 repo_name: cskill
 docs_dir: docs
+exclude_docs: |
+  hooks.py
 strict: true
 theme:
   name: material

@@ -152,3 +152,17 @@ def on_page_markdown(markdown, page, config, files):
     if page.file.src_uri == "results.md":
         return _results_markdown()
     return markdown
+
+
+_ROLE = re.compile(r":(?:func|class|meth|mod|data|attr|obj|exc):<code>(~?)([^<]*)</code>")
+
+
+def _role(m: re.Match) -> str:
+    tilde, name = m.groups()
+    return f"<code>{name.rsplit('.', 1)[-1] if tilde else name}</code>"
+
+
+def on_page_content(html, page, config, files):
+    """The docstrings' Sphinx roles (``:func:`name```, ``:class:`~pkg.Name```) as plain code names, as Sphinx would
+    show them (a ``~`` keeps the last component)."""
+    return _ROLE.sub(_role, html)

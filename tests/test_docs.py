@@ -25,6 +25,9 @@ def test_the_docs_build_strictly(tmp_path):
     config = (tmp_path / "site" / "configuration" / "index.html").read_text()
     assert "evolution.population" in config and "domain.parameters.NAME.grid_steps" in config  # generated
     assert "Flappy Ball" in (tmp_path / "site" / "results" / "index.html").read_text()  # the report, included
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    assert "load_network" in api and not re.search(r":(func|class|meth|mod):<code>", api)  # roles rendered
+    assert not (tmp_path / "site" / "hooks.py").exists()  # the build's own code is not published
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))

@@ -75,3 +75,15 @@ def test_an_installed_cskill_trains_from_outside_the_checkout(tmp_path):
             timeout=300,
         )
         assert out.returncode == 0 and "Usage" in out.stdout, out.stderr[-2000:]
+
+
+def test_one_python_statement_the_one_pyproject_enforces():
+    import re
+
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"]
+    low, high = re.fullmatch(r">=3\.(\d+),<3\.(\d+)", spec).groups()
+    said = f"Python 3.{low} to 3.{int(high) - 1} (what `pyproject.toml` requires"
+    for page in ("README.md", "docs/getting-started.md"):
+        assert said in (ROOT / page).read_text(), page
