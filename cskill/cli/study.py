@@ -144,6 +144,9 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
         evaluator.close(force=interrupted)
     for name, result in results.items():
         print((f"[{name}] " if name else "") + result["headline"])
+    figures = sorted(p.relative_to(out) for p in out.rglob("*.png"))
+    print(f"report: {out / 'report.md'}  ({len(figures)} figures beside it, e.g. {figures[0] if figures else '-'})")
+    print(f"TensorBoard:   tensorboard --logdir {out}   (the figures as images)")
     return results[""] if list(results) == [""] else results
 
 
