@@ -44,6 +44,7 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
+  - md_in_html
 validation:
   links:
     not_found: warn
