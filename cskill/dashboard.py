@@ -4,19 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from torch.utils.tensorboard import SummaryWriter
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from torch.utils.tensorboard import SummaryWriter  # noqa: E402
-
-from cskill.domain import Domain  # noqa: E402
+from cskill.domain import Domain
+from cskill.figure import subplots
 
 
 def pareto_figure(domain: Domain, scores: np.ndarray, generation: int):
     """Scatter of the population's scores with the safe ones marked."""
-    fig, ax = plt.subplots(figsize=(4.5, 3.5), dpi=80)
+    fig, ax = subplots(figsize=(4.5, 3.5), dpi=80)
     safe = domain.safe(scores)
     ax.scatter(scores[~safe, 0], scores[~safe, 1], s=12, c="tab:gray", label="population")
     ax.scatter(scores[safe, 0], scores[safe, 1], s=14, c="tab:green", label="meets safety rule")

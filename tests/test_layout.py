@@ -110,3 +110,29 @@ def test_cskill_has_no_import_cycles():
     for m in sorted(names):
         if m not in state:
             visit(m, [m])
+
+
+def test_importing_cskill_sets_no_process_wide_state():
+    """A user's process keeps its matplotlib backend and torch's thread count: importing every module of the
+    package and evaluating in process change neither (checked in a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib, torch; matplotlib.use('svg'); torch.set_num_threads(2)\n"
+        "import pkgutil, importlib, cskill\n"
+        "for m in pkgutil.walk_packages(cskill.__path__, 'cskill.'):\n"
+        "    if 'ray' not in m.name and 'cli' not in m.name: importlib.import_module(m.name)\n"
+        "import numpy as np\n"
+        "from cskill.config import load_domain\n"
+        "from cskill.domain import Domain\n"
+        "from cskill.evaluation import LocalEvaluator\n"
+        "from cskill.networks import count_params\n"
+        "d = Domain(load_domain('fb'))\n"
+        "LocalEvaluator(d).evaluate('s', np.zeros((1, count_params('s', 6, 2)), np.float32),"
+        " d.fixed_tasks(d.nominal()[None], 1, 0))\n"
+        "print(matplotlib.get_backend(), torch.get_num_threads())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["svg", "2"]

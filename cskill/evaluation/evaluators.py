@@ -68,18 +68,22 @@ def gather(parts: list[Table]) -> Table:
 
 
 class LocalEvaluator:
-    """Evaluates in this process (one torch thread, as the workers)."""
+    """Evaluates in this process (one torch thread while it plays, as the workers)."""
 
     def __init__(self, domain: Domain):
         self.domain = domain
-        torch.set_num_threads(1)
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         parts = []
-        for job in plan(len(genomes), tasks.n_tasks, 1):
-            parts.append(play(self.domain, arch, genomes, tasks, job))
-            if progress:
-                progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # for this evaluation only: the caller's process keeps its own setting
+        try:
+            for job in plan(len(genomes), tasks.n_tasks, 1):
+                parts.append(play(self.domain, arch, genomes, tasks, job))
+                if progress:
+                    progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
+        finally:
+            torch.set_num_threads(threads)
         return gather(parts)
 
     def close(self, force: bool = False) -> None:

@@ -141,7 +141,9 @@ def _obstacles(run: dict, key: str | None) -> np.ndarray:
 def trajectory_figure(result: dict, domain: Domain):
     """Each architecture's path on the behaviour task, over the obstacles the env reports (or None). When the
     obstacles depend on the play, each architecture gets its own panel over the obstacles it met."""
-    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    from cskill.figure import subplots
 
     beh = domain.cfg.behaviour
     if not beh.position_key:
@@ -151,14 +153,14 @@ def trajectory_figure(result: dict, domain: Domain):
     first = next(iter(obstacles.values()))
     shared = all(o.shape == first.shape and np.array_equal(o, first) for o in obstacles.values())
     panels = [list(runs)] if shared else [[arch] for arch in runs]
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         len(panels), 1, figsize=(11, 3.2 if shared else 1.0 + 2.0 * len(panels)), dpi=90, sharex=True, squeeze=False
     )
     xmax = 0.0
     for ax, archs in zip(axes[:, 0], panels):
         obs = obstacles[archs[0]]
         for x0, y0, x1, y1 in obs:
-            ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.5))
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.5))
         for arch in archs:
             pos = np.asarray(runs[arch]["path"])
             if len(pos):

@@ -5,17 +5,14 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from cskill.domain import Domain  # noqa: E402
-from cskill.network_file import Network  # noqa: E402
-from cskill.networks import ARCHS  # noqa: E402
-from cskill.study.runs import UNFINISHED  # noqa: E402
-from cskill.study.stats import groups_of, paired  # noqa: E402
+from cskill.domain import Domain
+from cskill.figure import subplots
+from cskill.network_file import Network
+from cskill.networks import ARCHS
+from cskill.study.runs import UNFINISHED
+from cskill.study.stats import groups_of, paired
 
 # ((group a, group b), [(network a, network b), ...], what the pairs are); a group's name may hold "-" (ppo-cs)
 PairSet = list[tuple[tuple[str, str], list[tuple[int, int]], str]]
@@ -24,7 +21,7 @@ PairSet = list[tuple[tuple[str, str], list[tuple[int, int]], str]]
 def difference_histograms(table, domain: Domain, pairs: PairSet):
     """The paper's Figures 3-5: per pair (rows) and objective (columns), the per-episode differences."""
     rows = max(len(pairs), 1)
-    fig, axes = plt.subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False, dpi=90)
+    fig, axes = subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False, dpi=90)
     for r, ((a, b), nets, what) in enumerate(pairs):
         a, b = a.upper(), b.upper()
         for j, ob in enumerate(domain.objectives):
@@ -57,7 +54,7 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
     names = domain.names
     groups = groups_of(nets)
     axis_pairs = list(itertools.combinations(range(len(names)), 2))
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         len(groups),
         len(axis_pairs),
         figsize=(3.1 * len(axis_pairs), 3.0 * len(groups)),
@@ -108,7 +105,7 @@ def seed_plot(st: dict, domain: Domain):
     arch = {g: g.removesuffix(UNFINISHED) for g in st["groups"]}
     archs = _arch_order(set(arch.values()))
     groups = sorted(st["groups"], key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         1,
         len(domain.objectives),
         figsize=(max(4.2, 0.9 * len(groups) + 1.5) * len(domain.objectives), 3.6),
@@ -161,9 +158,7 @@ def distance_plot(st: dict, domain: Domain):
     panels = [(ob.name, ob.sense.value) for ob in domain.objectives] + (
         [("safe_share", "max")] if "safety" in bd else []
     )
-    fig, axes = plt.subplots(
-        1, len(panels), figsize=(4.6 * len(panels), 3.6), squeeze=False, dpi=90, layout="constrained"
-    )
+    fig, axes = subplots(1, len(panels), figsize=(4.6 * len(panels), 3.6), squeeze=False, dpi=90, layout="constrained")
     for j, (name, sense) in enumerate(panels):
         ax = axes[0, j]
         scale = 100.0 if name == "safe_share" else 1.0
@@ -204,7 +199,7 @@ def reference_maps(points: np.ndarray, arrays: dict, domain: Domain):
     names = domain.names
     rows = ["feasible"] + [k for k in arrays if k.startswith("normalized_")]
     axis_pairs = list(itertools.combinations(range(len(names)), 2))
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         len(rows),
         len(axis_pairs) + 1,
         figsize=(3.1 * (len(axis_pairs) + 1), 3.0 * len(rows)),
@@ -264,7 +259,4 @@ def save(fig, path: Path) -> None:
     """Save a figure as PNG and close it."""
     from cskill.checkpoint import savefig_atomic
 
-    try:
-        savefig_atomic(fig, path, bbox_inches="tight")
-    finally:
-        plt.close(fig)
+    savefig_atomic(fig, path, bbox_inches="tight")

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import numpy as np  # noqa: E402
-
-from cskill.domain import Domain  # noqa: E402
-from cskill.network_file import Network  # noqa: E402
-from cskill.study.figures import PairSet, _arch_order, _points  # noqa: E402,F401
-from cskill.study.runs import UNFINISHED  # noqa: E402
-from cskill.study.stats import columns  # noqa: E402
+from cskill.domain import Domain
+from cskill.network_file import Network
+from cskill.study.figures import PairSet, _arch_order, _points  # noqa: F401
+from cskill.study.runs import UNFINISHED
+from cskill.study.stats import columns
 
 # (pair name, [(network a, network b), ...], what the pairs are)
 
