@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test test-fast test-e2e test-cluster lint format docs docs-serve bench train baseline tensorboard record results clean
+.PHONY: install test test-results test-fast test-e2e test-cluster lint format docs docs-serve bench train baseline tensorboard record results clean
 
 install: $(STAMP)
 
@@ -16,8 +16,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: lint  ## every tier: unit (in-process), e2e (subprocess runs, the docs build), cluster (Ray, launchers)
-	$(BIN)/python -m pytest -q
+test: lint  ## every tier but the results': unit, e2e (subprocess runs, the docs build), cluster (Ray, launchers), on both cores
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=10 --ignore=tests/test_results.py
+
+test-results: install  ## the published results' reproductions: every committed small study recomputed (about 10 min)
+	$(BIN)/python -m pytest -q -n 2 --durations=10 tests/test_results.py
 
 test-fast: install  ## the unit tier only: fast, in-process
 	$(BIN)/python -m pytest -q -m "not e2e and not cluster"

@@ -20,6 +20,14 @@ def pytest_configure(config):
     config.addinivalue_line("markers", "e2e: end-to-end runs of train.py / generalize.py in subprocesses (slow)")
 
 
+def pytest_collection_modifyitems(config, items):
+    """With ``-n`` (pytest-xdist, ``--dist loadgroup``): the Ray and launcher tests share one worker, one after
+    the other (their clusters are the machine's); every other file may run beside them."""
+    for item in items:
+        if item.get_closest_marker("cluster") is not None:
+            item.add_marker(pytest.mark.xdist_group("cluster"))
+
+
 @pytest.fixture(scope="session")
 def fb_domain():
     from cskill.domain import Domain

@@ -125,11 +125,24 @@ def test_recycling_replaces_the_workers_before_every_nth_evaluation_and_never_at
     assert not any(never.due() for _ in range(1000)) and never.restarts == 0
 
 
-def test_the_in_process_evaluator_uses_one_thread_as_the_workers_do(fb_domain):
+def test_the_in_process_evaluator_plays_on_one_thread_and_gives_the_callers_back(fb_domain):
+    """As the workers do, it plays on one torch thread (seen from its progress callback, called between jobs);
+    the caller's own setting is untouched by building it and restored after it has played."""
+    from cskill.networks import count_params
+
     torch.set_num_threads(2)
     try:
-        LocalEvaluator(fb_domain)
-        assert torch.get_num_threads() == 1
+        ev = LocalEvaluator(fb_domain)
+        assert torch.get_num_threads() == 2
+        seen: list[int] = []
+        genomes = np.zeros((2, count_params("s", 6, 2)), np.float32)
+        ev.evaluate(
+            "s",
+            genomes,
+            fb_domain.fixed_tasks(fb_domain.nominal()[None], 1, 0),
+            lambda n: seen.append(torch.get_num_threads()),
+        )
+        assert seen and set(seen) == {1} and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(1)
 
