@@ -114,6 +114,8 @@ def _num(x, fmt: str = ".3g") -> str:
 def claim_table(study: Path, analyses: tuple[str, ...] = ("primary", "all_runs")) -> list[str]:
     """The claim's verdicts of a committed study (its stats.json), per analysis, pair and objective, with the
     difference of per-seed means, the permutation p and the smallest difference the test detects at 80 % power."""
+    from cskill.study.families import bound_text
+
     st = json.loads((study / "stats.json").read_text())
     out = [
         "| analysis (family size) | pair | objective | verdict | seeds | mean difference | uncorrected p "
@@ -128,16 +130,9 @@ def claim_table(study: Path, analyses: tuple[str, ...] = ("primary", "all_runs")
                 f"{r['pair'].replace('-', ' vs ', 1) if r['pair'].count('-') == 1 else _pair(r['pair'])} | "
                 f"{r['objective']} ({r['sense']}) | **{r['verdict']}** | {r['seeds'][0]} vs {r['seeds'][1]} | "
                 f"{_num(r.get('mean_diff'), '.2f')} | {_num(r.get('perm_p'))} | {_num(r.get('holm_p'))} | "
-                f"{_num(r.get('bh_q'))} | {_bound(r)} | {_detectable(r)} |"
+                f"{_num(r.get('bh_q'))} | {bound_text(r)} | {_detectable(r)} |"
             )
     return out
-
-
-def _bound(r: dict) -> str:
-    if r.get("advantage_bound95") is None:
-        return "n/a"
-    share = r.get("bound_share")
-    return f"{r['advantage_bound95']:.3g}" + (f" ({100 * share:.0f} %)" if share is not None else "")
 
 
 def _detectable(r: dict) -> str:

@@ -6,6 +6,7 @@ import numpy as np
 
 from cskill.domain import Domain
 from cskill.network_file import Network
+from cskill.study.families import bound_text
 from cskill.study.figures import PairSet, _arch_order, _points  # noqa: F401
 from cskill.study.runs import UNFINISHED
 from cskill.study.stats import columns
@@ -218,14 +219,6 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
     return out
 
 
-def _bound(r: dict) -> str:
-    """CS's largest compatible advantage (one-sided 95 %) and its share of the other's mean, or n/a."""
-    if r.get("advantage_bound95") is None:
-        return "n/a"
-    share = r.get("bound_share")
-    return f"{r['advantage_bound95']:.3g}" + (f" ({100 * share:.0f} %)" if share is not None else "")
-
-
 def _claim(st: dict) -> list[str]:
     """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`)."""
     if not st.get("claim"):
@@ -269,7 +262,7 @@ def _claim(st: dict) -> list[str]:
                 f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))}"
                 f"{' (' + _p(r['perm_p_abs']) + ')' if 'perm_p_abs' in r else ''} | "
                 f"{_p(r['holm_p']) if 'holm_p' in r else 'n/a'} | {_p(r['bh_q']) if 'bh_q' in r else 'n/a'} | "
-                f"{_bound(r)} | "
+                f"{bound_text(r)} | "
                 f"{_f(r.get('detectable_80'))} | {_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |"
             )
     return out
