@@ -179,3 +179,5 @@ def test_every_key_of_the_schemas_and_their_free_mappings_is_known():
     assert unknown_key("grid_steps", StudyConfig) is None
     assert "did you mean log.print_every" in unknown_key("log.print_evry", TrainConfig)
     assert "not a block" in unknown_key("seed.x", TrainConfig)
+    assert unknown_key("domain.stop.0.value", TrainConfig) is None  # a list's item, by its index
+    assert "did you mean domain.stop.0.value" in unknown_key("domain.stop.0.valeu", TrainConfig)

@@ -53,6 +53,11 @@ def unknown_key(key: str, schema: type) -> str | None:
                 tp = args[1] if len(args) == 2 else typing.Any
                 seen.append(part)
                 continue
+            if origin in (list, typing.List) and part.isdigit():  # noqa: UP006  (an item: domain.stop.0.value)
+                args = typing.get_args(tp)
+                tp = args[0] if args else typing.Any
+                seen.append(part)
+                continue
             if origin is typing.Union:
                 inner = [a for a in typing.get_args(tp) if a is not type(None)]
                 tp = inner[0] if inner else typing.Any

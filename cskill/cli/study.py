@@ -151,7 +151,12 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
 
 
 def entry() -> None:
-    """The command's entry point (also the console script)."""
+    """The command's entry point (also the console script): every key must be a setting (one line, before
+    anything is written), then the Hydra app."""
+    from cskill.cli import check_keys
+    from cskill.config import StudyConfig
+
+    check_keys(sys.argv[1:], StudyConfig)
     main()
 
 
