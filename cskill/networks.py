@@ -1,6 +1,6 @@
 """Skill, Context and Controller modules, their genome layout, and the batched population form.
 
-Architectures (n observations, a action outputs; shared/spec/networks-and-evolution.md):
+Architectures (n observations, a action outputs; docs/protocol.md):
 
 - ``cs``: controller on concat[context h_t (10), skill output (5)]
 - ``c``: controller on h_t

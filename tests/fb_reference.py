@@ -1,4 +1,4 @@
-"""A plain-Python Flappy Ball written straight from shared/spec/flappy-ball.md.
+"""A plain-Python Flappy Ball written straight from the domain's rules (docs/domains/flappy-ball.md).
 
 One ball, a list of pipe dicts, the seven sub-steps in order, a hand-written
 closest-point test. It shares nothing with envs/ but the course drawing, so the

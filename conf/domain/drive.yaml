@@ -1,4 +1,4 @@
-# Driving (shared/spec/driving.md): the paper's CARLA domain rebuilt on highway-env (envs/driving/).
+# Driving (docs/domains/driving.md): the paper's CARLA domain rebuilt on highway-env (envs/driving/).
 # The env supplies the observation size (5 rays), the action space (two tanh outputs) and the nominal values.
 defaults:
   - /domain_schema@_here_

@@ -1,4 +1,4 @@
-# Flappy Ball (shared/spec/flappy-ball.md): everything about the domain as data.
+# Flappy Ball (docs/domains/flappy-ball.md): everything about the domain as data.
 # The env supplies the observation size, the action space and the nominal values.
 defaults:
   - /domain_schema@_here_

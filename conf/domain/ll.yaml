@@ -1,4 +1,4 @@
-# LunarLander (shared/spec/lunar-lander.md) on Gymnasium's LunarLander-v3 physics.
+# LunarLander (docs/domains/lunar-lander.md) on Gymnasium's LunarLander-v3 physics.
 # Paper units: main 20 = Gymnasium's 13.0, side 1 = 0.6, mass 8 = hull density 5.0 (see envs/lunar_lander/).
 # The env supplies the observation size, the action space and the nominal values.
 defaults:
