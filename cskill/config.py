@@ -96,10 +96,9 @@ class EvaluatorConfig:
     kind: EvaluatorKind = EvaluatorKind.auto
     address: Optional[str] = None  # None: start a local Ray cluster; "auto" or "ray://host:port": join one
     num_actors: Optional[int] = None  # default: the CPUs the cluster reports / cpus_per_actor
-    cpus_per_actor: float = 1.0
-    # worker processes / Ray actors are replaced after this many evaluations (0: never): a simulator's bindings may leak
-    # memory at every reset (one does: README, evaluator.recycle_after), which a long run would pile up
-    recycle_after: int = 500  # = cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
+    cpus_per_actor: float = 1.0  # CPUs each Ray actor reserves
+    # the same value as cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
+    recycle_after: int = 500  # evaluations after which the workers are replaced by fresh ones (0: never); bounds memory
 
 
 @dataclass
@@ -298,7 +297,7 @@ class StudyConfig:
     # are ARCH@NAME, tested among themselves (the claim) and against the paper protocol's ARCH
     ablations: Any = None
     domain: Optional[DomainConfig] = None  # default: the domain the runs were trained on
-    out: str = MISSING
+    out: str = MISSING  # where the report, stats.json and figures go
     seed: int = 12345  # seeds of the test episodes: every network meets the same ones
     workers: int = 0  # processes (0 = one per core)
     evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)

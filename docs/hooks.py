@@ -62,8 +62,22 @@ def _default(f) -> str:
     return f"`{v!r}`" if not isinstance(v, str) or v else "`''`"
 
 
-def _table(cls, prefix: str) -> list[str]:
+def _app_defaults(name: str) -> dict:
+    """The top-level values a command's own YAML (conf/NAME.yaml) sets over the schema's defaults."""
+    import yaml
+
+    data = yaml.safe_load((ROOT / "conf" / f"{name}.yaml").read_text()) or {}
+    return {k: v for k, v in data.items() if k not in ("defaults", "hydra") and not isinstance(v, dict)}
+
+
+def _shown(v) -> str:
+    text = re.sub(r"\$\{now:[^}]*\}", "DATE", str(v))
+    return f"`{text}`" if v is not None else "`None`"
+
+
+def _table(cls, prefix: str, app: dict | None = None) -> list[str]:
     hints, notes = typing.get_type_hints(cls), _comments(cls)
+    app = app or {}
     rows = [
         f"### `{prefix or cls.__name__}`",
         "",
@@ -78,8 +92,9 @@ def _table(cls, prefix: str) -> list[str]:
         key = f"{prefix}.{f.name}" if prefix else f.name
         if dataclasses.is_dataclass(t):
             nested.append((t, key))
+        default = _shown(app[f.name]) if f.name in app else _default(f)
         rows.append(
-            f"| `{key}` | {_type(t) if not dataclasses.is_dataclass(t) else 'block'} | {_default(f)} | "
+            f"| `{key}` | {_type(t) if not dataclasses.is_dataclass(t) else 'block'} | {default} | "
             f"{notes.get(f.name, '').replace('|', '/')} |"
         )
     out = rows + [""]
@@ -96,11 +111,23 @@ def config_reference() -> str:
 
     parts = [
         "## Training: `train.py`",
-        *_table(c.TrainConfig, ""),
+        *_table(c.TrainConfig, "", _app_defaults("train")),
         "## The study: `generalize.py`",
-        *_table(c.StudyConfig, ""),
+        *_table(c.StudyConfig, "", _app_defaults("generalize")),
         "## Gradient-RL baselines: `baseline.py`",
-        *_table(c.BaselineConfig, ""),
+        *_table(c.BaselineConfig, "", _app_defaults("baseline")),
+        "## Hydra's own settings, on any of the three commands",
+        "",
+        "| key | default | meaning |",
+        "|---|---|---|",
+        "| `hydra.run.dir` | `runs/DOMAIN/ARCH/seedN` (`train.py`), `runs/DOMAIN/ALGO/seedN` (`baseline.py`) | "
+        "where a run writes; the same directory resumes it |",
+        "| `hydra.sweep.dir` | `runs/sweeps/DATE` | with `-m`: where a sweep's runs go; name it to resume the sweep |",
+        "| `hydra.sweep.subdir` | `DOMAIN_ARCH_seedN` | with `-m`: each run's folder in the sweep |",
+        "| `hydra/launcher` | `basic` | with `-m`: `joblib`, `submitit_local` or `slurm` (see Running on a cluster) |",
+        "| `-m` | off | a sweep over comma-separated values (`seed=0,1,2`) |",
+        "| `--cfg job` | | print the resolved config and exit |",
+        "",
         "## A domain: `conf/domain/NAME.yaml` (`domain.*`)",
         *_table(c.DomainConfig, "domain"),
         *_table(c.ParameterConfig, "domain.parameters.NAME"),
