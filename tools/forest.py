@@ -87,6 +87,7 @@ def rows(studies=STUDIES, results: Path = RESULTS, analyses: tuple[str, ...] = A
                         "bound_share": r.get("bound_share"),
                         "detectable": r.get("detectable_80"),
                         "verdict": r["verdict"],
+                        "seeds": tuple(r["seeds"]),
                     }
                 )
     return out
@@ -190,13 +191,14 @@ def verdict_table(found: list[dict]) -> list[str]:
 
 
 def report_family(found: list[dict]) -> dict:
-    """Every distinct test of the report as one family: a comparison that two analyses repeat (the same pair,
-    objective, seeds and numbers in one study) counts once; Holm and BH over all of them."""
+    """Every distinct test of the report as one family: a comparison that a second analysis repeats (in one study,
+    the same pair, objective and seeds with the same p: all runs when every run met the rule, the feasible part
+    when it is nearly the whole grid) counts once; Holm and BH over all of them."""
     from cskill.study.families import benjamini_hochberg, holm
 
     distinct: dict[tuple, dict] = {}
     for r in found:
-        distinct.setdefault((r["study"], r["pair"], r["objective"], round(r["advantage"], 12), r["p"]), r)
+        distinct.setdefault((r["study"], r["pair"], r["objective"], r["seeds"], r["p"]), r)
     ps = [r["p"] for r in distinct.values()]
     low = [r for r in distinct.values() if r["p"] < 0.05]
     return {
