@@ -2,7 +2,7 @@
 
     python -m envs.record --out fb.gif --seed 0 --param gravity=0.6 --param flap=-8 --steps 300
     python -m envs.record --env cskill/Driving-v0 --option track=B --policy reference --out b.gif
-    python -m envs.record --policy run:runs/drive/cs/seed0 --option track=B --param alpha=1.3 --out cs_b.gif
+    python -m envs.record --policy run:results/drive/cs_seed0 --option track=B --param alpha=1.3 --out cs_b.gif
 
 Policies: ``heuristic`` (Flappy Ball: flap when below the gap's centre, forward when
 slower than 8 px/step), ``reference`` (driving: the fixed rangefinder controller),
