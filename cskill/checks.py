@@ -243,17 +243,10 @@ def check_train(cfg: TrainConfig) -> None:
         _need(e, _finite(v) and v >= 0.0, f"evolution.{key}", v, "is a distribution index: must be >= 0")
     _need(
         e,
-        _finite(ev.gene_bound) and ev.gene_bound > 0,
+        _finite(ev.gene_bound) and 0 < ev.gene_bound <= MAX_GENE,
         "evolution.gene_bound",
         ev.gene_bound,
-        "must be > 0 (genes live in [-bound, bound])",
-    )
-    _need(
-        e,
-        _finite(ev.gene_bound) and ev.gene_bound <= MAX_GENE,
-        "evolution.gene_bound",
-        ev.gene_bound,
-        f"must be <= {MAX_GENE:g} (genes are float32)",
+        f"must be in (0, {MAX_GENE:g}] (genes live in [-bound, bound], as float32)",
     )
     _need(
         e,
@@ -262,7 +255,6 @@ def check_train(cfg: TrainConfig) -> None:
         ev.init_std,
         f"must be in (0, {MAX_GENE:g}] (genes are float32)",
     )
-
     _need(e, cfg.workers >= 0, "workers", cfg.workers, "must be >= 0 (0 = one process per core, 1 = in-process)")
     e += evaluator_errors(cfg.evaluator)
     e += episodes_errors(cfg.validation_episodes, "validation_episodes")
@@ -317,7 +309,7 @@ def algo_size_errors(a: Any, key: str = "algo") -> list[str]:
     """Bounds on an agent's sizes read before anything is built (a config or an agent file)."""
     e: list[str] = []
     _need(e, 1 <= a.n_stack <= MAX_STACK, f"{key}.n_stack", a.n_stack, f"must be in [1, {MAX_STACK}]")
-    _need(e, 1 <= a.lstm_hidden_size <= MAX_LSTM, f"{key}.lstm_hidden_size", a.lstm_hidden_size, f"<= {MAX_LSTM}")
+    _need(e, 1 <= a.lstm_hidden_size <= MAX_LSTM, f"{key}.lstm_hidden_size", a.lstm_hidden_size, f"in [1, {MAX_LSTM}]")
     return e
 
 
@@ -332,7 +324,7 @@ def check_baseline(cfg: BaselineConfig) -> None:
         _need(e, getattr(cfg, key) >= 1, key, getattr(cfg, key), "must be >= 1")
     e += episodes_errors(cfg.validation_episodes, "validation_episodes")
     e += algo_size_errors(a)
-    for key in ("n_stack", "n_steps", "n_epochs", "lstm_hidden_size"):
+    for key in ("n_steps", "n_epochs"):  # n_stack and lstm_hidden_size: algo_size_errors
         _need(e, getattr(a, key) >= 1, f"algo.{key}", getattr(a, key), "must be >= 1")
     _need(
         e,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any
 
 from cskill.config import DomainConfig, available, load_domain, plain, typed
@@ -109,20 +109,6 @@ def closed_name(value: Any, allowed: tuple[str, ...] | list[str], key: str, sour
         shown = repr(value)[:80]
         raise ValueError(f"{source}: {key}={shown} is not one of {', '.join(allowed)}")
     return value
-
-
-def inside(base: Path, name: str, source: str, key: str) -> Path:
-    """``base/name`` for a relative name from a file that stays inside ``base`` (no ``..``, no absolute path,
-    no symlink on the way), else a one-line ValueError naming the file and the key."""
-    parts = PurePosixPath(name).parts if isinstance(name, str) else ()
-    if not parts or PurePosixPath(name).is_absolute() or any(p in ("..", ".") for p in parts) or "\\" in name:
-        raise ValueError(f"{source}: {key}={str(name)[:80]!r} must be a file name inside {base}")
-    path, here = Path(base), Path(base)
-    for p in parts:
-        here = here / p
-        if here.is_symlink():
-            raise ValueError(f"{source}: {key}={name!r} goes through the symlink {here}; it is not followed")
-    return path.joinpath(*parts)
 
 
 def symlinks_in(directory: Path, limit: int = 5) -> list[Path]:

@@ -101,7 +101,7 @@ def test_collect_results_builds_no_path_from_a_summarys_arch(tmp_path):
         collect_results.collect(campaign, out)
     assert not (tmp_path / "escaped_seed0").exists() and not out.exists()
     _summary(run, seed="0/../../x", wall_time_s=1.0, generations=1)
-    with pytest.raises(ValueError, match="seed=.* is not a whole number"):
+    with pytest.raises(ValueError, match=r'summary.json: seed="0/\.\./\.\./x" must be int'):
         collect_results.collect(campaign, out)
 
 
@@ -187,7 +187,7 @@ def test_an_episode_cache_entry_is_verified_and_a_bad_one_is_played_again(tmp_pa
         capsys.readouterr()
         again = evaluate_networks([net], domain, tasks, ev, cache_dir=cache)
         np.testing.assert_array_equal(again["f0"], truth["f0"])  # played again, not the file's numbers
-        assert f"warning: episode cache entry {entry}: {why.strip()}" in capsys.readouterr().out
+        assert f"warning: cache entry {entry}: {why.strip()}" in capsys.readouterr().out
     entry.write_bytes(entry.read_bytes()[:100])  # truncated
     again = evaluate_networks([net], domain, tasks, ev, cache_dir=cache)
     np.testing.assert_array_equal(again["f0"], truth["f0"])

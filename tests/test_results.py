@@ -230,3 +230,17 @@ def test_the_forest_plot_and_verdict_table_are_the_stats_files_numbers(tmp_path)
     assert fam["smallest_holm"] >= fam["smallest_p"] * 1.0 and fam["below_05"] >= fam["reversed_below_05"]
     forest.plot(rows, tmp_path / "f.png")  # it draws from these rows alone
     assert (tmp_path / "f.png").stat().st_size > 10_000
+
+
+def test_the_forest_names_every_claim_pair_by_its_group_and_architectures():
+    import forest
+
+    cases = {
+        "cs-c": ("paper protocol", "CS vs C"),
+        "cs@fair-s@fair": ("parents replayed", "CS vs S"),
+        "cs@public-c@public": ("public script", "CS vs C"),
+        "ppo-cs-ppo-s": ("PPO-trained (two algorithms)", "CS vs S"),
+        "rppo-cs-rppo-c": ("PPO-trained (one algorithm)", "CS vs C"),  # not "RCS vs RC"
+    }
+    for pair, (group, label) in cases.items():
+        assert (forest.group_of(pair), forest.label_of(pair)) == (group, label), pair

@@ -345,12 +345,10 @@ def block(kind: str, folder: Path) -> list[str]:
             return ["*(the study is not built yet: `make results`)*"]
         return STUDY_TABLES[kind](folder)
     if kind == "verdict":  # the current studies, all of them (the folder names none: "all")
-        return _verdict()
+        forest = _forest()
+        return forest.verdict_table(forest.rows()) + [""] + forest.summary_lines()
     if kind == "claims":  # the paper's claims point by point, from the current studies
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        import forest
-
-        return forest.claims_table()
+        return _forest().claims_table()
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
@@ -361,16 +359,17 @@ def block(kind: str, folder: Path) -> list[str]:
     if kind == "luck":
         return luck(found)
     raise ValueError(
-        f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen, verdict)"
+        f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen, "
+        "verdict, claims)"
     )
 
 
-def _verdict() -> list[str]:
-    """The report's opening table and its report-wide family (tools/forest.py, from the current studies)."""
+def _forest():
+    """tools/forest.py, beside this file: the report's picture, verdict table and claims table."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import forest
 
-    return forest.verdict_table(forest.rows()) + [""] + forest.summary_lines()
+    return forest
 
 
 def readme(path: Path) -> str:
@@ -458,6 +457,7 @@ def _destination(summary_path: Path, s, out: Path) -> Path:
 
 def collect(campaign: Path, out: Path) -> None:
     """Copy each finished run's small outputs into ``out`` (never through a symlink, never outside ``out``)."""
+    from cskill.study.runs import read_summary
     from cskill.trust import refuse_symlinks
 
     done, going = [], []
@@ -467,7 +467,7 @@ def collect(campaign: Path, out: Path) -> None:
             going.append(run.name)
             continue
         refuse_symlinks(run)
-        s = json.loads(summary.read_text())
+        s = read_summary(summary)  # every field type-checked
         dest = _destination(summary, s, out)
         dest.mkdir(parents=True, exist_ok=True)
         refuse_symlinks(dest, "results folder")

@@ -12,6 +12,7 @@ claim (runs that met their rule; all runs). Each is signed so that the right-han
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -34,16 +35,16 @@ GROUP_NAMES = {"": "paper protocol", "fair": "parents replayed", "public": "publ
 def group_of(pair: str) -> str:
     """The group of runs a claim pair compares (its architectures' ablation or optimizer)."""
     if pair.startswith("rppo-"):
-        return "PPO-trained, one algorithm"
+        return "PPO-trained (one algorithm)"
     if pair.startswith("ppo-"):
-        return "PPO-trained"
+        return "PPO-trained (two algorithms)"  # CS and C by RecurrentPPO with a context-reading critic, S by PPO
     ablation = pair.split("-")[0].partition("@")[2]
     return GROUP_NAMES.get(ablation, ablation)
 
 
 def label_of(pair: str) -> str:
     """``cs@fair-c@fair`` -> ``CS vs C``."""
-    a, b = pair.replace("ppo-", "").replace("rppo-", "").split("-", 1)
+    a, b = re.sub(r"\br?ppo-", "", pair).split("-", 1)
     return f"{a.split('@')[0].upper()} vs {b.split('@')[0].upper()}"
 
 

@@ -106,10 +106,9 @@ def is_recurrent(algo: AlgoConfig) -> bool:
 
 def policy_kwargs(algo: AlgoConfig, domain: Domain) -> dict[str, Any]:
     """The policy's constructor arguments (plain values, from the algo and the domain's action units)."""
-    if algo.kind is Algo.rppo_arch:
-        return {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch), "own_critic_lstm": True}
-    if algo.kind is Algo.ppo_arch:
-        return {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch)}
+    if algo.kind in (Algo.ppo_arch, Algo.rppo_arch):
+        kw: dict[str, Any] = {"arch": algo.arch, "n_act": int(domain.n_act), "critic": list(algo.net_arch)}
+        return {**kw, "own_critic_lstm": True} if algo.kind is Algo.rppo_arch else kw
     out: dict[str, Any] = {"net_arch": list(algo.net_arch)}
     if algo.kind is Algo.recurrent_ppo:
         out.update(lstm_hidden_size=int(algo.lstm_hidden_size), enable_critic_lstm=bool(algo.enable_critic_lstm))

@@ -70,15 +70,14 @@ class ActorCritic(nn.Module):
     ``forward_actor`` returns the controller's tanh outputs (``latent_dim_pi`` = action units).
     """
 
-    def __init__(self, arch: str, n_obs: int, n_act: int, critic: list[int], critic_context: bool | None = None):
+    def __init__(self, arch: str, n_obs: int, n_act: int, critic: list[int], critic_context: bool):
         super().__init__()
         net = ContextSkillNet(arch, n_obs, n_act)  # its modules, with their torch default initialization
         self.arch, self.n_obs = arch, n_obs
         self.context_in = has_context(arch)
         self.skill = net.skill if net.has_skill else None
         self.controller = net.controller
-        # the critic reads [h_t, obs_t]: its own LSTM's h_t (critic_context True), the actor's (legacy cs, c) or none
-        critic_context = self.context_in if critic_context is None else critic_context
+        # critic_context: the critic reads [h_t, obs_t] (an LSTM's h_t, its own or the actor's), else obs_t alone
         layers, width = [], (CONTEXT_SIZE if critic_context else 0) + n_obs
         for h in critic:
             layers += [nn.Linear(width, h), nn.Tanh()]
@@ -119,7 +118,7 @@ class ActionHead(nn.Module):
 class _Arch:
     """What both policies share: the arch's extractor and the action head on its outputs."""
 
-    def _setup(self, arch: str, n_act: int | None, critic, critic_context: bool | None = None) -> None:
+    def _setup(self, arch: str, n_act: int | None, critic, critic_context: bool) -> None:
         self.arch, self.critic_arch, self.critic_context = arch, list(critic), critic_context
         self.n_units, self.combos = _action_units(self.action_space, n_act)
 
@@ -140,7 +139,7 @@ class ArchPolicy(_Arch, ActorCriticPolicy):
         if has_context(arch):
             raise ValueError(f"{arch!r} has a context module: use ArchRecurrentPolicy")
         self.observation_space, self.action_space = observation_space, action_space  # for _setup, before nn.Module
-        self._setup(arch, n_act, critic)
+        self._setup(arch, n_act, critic, critic_context=False)
         super().__init__(observation_space, action_space, lr_schedule, ortho_init=False, **kw)
 
 

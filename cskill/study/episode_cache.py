@@ -146,7 +146,7 @@ def load(path: Path, n_rows: int, k: str, columns: tuple[str, ...] = ("f0", "f1"
             problem = "its digest does not match its key and content"
     if problem is not None:
         if warn:
-            warn(f"warning: episode cache entry {path}: {problem}; the network is played again")
+            warn(f"warning: cache entry {path}: {problem}; its episodes are played again")
         return None
     return table
 

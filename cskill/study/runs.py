@@ -21,6 +21,7 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
     A path is taken literally when it exists (a directory may be named ``run[1]``); only a path that does not
     exist is read as a glob pattern, and then it says so when nothing matches."""
     out: list[str] = []
+    seen: set[str] = set()  # resolved paths: one run once, however it is spelled (``x``, ``x/``, ``./x``)
     for p in map(str, patterns):
         if glob.has_magic(p) and not Path(p).exists():
             hits = [h for h in sorted(glob.glob(p)) if run_files(h)[0].exists()]
@@ -31,8 +32,11 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
                 )
         else:
             hits = [p]
-        out += [h for h in hits if os.path.realpath(h) not in {os.path.realpath(o) for o in out}]
-    return out  # one run once, however it is spelled (``x``, ``x/``, ``./x``)
+        for h in hits:
+            if os.path.realpath(h) not in seen:
+                seen.add(os.path.realpath(h))
+                out.append(h)
+    return out
 
 
 # the fields of a run's summary.json a study reads, and the types each must have (a received file is data)

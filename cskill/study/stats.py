@@ -421,8 +421,9 @@ def verdict_power(first: dict, second: dict) -> dict:
 
 def claim(st: dict, domain: Domain) -> dict:
     """The paper's claim per analysis, pair (CS vs C, CS vs S) and objective, read off the study's seed-level
-    tests as the analysis plan fixed it; no correction for multiple comparisons (``tests``: how many there
-    are in each analysis)."""
+    tests as the analysis plan fixed it. The verdict reads the uncorrected p; each analysis is one family
+    (``tests``: its size), with Holm's and Benjamini-Hochberg's adjusted p beside each row's
+    (:func:`cskill.study.families.adjust_family`) and CS's largest compatible advantage."""
     senses = {ob.name: ob.sense.value for ob in domain.objectives}
     out = {}
     for name, (what, groups_at, tests_at) in ANALYSES.items():

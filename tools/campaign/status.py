@@ -46,7 +46,9 @@ def plan(path: Path | None = None) -> list[str]:
 def _name(algo: str, overrides: list[str]) -> str:
     """A baseline's name in results/ and in its sweep: the algo's, or ``PREFIX-ARCH`` for an algo whose actor is
     an architecture (``rppo-cs`` for ``rppo_arch arch=cs``, ``ppo-cs`` for ``ppo_arch``)."""
-    prefix = {"ppo_arch": "ppo", "rppo_arch": "rppo"}.get(algo)
+    from cskill.config import ARCH_ALGOS
+
+    prefix = ARCH_ALGOS.get(algo)
     if prefix is None:
         return algo
     arch = next((o.split("=", 1)[1] for o in overrides if o.startswith("arch=")), "cs")
