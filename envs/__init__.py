@@ -1,4 +1,5 @@
-"""Gymnasium environments of cskill: Flappy Ball (pymunk), LunarLander (Box2D), Driving (highway-env).
+"""Gymnasium environments of cskill: Flappy Ball (pymunk), LunarLander (Box2D), Driving (highway-env),
+CartPole and Pendulum (Gymnasium's, with their physics set per episode).
 
 Importing this package registers the ids with Gymnasium::
 
@@ -42,5 +43,20 @@ if "cskill/Driving-v0" not in registry:
         entry_point="envs.checker:driving",
         vector_entry_point="envs.driving.env:DrivingVectorEnv",
         max_episode_steps=600,
+        disable_env_checker=True,
+    )
+if "cskill/CartPole-v0" not in registry:
+    register(
+        id="cskill/CartPole-v0",
+        entry_point="envs.classic:cartpole",
+        vector_entry_point="envs.classic:CartPoleVectorEnv",
+        max_episode_steps=500,
+        disable_env_checker=True,
+    )
+    register(
+        id="cskill/Pendulum-v0",
+        entry_point="envs.classic:pendulum",
+        vector_entry_point="envs.classic:PendulumVectorEnv",
+        max_episode_steps=200,
         disable_env_checker=True,
     )
