@@ -108,6 +108,10 @@ class ParameterConfig:
     train: List[float] = MISSING  # [low, high]
     general: List[float] = MISSING  # [low, high]
     grid_steps: int = 10
+    # [low, high], its physically meaningful range, for an env that does not declare its parameters: the parameter
+    # is then an attribute of the unwrapped env, set per episode (envs.physics.AttributeParameters); nominal = the
+    # attribute's value when the env is made. An env that declares them (parameter_specs) gives its own bounds.
+    bounds: Optional[List[float]] = None
 
 
 @dataclass

@@ -33,12 +33,20 @@ def mean_scores(table: dict[str, np.ndarray], n: int, by: str = "individual", co
     return np.stack([np.bincount(table[by], table[c], minlength=n) / count for c in columns], axis=1)
 
 
+def _declared_specs(env) -> dict:
+    """The parameters an env declares (``parameter_specs`` on the env or one of its wrappers), or {}."""
+    try:
+        return env.get_wrapper_attr("parameter_specs") or {}
+    except AttributeError:
+        return {}
+
+
 class ActionMap(Enum):
     """How tanh outputs become env actions, fixed by the env's action space."""
 
     threshold = "threshold"  # MultiBinary(n): output i > 0 fires
     argmax = "argmax"  # Discrete(n): the largest output
-    tanh = "tanh"  # Box(n): the outputs themselves
+    tanh = "tanh"  # Box(n): the outputs themselves ([-1, 1]), or mapped linearly onto the Box's bounds
 
 
 @dataclass
@@ -85,6 +93,8 @@ class TaskSet:
 class Domain:
     """One domain: typed config, the env's facts, tasks, action mapping, objective senses and rules."""
 
+    act_scale: tuple[np.ndarray, np.ndarray] | None = None  # a Box other than [-1, 1]: (low, half its width)
+
     def __init__(self, cfg: DomainConfig):
         errors = domain_errors(cfg, "")
         if errors:
@@ -118,7 +128,10 @@ class Domain:
             ) from None
         try:
             obs, act = env.observation_space, env.action_space
-            self.specs = dict(getattr(env.unwrapped, "parameter_specs", None) or {})
+            self.specs = dict(_declared_specs(env))
+            self.bounds = self._attribute_bounds(env)
+            if self.bounds is not None:
+                self.specs = self._attribute_specs(env)
         finally:
             env.close()
         if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
@@ -130,18 +143,73 @@ class Domain:
             self.action, self.n_act = ActionMap.argmax, int(act.n)
         elif isinstance(act, spaces.Box) and len(act.shape) == 1:
             self.action, self.n_act = ActionMap.tanh, int(act.shape[0])
+            low, high = np.asarray(act.low, dtype=np.float64), np.asarray(act.high, dtype=np.float64)
+            if not (np.isfinite(low).all() and np.isfinite(high).all()):
+                raise ConfigError(f"{self.env_id}: cskill maps tanh outputs onto a bounded Box, not {act}")
+            if not ((low == -1.0).all() and (high == 1.0).all()):  # tanh's [-1, 1] onto the Box's bounds
+                self.act_scale = (low.astype(np.float32), ((high - low) / 2).astype(np.float32))
         else:
             raise ConfigError(
                 f"{self.env_id}: cskill maps tanh outputs to MultiBinary(n), Discrete(n) or a flat Box, not {act}"
             )
         if not self.specs:
-            raise ConfigError(f"{self.env_id} declares no parameter_specs; cskill varies physical parameters")
+            raise ConfigError(
+                f"{self.env_id} declares no parameter_specs: give each of domain.parameters its physical range as "
+                "bounds: [low, high] (the parameter is then the unwrapped env's attribute of that name)"
+            )
         if not spec.max_episode_steps:
             raise ConfigError(
                 f"{self.env_id} is registered without max_episode_steps; cskill needs the "
                 "longest possible episode to bound its rollouts"
             )
         self.max_steps = int(spec.max_episode_steps)
+
+    def _attribute_bounds(self, env) -> dict[str, tuple[float, float]] | None:
+        """The parameters' ``bounds`` when the env's attributes are set by the wrapper (None: the env declares its
+        own parameters, and no bounds may be given)."""
+        given = {k: p.bounds for k, p in self.cfg.parameters.items() if p.bounds is not None}
+        if self.specs:
+            if given:
+                raise ConfigError(
+                    f"domain.parameters.{sorted(given)[0]}.bounds: {self.env_id} declares its parameters' physical "
+                    "ranges itself; remove bounds"
+                )
+            return None
+        missing = sorted(set(self.cfg.parameters) - set(given))
+        if given and missing:
+            raise ConfigError(
+                f"domain.parameters.{missing[0]}.bounds: missing; {self.env_id} declares no parameters, so each "
+                "needs its physical range [low, high]"
+            )
+        return {k: tuple(v) for k, v in given.items()} if given else None
+
+    def _attribute_specs(self, env) -> dict:
+        from envs.physics import attribute_specs
+
+        try:
+            return attribute_specs(env.unwrapped, self.bounds)
+        except ValueError as err:
+            name = str(err).split("'")[1] if str(err).startswith("parameter '") else ""
+            raise ConfigError(f"domain.parameters.{name}.bounds: {err}" if name else f"domain.parameters: {err}") from None
+
+    def make_env(self, render_mode: str | None = None):
+        """One env of the domain, taking its physics from ``reset(options={"params": ...})``."""
+        from envs.physics import make
+
+        kwargs = dict(self.cfg.env_kwargs)
+        if render_mode is not None:
+            kwargs["render_mode"] = render_mode
+        return make(self.env_id, self.bounds, **kwargs)
+
+    def make_vec(self, n: int, autoreset_mode=None):
+        """The domain's batched env of n sub-envs (autoreset DISABLED unless said): its own batched env (the id's
+        ``vector_entry_point``) when it has one, else N of its single envs stepped in turn."""
+        from gymnasium.vector import AutoresetMode
+
+        from envs.physics import make_vec
+
+        mode = AutoresetMode.DISABLED if autoreset_mode is None else autoreset_mode
+        return make_vec(self.env_id, n, self.bounds, mode, **self.cfg.env_kwargs)
 
     def _check_parameters(self) -> None:
         given, known = set(self.cfg.parameters), set(self.specs)
@@ -219,6 +287,9 @@ class Domain:
             return out > 0
         if self.action is ActionMap.argmax:
             return out.argmax(-1)
+        if self.act_scale is not None:
+            low, half = self.act_scale
+            return low + (out.astype(np.float32) + 1) * half
         return out.astype(np.float32)
 
     # ----------------------------------------------------------- objectives

@@ -39,7 +39,7 @@ def _draws(domain: Domain, seed: int | None, index: int, start: int):
 
 def make_env(domain: Domain, seed: int | None = None, index: int = 0, start: int = 0) -> gymnasium.Env:
     """One training env: training-range parameters per task and episode, a task as one episode."""
-    env = gymnasium.make(domain.env_id, **domain.cfg.env_kwargs)
+    env = domain.make_env()
     rng, sampler = _draws(domain, seed, index, start)
     env = PerturbParameters(env, sampler=sampler, seed=rng)  # default_rng(rng) is rng itself
     env = TaskAsEpisode(env, episodes_per_outer(domain))

@@ -13,7 +13,6 @@ import os
 from collections.abc import Mapping
 from typing import Any, Protocol
 
-import gymnasium
 import numpy as np
 import torch
 from gymnasium.vector import AutoresetMode
@@ -29,20 +28,9 @@ RESERVED = ("individual", "task", "episode", "f0", "f1", "length", "seed", "role
 
 
 def make_vector_env(domain: Domain, n: int):
-    """The domain's batched env (its vector_entry_point) with autoreset DISABLED."""
-    spec = gymnasium.spec(domain.env_id)
-    if spec.vector_entry_point is None:
-        raise ValueError(
-            f"{domain.env_id} has no vector_entry_point; cskill plays populations through a batched "
-            "env taking per-sub-env params and reset_mask (the vector envs in envs/ are examples)"
-        )
-    return gymnasium.make_vec(
-        domain.env_id,
-        num_envs=n,
-        vectorization_mode="vector_entry_point",
-        autoreset_mode=AutoresetMode.DISABLED,
-        **domain.cfg.env_kwargs,
-    )
+    """The domain's batched env with autoreset DISABLED: its own (the id's vector_entry_point) when it has one,
+    else :class:`envs.physics.ParameterVectorEnv` over its single envs."""
+    return domain.make_vec(n, AutoresetMode.DISABLED)
 
 
 def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.ndarray:

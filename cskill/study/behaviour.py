@@ -28,7 +28,7 @@ def play(net: Network, domain: Domain, params: dict, seed: int, frames: bool = F
     """One episode with fresh memory; returns module outputs, actions, positions (if the env reports them)."""
     beh = domain.cfg.behaviour
     module = net.module()
-    env = gymnasium.make(domain.env_id, render_mode="rgb_array" if frames else None, **domain.cfg.env_kwargs)
+    env = domain.make_env(render_mode="rgb_array" if frames else None)
     obs, info = env.reset(seed=seed, options={"params": params})
     rec = {"context": [], "skill": [], "action": [], "path": [], "frames": [], "info0": info}
     module.reset_memory()
