@@ -29,6 +29,7 @@ from cskill.limits import (
     episodes_errors,
     study_size_errors,
 )
+from envs.wrappers import parse_step_stat
 
 
 def _need(errors: list[str], ok: bool, key: str, value: Any, allowed: str) -> None:
@@ -74,10 +75,11 @@ def domain_errors(d: DomainConfig, prefix: str = "domain.") -> list[str]:
     for i, src in enumerate([o.source for o in d.objectives] + [m.source for m in d.metrics]):
         _need(
             e,
-            src in ("return", "length") or (src.startswith("info:") and len(src) > 5),
+            src in ("return", "length") or (src.startswith("info:") and len(src) > 5) or parse_step_stat(src),
             f"{prefix}objectives/metrics[{i}].source",
             src,
-            "must be 'return', 'length' or 'info:KEY'",
+            "must be 'return', 'length', 'info:KEY' or a step statistic REDUCE:FIELD[I] (e.g. mean_abs:obs[0]; "
+            "REDUCE mean, mean_abs, mean_sq or max_abs; FIELD obs or action)",
         )
     for o in d.objectives:
         _need(e, _finite(o.hv_ref), f"{prefix}objectives.{o.name}.hv_ref", o.hv_ref, "must be finite")

@@ -328,11 +328,118 @@ def register() -> None:
     cs.store(name="algo_schema", node=AlgoConfig)
     cs.store(name="domain_schema", node=DomainConfig)
     cs.store(name="evaluator_schema", node=EvaluatorConfig)
+    for name in extra_domains():  # other packages' domains, and the files a parent process's command line named
+        try:
+            _store_domain(name)
+        except Exception as err:  # noqa: BLE001  (a broken add-on domain must not stop the built-in ones)
+            import warnings
+
+            warnings.warn(f"domain {name!r} not loaded: {str(err).splitlines()[0][:200]}", stacklevel=2)
 
 
 def available(group: str, conf_dir: str | Path = CONF_DIR) -> list[str]:
-    """Names of the YAML files of a config group."""
-    return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
+    """Names of the YAML files of a config group (for ``domain`` in the package's own conf/: with the domains
+    other installed packages add and the domain files named on this command line, :func:`extra_domains`)."""
+    names = {p.stem for p in (Path(conf_dir) / group).glob("*.yaml")}
+    if group == "domain" and Path(conf_dir) == CONF_DIR:
+        names |= set(extra_domains())
+    return sorted(names)
+
+
+# ------------------------------------------------------------- domains of users
+DOMAIN_ENTRY_POINTS = "cskill.domains"  # NAME = "package:path/in/package.yaml"
+DOMAIN_FILES_ENV = "CSKILL_DOMAIN_FILES"  # the domain files a command line named (os.pathsep-separated)
+
+
+def entry_point_domains() -> dict[str, Any]:
+    """Domains other installed packages add: entry points of group ``cskill.domains``, each
+    ``NAME = "package:path/in/package.yaml"`` (the package is imported, so it can register its envs with Gymnasium).
+    A name the package's own conf/ has is skipped with a warning."""
+    import importlib.resources
+    import warnings
+    from importlib.metadata import entry_points
+
+    own = {p.stem for p in (CONF_DIR / "domain").glob("*.yaml")}
+    out: dict[str, Any] = {}
+    for ep in entry_points(group=DOMAIN_ENTRY_POINTS):
+        package, _, rel = ep.value.partition(":")
+        if ep.name in own:
+            warnings.warn(f"entry point {DOMAIN_ENTRY_POINTS}:{ep.name} names a built-in domain; skipped", stacklevel=2)
+            continue
+        if not rel.endswith((".yaml", ".yml")) or ".." in Path(rel).parts or Path(rel).is_absolute():
+            warnings.warn(
+                f"entry point {DOMAIN_ENTRY_POINTS}:{ep.name} = {ep.value!r} is not "
+                "'package:path/in/package.yaml'; skipped",
+                stacklevel=2,
+            )
+            continue
+        out[ep.name] = importlib.resources.files(package).joinpath(rel)
+    return out
+
+
+def user_domain_files() -> dict[str, Path]:
+    """The domain files named on this command line (``+domain=path/to/NAME.yaml``): NAME -> path."""
+    import os
+
+    files = [Path(p) for p in os.environ.get(DOMAIN_FILES_ENV, "").split(os.pathsep) if p]
+    return {p.stem: p for p in files}
+
+
+def extra_domains() -> dict[str, Any]:
+    """Domains beyond the package's conf/: installed by other packages, then named on the command line."""
+    return {**entry_point_domains(), **user_domain_files()}
+
+
+def domain_file(arg: str) -> str:
+    """``+domain=path/to/NAME.yaml`` on a command line: check the file and make it a domain of this process (and
+    of the processes it starts); returns NAME, to be chosen as ``+domain=NAME``.
+
+    Raises:
+        ConfigError: a file that does not exist, is not a YAML mapping, whose ``name`` is not its file name, or
+            whose name is a built-in domain's (each naming the file).
+    """
+    import os
+
+    import yaml
+
+    path = Path(arg).expanduser().resolve()
+    if path.suffix not in (".yaml", ".yml") or not path.is_file():
+        raise ConfigError(
+            f"+domain={arg}: no such domain file (a domain is a NAME of {available('domain')} or "
+            "the path of a YAML file)"
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{arg}: not YAML ({str(err).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{arg}: a domain file is a YAML mapping of settings (see conf/domain/*.yaml)")
+    if data.get("name") != path.stem:
+        raise ConfigError(f"{arg}: key 'name' must be the file's name {path.stem!r}, got {data.get('name')!r}")
+    if path.stem in {p.stem for p in (CONF_DIR / "domain").glob("*.yaml")}:
+        raise ConfigError(f"{arg}: {path.stem!r} is a built-in domain's name; rename the file and its 'name'")
+    files = [p for p in os.environ.get(DOMAIN_FILES_ENV, "").split(os.pathsep) if p and Path(p).stem != path.stem]
+    os.environ[DOMAIN_FILES_ENV] = os.pathsep.join([*files, str(path)])
+    _store_domain(path.stem)
+    return path.stem
+
+
+def domain_source(name: str) -> str:
+    """Where a domain's settings come from, for messages: its file (the package's conf/domain/NAME.yaml, a user's
+    file), or an installed package's entry point."""
+    if (CONF_DIR / "domain" / f"{name}.yaml").exists():
+        return f"conf/domain/{name}.yaml"
+    files = user_domain_files()
+    if name in files:
+        return str(files[name])
+    eps = entry_point_domains()
+    return f"{eps[name]} (entry point {DOMAIN_ENTRY_POINTS}:{name})" if name in eps else f"domain {name!r}"
+
+
+def _store_domain(name: str) -> None:
+    """Make a domain beyond conf/ a choice of Hydra's ``domain`` group (its parents merged, the schema checked)."""
+    node = OmegaConf.merge(OmegaConf.structured(DomainConfig), _domain_yaml(name, CONF_DIR))
+    ConfigStore.instance().store(group="domain", name=name, node=node)
 
 
 # ------------------------------------------------------------------ plain forms
@@ -388,7 +495,14 @@ def _domain_yaml(name: str, conf_dir: Path) -> dict:
     if not isinstance(name, str) or name not in known:  # a closed set: a name is never a path
         raise ValueError(f"unknown domain {str(name)[:80]!r}; available: {known}")
     path = conf_dir / "domain" / f"{name}.yaml"
-    data = yaml.safe_load(path.read_text()) or {}
+    extra = extra_domains() if conf_dir == CONF_DIR else {}
+    source = extra[name] if name in extra and not path.exists() else path
+    try:
+        data = yaml.safe_load(source.read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"domain {name!r}: {source}: {str(err).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"domain {name!r}: {source} is not a YAML mapping of settings")
     merged: dict = {}
     for parent in data.pop("defaults", []):
         if isinstance(parent, str) and not parent.startswith(("/", "_self_")):

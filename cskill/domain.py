@@ -20,7 +20,8 @@ from gymnasium import spaces
 
 import envs  # noqa: F401  (registers the ids)
 from cskill.checks import domain_errors
-from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense
+from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense, domain_source
+from envs.wrappers import parse_step_stat
 
 _OPS = {Op["<="]: operator.le, Op[">="]: operator.ge, Op["<"]: operator.lt, Op[">"]: operator.gt}
 
@@ -106,6 +107,8 @@ class Domain:
         self.obj_names = [o.name for o in self.objectives]
         self.metric_names = [m.name for m in cfg.metrics]
         self.sign = np.array([1.0 if o.sense is Sense.min else -1.0 for o in self.objectives])
+        sources = [o.source for o in self.objectives] + [m.source for m in cfg.metrics]
+        self.step_stats = tuple(dict.fromkeys(s for s in sources if parse_step_stat(s) is not None))
         self.variants = {k: list(v) for k, v in cfg.episode_variants.items()}
         self.n_variants = len(next(iter(self.variants.values()))) if self.variants else 1
         self._check_parameters()
@@ -190,7 +193,9 @@ class Domain:
             return attribute_specs(env.unwrapped, self.bounds)
         except ValueError as err:
             name = str(err).split("'")[1] if str(err).startswith("parameter '") else ""
-            raise ConfigError(f"domain.parameters.{name}.bounds: {err}" if name else f"domain.parameters: {err}") from None
+            raise ConfigError(
+                f"domain.parameters.{name}.bounds: {err}" if name else f"domain.parameters: {err}"
+            ) from None
 
     def make_env(self, render_mode: str | None = None):
         """One env of the domain, taking its physics from ``reset(options={"params": ...})``."""
@@ -210,6 +215,65 @@ class Domain:
 
         mode = AutoresetMode.DISABLED if autoreset_mode is None else autoreset_mode
         return make_vec(self.env_id, n, self.bounds, mode, **self.cfg.env_kwargs)
+
+    def check_env(self, seed: int = 0) -> None:
+        """Refuse, before any training, an env that cannot play this domain as its file says: an ``info:KEY``
+        source the env's info does not hold after a step, or a batched env (the id's ``vector_entry_point``) that
+        disagrees with its single env on the first step (same seeds, parameters and actions). One line each,
+        naming the domain's file and the key."""
+        where = domain_source(self.name)
+        env = self.make_env()
+        try:
+            env.action_space.seed(seed)
+            env.reset(seed=seed, options={"params": {}})
+            _, _, _, _, info = env.step(env.action_space.sample())
+        finally:
+            env.close()
+        sources = [("objectives", i, o.source) for i, o in enumerate(self.objectives)]
+        sources += [("metrics", i, m.source) for i, m in enumerate(self.cfg.metrics)]
+        for part, i, src in sources:
+            if src.startswith("info:") and src[5:] not in info:
+                raise ConfigError(
+                    f"{where}: domain.{part}[{i}].source {src!r}: {self.env_id}'s info has no {src[5:]!r} after a "
+                    f"step (its keys: {sorted(info)[:12]})"
+                )
+        if self.bounds is None and gymnasium.spec(self.env_id).vector_entry_point is not None:
+            self._check_batched(seed, where)
+
+    def _check_batched(self, seed: int, where: str) -> None:
+        high = {n: p.train[1] for n, p in self.cfg.parameters.items()}
+        points = [{}, high]
+        singles = [self.make_env() for _ in points]
+        vec = self.make_vec(len(points))
+        try:
+            got = vec.reset(
+                seed=[seed, seed + 1],
+                options={"params": {n: np.array([self.specs[n].nominal, v]) for n, v in high.items()}},
+            )[0]
+            want = np.stack(
+                [e.reset(seed=seed + i, options={"params": p})[0] for i, (e, p) in enumerate(zip(singles, points))]
+            )
+            space = singles[0].action_space
+            space.seed(seed)
+            actions = [space.sample() for _ in points]
+            step = vec.step(np.stack([np.asarray(a) for a in actions]))
+            ones = [e.step(a) for e, a in zip(singles, actions)]
+        finally:
+            vec.close()
+            for e in singles:
+                e.close()
+        checks = [
+            ("reset observation", got, want),
+            ("step observation", step[0], np.stack([o[0] for o in ones])),
+            ("step reward", step[1], np.array([o[1] for o in ones], dtype=np.float64)),
+        ]
+        for what, a, b in checks:
+            a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+            if a.shape != b.shape or not np.allclose(a, b, rtol=1e-6, atol=1e-6):
+                raise ConfigError(
+                    f"{where}: domain.env_id {self.env_id!r}: its batched env (vector_entry_point) disagrees with its "
+                    f"single env on the first step ({what}: {a.ravel()[:4].tolist()} vs {b.ravel()[:4].tolist()})"
+                )
 
     def _check_parameters(self) -> None:
         given, known = set(self.cfg.parameters), set(self.specs)

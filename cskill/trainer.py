@@ -91,6 +91,7 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         """Evolve to the stopping rule or the generation limit; save and return the final summary."""
         state = self._read_checkpoint()
+        self.domain.check_env(self.cfg.seed)  # the env plays as its domain says, before a write
         with RunLock(self.run_dir):
             self._remove_stale_temp_files()
             self._write_config()

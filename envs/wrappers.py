@@ -18,6 +18,7 @@ Example:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -251,10 +252,24 @@ class EpisodeSchedule:
         return cls(tuple(names), params, seeds, task, np.array([len(f) for f in flat], dtype=np.int64), given)
 
 
-class _DriveEpisodes(VectorWrapper):
-    """Base of the vector wrappers: resets finished sub-envs itself (SAME_STEP)."""
+STEP_STAT = re.compile(r"^(mean|mean_abs|mean_sq|max_abs):(obs|action)\[(\d{1,4})\]$")
 
-    def __init__(self, env: VectorEnv):
+
+def parse_step_stat(source: str) -> tuple[str, str, int] | None:
+    """``"REDUCE:FIELD[I]"`` (e.g. ``"mean_abs:obs[5]"``: the mean over an episode's steps of |observation 5| after
+    each step) as (reduce, field, index), or None for a string of another form. REDUCE: mean, mean_abs, mean_sq,
+    max_abs; FIELD: obs (after the step) or action (as the env took it)."""
+    m = STEP_STAT.match(source) if isinstance(source, str) else None
+    return (m.group(1), m.group(2), int(m.group(3))) if m else None
+
+
+class _DriveEpisodes(VectorWrapper):
+    """Base of the vector wrappers: resets finished sub-envs itself (SAME_STEP).
+
+    ``step_stats``: sources of the form ``"REDUCE:FIELD[I]"`` (:func:`parse_step_stat`), each an episode statistic
+    kept by the wrapper, its running value in ``info[source]`` (so in ``final_info`` at an episode's end)."""
+
+    def __init__(self, env: VectorEnv, step_stats: Sequence[str] = ()):
         super().__init__(env)
         if env.metadata.get("autoreset_mode") != AutoresetMode.DISABLED:
             raise ValueError(
@@ -266,6 +281,8 @@ class _DriveEpisodes(VectorWrapper):
         self.active = np.ones(n, dtype=bool)
         self._return = np.zeros(n)
         self._length = np.zeros(n, dtype=np.int64)
+        self._stats = [(src, *_checked_stat(src, env)) for src in dict.fromkeys(step_stats)]
+        self._stat = np.zeros((n, len(self._stats)))
 
     def _next_episodes(self, mask: np.ndarray) -> tuple[list[int | None] | None, dict[str, np.ndarray], dict]:
         raise NotImplementedError
@@ -275,7 +292,9 @@ class _DriveEpisodes(VectorWrapper):
         self.active[:] = True
         self._return[:] = 0.0
         self._length[:] = 0
-        return self._start(mask, seed, options)
+        self._stat[:] = 0.0
+        obs, info = self._start(mask, seed, options)
+        return obs, {**info, **self._stat_info()}
 
     def _start(self, mask: np.ndarray, seed=None, options=None):
         seeds, params, extra = self._next_episodes(mask)
@@ -294,15 +313,19 @@ class _DriveEpisodes(VectorWrapper):
         rewards = np.where(self.active, rewards, 0.0)
         self._return += rewards
         self._length += self.active
+        if self._stats:
+            self._add_stats(obs, actions)
         done = (terminated | truncated) & self.active
         info = {
             **info,
             "episode_done": done,
             "episode_return": self._return.copy(),
             "episode_length": self._length.copy(),
+            **self._stat_info(),
         }
         self._return[done] = 0.0
         self._length[done] = 0
+        self._stat[done] = 0.0
         if done.any():
             info["final_obs"] = obs.copy()
             info["final_info"] = info.copy()
@@ -316,6 +339,23 @@ class _DriveEpisodes(VectorWrapper):
     def _no_start(self) -> dict:
         return {"episode_start": np.zeros(self.num_envs, dtype=bool)}
 
+    def _add_stats(self, obs: np.ndarray, actions) -> None:
+        fields = {"obs": np.asarray(obs, dtype=np.float64), "action": np.asarray(actions, dtype=np.float64)}
+        for j, (_, reduce, part, index) in enumerate(self._stats):
+            x = fields[part].reshape(self.num_envs, -1)[:, index]
+            x = x if reduce == "mean" else x * x if reduce == "mean_sq" else np.abs(x)
+            if reduce == "max_abs":
+                self._stat[:, j] = np.where(self.active, np.maximum(self._stat[:, j], x), self._stat[:, j])
+            else:
+                self._stat[:, j] += np.where(self.active, x, 0.0)
+
+    def _stat_info(self) -> dict[str, np.ndarray]:
+        steps = np.maximum(self._length, 1)
+        return {
+            src: self._stat[:, j].copy() if reduce == "max_abs" else self._stat[:, j] / steps
+            for j, (src, reduce, _, _) in enumerate(self._stats)
+        }
+
     def run_compiled(self, runner, obs: np.ndarray) -> np.ndarray | None:
         """Step the env with a compiled policy for as long as no episode can end (all but the last step before
         the first end), when the env offers a compiled step (``env.unwrapped.compiled()``); returns the new
@@ -326,7 +366,7 @@ class _DriveEpisodes(VectorWrapper):
         sub-envs to ``returns`` as :meth:`step` does; it stops early only when its policy cannot act (it
         raises then). The next :meth:`step` is an ordinary one, which ends the episodes."""
         offer = getattr(self.env.unwrapped, "compiled", None)
-        got = offer() if offer is not None else None
+        got = offer() if offer is not None and not self._stats else None  # statistics are kept step by step
         if got is None or got[3] < 2:
             return None
         fn, state, moving, steps = got
@@ -368,8 +408,8 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
     ``info["episode"]`` index the episode each sub-env is now playing.
     """
 
-    def __init__(self, env: VectorEnv, schedule: EpisodeSchedule):
-        super().__init__(env)
+    def __init__(self, env: VectorEnv, schedule: EpisodeSchedule, step_stats: Sequence[str] = ()):
+        super().__init__(env, step_stats)
         if schedule.seeds.shape[0] != self.num_envs:
             raise ValueError(f"schedule has {schedule.seeds.shape[0]} slots for {self.num_envs} sub-envs")
         self.schedule = schedule
@@ -414,6 +454,19 @@ class GroupEpisodesByTaskVector(_DriveEpisodes):
 
     def _no_start(self):
         return {"task_start": self._none, "active": self.active.copy(), "episode_start": self._none}
+
+
+def _checked_stat(source: str, env: VectorEnv) -> tuple[str, str, int]:
+    """A step statistic's (reduce, field, index), checked against the env's spaces."""
+    parsed = parse_step_stat(source)
+    if parsed is None:
+        raise ValueError(f"step statistic {source!r}: expected REDUCE:FIELD[I] (e.g. mean_abs:obs[0])")
+    reduce, field, index = parsed
+    space = env.single_observation_space if field == "obs" else env.single_action_space
+    size = int(np.prod(space.shape)) if space.shape else 1
+    if index >= size:
+        raise ValueError(f"step statistic {source!r}: {field} has {size} entries (0..{size - 1})")
+    return parsed
 
 
 def _fill_nominal(env: VectorEnv, params: dict[str, np.ndarray], given: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -18,10 +18,11 @@ DOMAINS = available("domain")
 def test_domain_config_fits_its_environment(name):
     cfg = load_domain(name)
     domain = Domain(cfg)  # checks names and ranges against the env's parameter_specs
-    env = gymnasium.make(cfg.env_id, **cfg.env_kwargs)
+    domain.check_env()  # its info holds the objectives' keys; its batched env plays as its single env
+    env = domain.make_env()
     assert domain.n_obs == env.observation_space.shape[0]
     assert domain.max_steps == gymnasium.spec(cfg.env_id).max_episode_steps
-    assert set(domain.names) == set(env.unwrapped.parameter_specs)
+    assert set(domain.names) == set(env.get_wrapper_attr("parameter_specs"))
     assert len(cfg.action_labels) in (0, domain.n_act)
     assert not set(domain.metric_names) & (set(RESERVED) | set(domain.names))
     for task in domain.training_tasks(np.random.default_rng(0)).params:

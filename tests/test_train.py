@@ -120,7 +120,10 @@ def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
     bad = train("+domain=fb", "arch=big", check=False)
     assert bad.returncode != 0 and "cs, c, s, s_large" in bad.stderr and "schema" not in bad.stderr
     bad = train("+domain=nope", check=False)
-    assert bad.returncode != 0 and "Available options in 'domain':\n\tdrive\n\tfb\n\tll\n\tllc\nConfig" in bad.stderr
+    assert bad.returncode != 0 and bad.stderr.strip().splitlines() == [
+        "error: +domain=nope: unknown domain 'nope'; available: cartpole, drive, fb, ll, llc, pendulum "
+        "(or the path of a domain file, +domain=path/to/NAME.yaml)"
+    ]
     run = tmp_path / "never"
     for arg, key in [
         ("evolution.generations=0", "evolution.generations=0"),

@@ -24,3 +24,7 @@ stop:                           # some individual balances (nearly) every traini
 safety:
   - {objective: abs_x, op: "<=", value: 0.05}
 selection: best_performance_among_safe
+baseline:                       # gradient-RL baselines (baseline.py): RL Zoo's PPO discount and lambda for CartPole-v1
+  gamma: 0.98
+  gae_lambda: 0.8
+  ent_coef: 0.0

@@ -22,3 +22,8 @@ stop:                           # some individual swings up and holds the pole o
 safety:
   - {objective: torque_sq, op: "<=", value: 1.0}
 selection: best_performance_among_safe
+baseline:                       # gradient-RL baselines (baseline.py): RL Zoo's PPO settings for Pendulum-v1
+  gamma: 0.9
+  gae_lambda: 0.95
+  ent_coef: 0.0
+  learning_rate: 1.0e-3

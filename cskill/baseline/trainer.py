@@ -71,6 +71,7 @@ class BaselineTrainer:
     def run(self) -> dict[str, Any]:
         """Train to the budget or the stopping rule; save and return the final summary."""
         state = self._read_checkpoint()
+        self.domain.check_env(self.cfg.seed)  # the env plays as its domain says, before a write
         with RunLock(self.run_dir):
             write_config(self.run_dir, self.plain, self.hydra_files)
             return self._run(state)

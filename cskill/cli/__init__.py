@@ -23,7 +23,8 @@ def no_domain(program: str) -> None:
 
     sys.exit(
         f"No domain chosen. Available domains: {', '.join(available('domain', CONF_DIR))}.\n"
-        f"Pick one with +domain=NAME, e.g.:  python {program} +domain=fb"
+        f"Pick one with +domain=NAME, e.g.:  python {program} +domain=fb\n"
+        f"Your own domain: +domain=path/to/NAME.yaml (see docs/your-own-domain.md)"
     )
 
 
@@ -88,6 +89,32 @@ def check_keys(argv: list[str], schema: type) -> None:
                 sys.exit(f"error: {arg}: {why}")
 
 
+def domain_files(argv: list[str]) -> list[str]:
+    """The command line with each ``+domain=path/to/NAME.yaml`` (a domain of the user's, by its file) made a domain
+    of this process and chosen as ``+domain=NAME``; a bad file exits with one line naming it."""
+    from cskill.config import ConfigError, available, domain_file
+
+    out = []
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        if sep and key.lstrip("+~") == "domain" and not any(c in value for c in "()[]{}*"):  # no sweep function
+            names = []
+            for v in value.split(","):
+                try:
+                    names.append(domain_file(v) if v.endswith((".yaml", ".yml")) else v)
+                except ConfigError as err:
+                    sys.exit(f"error: {err}")
+                known = available("domain")
+                if names[-1] not in known:
+                    sys.exit(
+                        f"error: {arg}: unknown domain {v!r}; available: {', '.join(known)} "
+                        "(or the path of a domain file, +domain=path/to/NAME.yaml)"
+                    )
+            arg = f"{key}={','.join(names)}"
+        out.append(arg)
+    return out
+
+
 def launch(main: Callable[[], object], program: str, schema: type | None = None) -> None:
     """A command's start: a domain must be chosen, every key must be a setting, and the run or sweep directory
     must be writable (one line each, before Hydra creates anything); then the Hydra app."""
@@ -95,6 +122,7 @@ def launch(main: Callable[[], object], program: str, schema: type | None = None)
 
     if not has_domain(sys.argv[1:]):
         no_domain(program)
+    sys.argv[1:] = domain_files(sys.argv[1:])
     if schema is not None:
         check_keys(sys.argv[1:], schema)
     check_output_args(sys.argv[1:])

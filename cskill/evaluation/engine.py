@@ -39,6 +39,8 @@ def episode_values(info: Mapping[str, Any], source: str, idx: np.ndarray) -> np.
         return info["episode_return"][idx]
     if source == "length":
         return info["episode_length"][idx].astype(np.float64)
+    if not source.startswith("info:"):  # a step statistic the wrapper keeps (envs.wrappers.parse_step_stat)
+        return np.asarray(info["final_info"][source])[idx].astype(np.float64)
     return np.asarray(info["final_info"][source[5:]])[idx].astype(np.float64)
 
 
@@ -152,7 +154,7 @@ def rollout(
         options={k: np.tile(v, (P, 1)) for k, v in tasks.options.items()},
     )
     start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
-    env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule)
+    env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule, domain.step_stats)
     player = GenomePlayer(domain, arch, genomes, T, backend) if isinstance(arch, str) else arch.player(domain, P, T)
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]

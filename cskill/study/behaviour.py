@@ -15,7 +15,6 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-import gymnasium
 import numpy as np
 import torch
 
