@@ -99,9 +99,12 @@ class Domain:
     def __init__(self, cfg: DomainConfig):
         errors = domain_errors(cfg, "")
         if errors:
-            raise ConfigError(f"domain {cfg.name!r}: " + "; ".join(errors))
+            raise ConfigError(f"{domain_source(cfg.name)}: domain {cfg.name!r}: " + "; ".join(errors))
         self.cfg, self.name, self.env_id = cfg, cfg.name, cfg.env_id
-        self._read_env()
+        try:
+            self._read_env()
+        except ConfigError as err:  # the file it comes from, then the key
+            raise ConfigError(f"{domain_source(cfg.name)}: {err}") from None
         self.names = tuple(self.specs)
         self.objectives = list(cfg.objectives)
         self.obj_names = [o.name for o in self.objectives]
@@ -111,7 +114,10 @@ class Domain:
         self.step_stats = tuple(dict.fromkeys(s for s in sources if parse_step_stat(s) is not None))
         self.variants = {k: list(v) for k, v in cfg.episode_variants.items()}
         self.n_variants = len(next(iter(self.variants.values()))) if self.variants else 1
-        self._check_parameters()
+        try:
+            self._check_parameters()
+        except ConfigError as err:
+            raise ConfigError(f"{domain_source(cfg.name)}: {err}") from None
 
     def _read_env(self) -> None:
         try:
@@ -155,6 +161,17 @@ class Domain:
             raise ConfigError(
                 f"{self.env_id}: cskill maps tanh outputs to MultiBinary(n), Discrete(n) or a flat Box, not {act}"
             )
+        sources = [("objectives", i, o.source) for i, o in enumerate(self.cfg.objectives)]
+        for part, i, src in sources + [("metrics", i, m.source) for i, m in enumerate(self.cfg.metrics)]:
+            stat = parse_step_stat(src)
+            if stat is not None:
+                space = obs if stat[1] == "obs" else act
+                size = int(np.prod(space.shape)) if space.shape else 1
+                if stat[2] >= size:
+                    raise ConfigError(
+                        f"domain.{part}[{i}].source: step statistic {src!r}: {stat[1]} has {size} entries "
+                        f"(0..{size - 1})"
+                    )
         if not self.specs:
             raise ConfigError(
                 f"{self.env_id} declares no parameter_specs: give each of domain.parameters its physical range as "

@@ -107,7 +107,8 @@ def closed_name(value: Any, allowed: tuple[str, ...] | list[str], key: str, sour
     else a one-line ValueError naming the file and the key."""
     if not isinstance(value, str) or value not in allowed:
         shown = repr(value)[:80]
-        raise ValueError(f"{source}: {key}={shown} is not one of {', '.join(allowed)}")
+        hint = " (a domain of your own: name its file, +domain=path/to/NAME.yaml)" if key == "domain.name" else ""
+        raise ValueError(f"{source}: {key}={shown} is not one of {', '.join(allowed)}{hint}")
     return value
 
 

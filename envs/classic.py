@@ -55,6 +55,11 @@ def _bounds(specs: dict[str, ParameterSpec]) -> dict[str, tuple[float, float]]:
     return {k: s.bounds for k, s in specs.items()}
 
 
+def _sq(x: np.ndarray) -> np.ndarray:
+    """``x**2`` element by element as a NumPy or Python scalar computes it (pow), not as an array does."""
+    return np.power(x, np.full_like(x, 2))
+
+
 def _angle(th):
     """Gymnasium's ``angle_normalize``: into [-pi, pi)."""
     return ((th + np.pi) % (2 * np.pi)) - np.pi
@@ -248,12 +253,13 @@ class PendulumVectorEnv(_Batched):
         """Gymnasium's Pendulum step, operation for operation, for the moving sub-envs."""
         g, m, l = self.p["g"][move], self.p["m"][move], self.p["l"][move]  # noqa: E741  (Gymnasium's names)
         th, thdot = self.state[move].T
-        # Gymnasium's torque is a float32 scalar, and a Python float times it stays float32 (NumPy's promotion
-        # rules): the two torque terms are float32 here as there. A float32 scalar's ``u**2`` is powf, which
-        # can differ from ``u * u`` in the last bit; an array exponent takes the same powf path.
+        # Gymnasium squares scalars with ``**``, which is the C library's pow and can differ from an array's
+        # ``x**2`` (a multiplication) in the last bit; an array exponent takes the pow path (_sq). Its torque is a
+        # float32 scalar, and a Python float times it stays float32 (NumPy's promotion rules): the two torque
+        # terms are float32 here as there.
         u = np.clip(a, -self.max_torque, self.max_torque)[:, 0]
-        costs = _angle(th) ** 2 + 0.1 * thdot**2 + np.float32(0.001) * np.power(u, np.full_like(u, 2))
-        newthdot = thdot + (3 * g / (2 * l) * np.sin(th) + (3.0 / (m * l**2)).astype(np.float32) * u) * self.dt
+        costs = _sq(_angle(th)) + 0.1 * _sq(thdot) + np.float32(0.001) * _sq(u)
+        newthdot = thdot + (3 * g / (2 * l) * np.sin(th) + (3.0 / (m * _sq(l))).astype(np.float32) * u) * self.dt
         newthdot = np.clip(newthdot, -self.max_speed, self.max_speed)
         newth = th + newthdot * self.dt
         self.state[move] = np.stack([newth, newthdot], axis=1)

@@ -137,7 +137,8 @@ def test_config_errors_name_the_key_and_make_no_directory(tmp_path):
 
 def test_no_domain_lists_the_domains():
     out = train(check=False)
-    assert out.returncode != 0 and "Available domains: drive, fb, ll, llc" in out.stderr and "+domain=" in out.stderr
+    assert out.returncode != 0 and "Available domains: cartpole, drive, fb, ll, llc, pendulum" in out.stderr
+    assert "+domain=path/to/NAME.yaml" in out.stderr and "+domain=fb" in out.stderr
 
 
 def test_multirun_seed_sweep_makes_one_directory_per_job(tmp_path):

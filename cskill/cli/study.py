@@ -153,9 +153,10 @@ def _run(cfg, nets, domain, tasks, out: Path) -> dict:
 def entry() -> None:
     """The command's entry point (also the console script): every key must be a setting (one line, before
     anything is written), then the Hydra app."""
-    from cskill.cli import check_keys
+    from cskill.cli import check_keys, domain_files
     from cskill.config import StudyConfig
 
+    sys.argv[1:] = domain_files(sys.argv[1:])
     check_keys(sys.argv[1:], StudyConfig)
     main()
 
