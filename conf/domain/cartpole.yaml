@@ -16,7 +16,7 @@ parameters:                     # training: +-20 %; generalization: +-75 %, all 
 objectives:                     # f0 safety: the cart's mean distance from the track's centre; f1 performance
   - {name: abs_x,    source: "info:abs_x", sense: min, hv_ref: 2.4}
   - {name: balanced, source: length,       sense: max, hv_ref: 0.0}
-episodes_per_task: 5            # 5 tasks (one per parameter) x 5 = 25 episodes per generation
+episodes_per_task: 10           # 5 tasks (one per parameter) x 10 = 50 episodes per generation (10 start states)
 general_episodes: 3
 stop:                           # some individual balances (nearly) every training episode, near the centre
   - {objective: balanced, op: ">=", value: 495.0}

@@ -14,7 +14,7 @@ parameters:                     # training: +-20 %; generalization: +-75 %, all 
 objectives:                     # f0 safety: mean squared torque; f1 performance: share of steps upright (0.2 rad)
   - {name: torque_sq, source: "info:torque_sq", sense: min, hv_ref: 4.0}
   - {name: upright,   source: "info:upright",   sense: max, hv_ref: 0.0}
-episodes_per_task: 5            # 3 tasks (one per parameter) x 5 = 15 episodes per generation
+episodes_per_task: 10           # 3 tasks (one per parameter) x 10 = 30 episodes per generation (10 start states)
 general_episodes: 3
 stop:                           # some individual swings up and holds the pole on most of the training episodes
   - {objective: upright,   op: ">=", value: 0.7}
