@@ -1,4 +1,5 @@
-"""Environment benchmark: the batched envs (Flappy Ball, LunarLander, Driving) vs single envs in a Python loop."""
+"""Environment benchmark: the batched envs (Flappy Ball, LunarLander, Driving, CartPole, Pendulum) vs single envs
+in a Python loop."""
 
 from __future__ import annotations
 
@@ -114,6 +115,8 @@ def main() -> None:
             f"  {r['cars']} single envs in a loop:   {r['loop']:>10,.0f} car-steps/s; ratio {r['ratio']:.0f}x "
             "(target >= 50x)"
         )
+    print("CartPole and Pendulum, one core:")
+    bench_classic()
     r = bench_lunar_lander()
     print(f"LunarLander, {r['landers']} landers, random actions, one core:")
     print(f"  vector env (vector_entry_point):          {r['vector']:>10,.0f} lander-steps/s")
@@ -203,3 +206,52 @@ def bench_lunar_lander(n: int = 64, steps: int = 600) -> dict[str, float]:
 
 if __name__ == "__main__":
     main()
+
+
+def bench_classic(population: int = 96, loop_population: int = 8) -> list[dict[str, float]]:
+    """One training generation of CartPole and Pendulum (the domain's tasks, the whole episodes, Context+Skill
+    networks): on the batched numpy env, and on the vector form built from single envs that a domain without
+    a batched env runs on (:class:`envs.physics.ParameterVectorEnv`; timed on ``loop_population`` individuals
+    and scaled to ``population``, as every individual plays the same episodes). The fastest of 3 each."""
+    from gymnasium.vector import AutoresetMode
+
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.evaluation import engine
+    from cskill.networks import count_params
+    from envs.physics import ParameterVectorEnv
+
+    out = []
+    for name in ("cartpole", "pendulum"):
+        domain = Domain(load_domain(name))
+        genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", domain.n_obs, domain.n_act)))
+        genomes = genomes.astype(np.float32)
+        tasks = domain.training_tasks(np.random.default_rng(0))
+        engine.rollout(domain, "cs", genomes[:2], tasks)  # load the compiled kernels
+        batched, steps = _best(domain, genomes, tasks)
+        generic = Domain(load_domain(name))
+        env_id = generic.env_id
+        generic.make_vec = lambda n, mode=None, env_id=env_id: ParameterVectorEnv(  # the form without a batched env
+            lambda: gymnasium.make(env_id), n, None, AutoresetMode.DISABLED
+        )
+        single, _ = _best(generic, genomes[:loop_population], tasks)
+        scaled = single * population / loop_population
+        row = {"domain": name, "batched_s": batched, "single_env_form_s": scaled, "ratio": scaled / batched}
+        print(
+            f"  {name}: one training generation ({population} x {tasks.n_episodes} episodes, {steps:,} env steps): "
+            f"batched env {batched:.2f} s; vector form of single envs {scaled:.1f} s (timed on {loop_population} "
+            f"individuals, scaled); ratio {scaled / batched:.0f}x"
+        )
+        out.append(row)
+    return out
+
+
+def _best(domain, genomes, tasks) -> tuple[float, int]:
+    from cskill.evaluation import engine
+
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        table = engine.rollout(domain, "cs", genomes, tasks)
+        times.append(time.perf_counter() - start)
+    return min(times), int(table["length"].sum())

@@ -30,11 +30,12 @@ hydra:
         cskill-baseline -m +domain=fb algo=rppo_arch arch=cs,c,s seed=0,1,2,3,4     (evolution's networks, by PPO)
         cskill-baseline +domain=fb hydra.run.dir=runs/mine                       (run again to resume)
 
-      Domains (+domain=NAME): fb, ll, llc, drive. Algorithms (algo=): recurrent_ppo, an LSTM policy whose
-      state lasts a task; ppo_stack, an MLP on the last 4 observations; rppo_arch, the evolved architecture's
-      own Context/Skill/Controller as the actor (arch=cs, c or s; group rppo-ARCH), all three trained by the
-      same RecurrentPPO with the same critic; ppo_arch, the earlier arm (cs and c by RecurrentPPO with a
-      critic reading the actor's context, s by plain PPO), kept to read its runs.
+      Domains (+domain=NAME): fb, ll, llc, drive, cartpole, pendulum, or +domain=path/to/NAME.yaml.
+      Algorithms (algo=): recurrent_ppo, an LSTM policy whose state lasts a task; ppo_stack, an MLP on the
+      last 4 observations; rppo_arch, the evolved architecture's own Context/Skill/Controller as the actor
+      (arch=cs, c or s; group rppo-ARCH), all three trained by the same RecurrentPPO with the same critic;
+      ppo_arch, the earlier arm (cs and c by RecurrentPPO with a critic reading the actor's context, s by
+      plain PPO), kept to read its runs.
 
       The settings changed most:
         algo (default recurrent_ppo): the agent and its algorithm

@@ -27,8 +27,9 @@ hydra:
         cskill-study runs='runs/sweeps/DATE/*' include_unfinished=true     (runs that missed their rule, apart)
         cskill-study runs='runs/paper/*' ablations='{fair: "runs/fair/*"}'   (an ablation: groups ARCH@fair)
 
-      Runs of any domain (fb, ll, llc, drive) and architecture (cs, c, s, s_large), and baseline runs of
-      cskill-baseline, next to each other; one domain per study.
+      Runs of any domain (fb, ll, llc, drive, cartpole, pendulum, or yours: +domain=path/to/NAME.yaml) and
+      architecture (cs, c, s, s_large), and baseline runs of cskill-baseline, next to each other; one domain
+      per study.
 
       The settings changed most:
         runs (no default): run directories or glob patterns

@@ -29,7 +29,8 @@ hydra:
         cskill-train +domain=fb hydra.run.dir=runs/mine                    (run again to resume)
 
       Domains (+domain=NAME): fb (Flappy Ball), ll (LunarLander), llc (LunarLander, continuous), drive
-      (driving). Architectures (arch=): cs (Context+Skill), c (Context only), s (Skill only), s_large
+      (driving), cartpole, pendulum; or a domain file of your own, +domain=path/to/NAME.yaml
+      (docs/your-own-domain.md). Architectures (arch=): cs (Context+Skill), c (Context only), s (Skill only), s_large
       (Skill only, about as many parameters as cs).
 
       The settings changed most:

@@ -112,6 +112,7 @@ class ParameterConfig:
     # is then an attribute of the unwrapped env, set per episode (envs.physics.AttributeParameters); nominal = the
     # attribute's value when the env is made. An env that declares them (parameter_specs) gives its own bounds.
     bounds: Optional[List[float]] = None
+    attribute: Optional[str] = None  # with bounds: the env's attribute this parameter sets (default: its name)
 
 
 @dataclass
@@ -229,7 +230,7 @@ class LogConfig:
 class TrainConfig:
     """`python train.py +domain=NAME [arch=cs] [protocol=paper] [seed=0] [evolution.*=...]`."""
 
-    domain: DomainConfig = MISSING  # +domain=NAME: conf/domain/NAME.yaml (fb, ll, llc, drive)
+    domain: DomainConfig = MISSING  # +domain=NAME (conf/domain/NAME.yaml) or +domain=path/to/NAME.yaml
     arch: Arch = Arch.cs  # cs, c, s, or s_large (S with about as many parameters as CS)
     protocol: Protocol = Protocol.paper  # paper: only offspring played, parents keep their scores; fair: replayed
     tasks: TasksConfig = field(default_factory=TasksConfig)

@@ -23,6 +23,8 @@ from cskill.checks import domain_errors
 from cskill.config import ConfigError, DomainConfig, Op, Sampling, Selection, Sense, domain_source
 from envs.wrappers import parse_step_stat
 
+# the episode tables' own columns: a parameter or a metric may not be named so
+RESERVED = ("individual", "task", "episode", "f0", "f1", "length", "seed", "role", "network")
 _OPS = {Op["<="]: operator.le, Op[">="]: operator.ge, Op["<"]: operator.lt, Op[">"]: operator.gt}
 
 
@@ -101,6 +103,13 @@ class Domain:
         if errors:
             raise ConfigError(f"{domain_source(cfg.name)}: domain {cfg.name!r}: " + "; ".join(errors))
         self.cfg, self.name, self.env_id = cfg, cfg.name, cfg.env_id
+        taken = sorted(set(cfg.parameters) & (set(RESERVED) | {m.name for m in cfg.metrics}))
+        if taken:
+            raise ConfigError(
+                f"{domain_source(cfg.name)}: domain.parameters.{taken[0]}: {taken[0]!r} names a column of the "
+                f"episode tables already (reserved: {', '.join(RESERVED)}, and the metrics); name the parameter "
+                "otherwise and set its attribute: NAME"
+            )
         try:
             self._read_env()
         except ConfigError as err:  # the file it comes from, then the key
@@ -188,6 +197,12 @@ class Domain:
         """The parameters' ``bounds`` when the env's attributes are set by the wrapper (None: the env declares its
         own parameters, and no bounds may be given)."""
         given = {k: p.bounds for k, p in self.cfg.parameters.items() if p.bounds is not None}
+        renamed = sorted(k for k, p in self.cfg.parameters.items() if p.attribute is not None)
+        self.attributes = {k: p.attribute for k, p in self.cfg.parameters.items() if p.attribute is not None}
+        if self.specs and renamed:
+            raise ConfigError(
+                f"domain.parameters.{renamed[0]}.attribute: {self.env_id} declares its parameters itself; remove it"
+            )
         if self.specs:
             if given:
                 raise ConfigError(
@@ -207,7 +222,7 @@ class Domain:
         from envs.physics import attribute_specs
 
         try:
-            return attribute_specs(env.unwrapped, self.bounds)
+            return attribute_specs(env.unwrapped, self.bounds, attributes=self.attributes)
         except ValueError as err:
             name = str(err).split("'")[1] if str(err).startswith("parameter '") else ""
             raise ConfigError(
@@ -221,7 +236,7 @@ class Domain:
         kwargs = dict(self.cfg.env_kwargs)
         if render_mode is not None:
             kwargs["render_mode"] = render_mode
-        return make(self.env_id, self.bounds, **kwargs)
+        return make(self.env_id, self.bounds, self.attributes or None, **kwargs)
 
     def make_vec(self, n: int, autoreset_mode=None):
         """The domain's batched env of n sub-envs (autoreset DISABLED unless said): its own batched env (the id's
@@ -231,7 +246,7 @@ class Domain:
         from envs.physics import make_vec
 
         mode = AutoresetMode.DISABLED if autoreset_mode is None else autoreset_mode
-        return make_vec(self.env_id, n, self.bounds, mode, **self.cfg.env_kwargs)
+        return make_vec(self.env_id, n, self.bounds, mode, self.attributes or None, **self.cfg.env_kwargs)
 
     def check_env(self, seed: int = 0) -> None:
         """Refuse, before any training, an env that cannot play this domain as its file says: an ``info:KEY``

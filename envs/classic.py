@@ -7,8 +7,9 @@ equations written once for N sub-envs in numpy: each sub-env is exactly the sing
 (the tests step both side by side after parameter changes).
 
 The parameter names, nominal values and bounds are CARL's (Benjamins et al., the CARL benchmark, automl/CARL)
-for the physical features; the integration steps (``tau``, ``dt``), speed limits and initial-state ranges
-stay at Gymnasium's values.
+for the physical features, except that CartPole's ``length`` (half the pole) is ``pole_length`` here, since
+``length`` is an episode's length in the package's tables. The integration steps (``tau``, ``dt``), speed
+limits and initial-state ranges stay at Gymnasium's values.
 
 ``info`` (every step; the running value over the episode's steps so far):
     CartPole: ``abs_x``, the mean distance of the cart from the track's centre (|x| after each step).
@@ -39,7 +40,7 @@ CARTPOLE = {  # CARL's CartPole context features: default, bounds
     "gravity": ParameterSpec(9.8, (0.1, INF), "gravity (m/s^2)"),
     "masscart": ParameterSpec(1.0, (0.1, 10.0), "mass of the cart (kg)"),
     "masspole": ParameterSpec(0.1, (0.01, 1.0), "mass of the pole (kg)"),
-    "length": ParameterSpec(0.5, (0.05, 5.0), "half the pole's length (m)"),
+    "pole_length": ParameterSpec(0.5, (0.05, 5.0), "half the pole's length (m); CARL's and Gymnasium's length"),
     "force_mag": ParameterSpec(10.0, (1.0, 100.0), "force of a push (N)"),
 }
 PENDULUM = {  # CARL's Pendulum context features: default, bounds (CARL's open (0, inf) as [0.001, inf))
@@ -103,7 +104,8 @@ def cartpole(render_mode: str | None = None) -> gym.Env:
     from envs.checker import ResetSafeEnvChecker
 
     base = ResetSafeEnvChecker(CartPoleEnv(render_mode=render_mode))
-    return _CartPoleInfo(AttributeParameters(base, _bounds(CARTPOLE), {k: s.doc for k, s in CARTPOLE.items()}))
+    docs = {k: s.doc for k, s in CARTPOLE.items()}
+    return _CartPoleInfo(AttributeParameters(base, _bounds(CARTPOLE), docs, {"pole_length": "length"}))
 
 
 def pendulum(render_mode: str | None = None) -> gym.Env:
@@ -210,13 +212,13 @@ class CartPoleVectorEnv(_Batched):
         """Gymnasium's CartPole step (Euler), operation for operation, for the moving sub-envs."""
         p = {k: v[move] for k, v in self.p.items()}
         total_mass = p["masspole"] + p["masscart"]
-        polemass_length = p["masspole"] * p["length"]
+        polemass_length = p["masspole"] * p["pole_length"]
         x, x_dot, theta, theta_dot = self.state[move].T
         force = np.where(a == 1, p["force_mag"], -p["force_mag"])
         costheta, sintheta = np.cos(theta), np.sin(theta)
         temp = (force + polemass_length * np.square(theta_dot) * sintheta) / total_mass
         thetaacc = (p["gravity"] * sintheta - costheta * temp) / (
-            p["length"] * (4.0 / 3.0 - p["masspole"] * np.square(costheta) / total_mass)
+            p["pole_length"] * (4.0 / 3.0 - p["masspole"] * np.square(costheta) / total_mass)
         )
         xacc = temp - polemass_length * thetaacc * costheta / total_mass
         x = x + self.tau * x_dot

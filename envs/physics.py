@@ -68,24 +68,29 @@ def derive_function(unwrapped: gym.Env) -> Callable[[Any], None] | None:
 
 
 def attribute_specs(
-    unwrapped: gym.Env, bounds: Mapping[str, Sequence[float]], docs: Mapping[str, str] | None = None
+    unwrapped: gym.Env,
+    bounds: Mapping[str, Sequence[float]],
+    docs: Mapping[str, str] | None = None,
+    attributes: Mapping[str, str] | None = None,
 ) -> dict[str, ParameterSpec]:
     """The parameter specs of the attributes ``bounds`` names: nominal = the attribute's current value.
+    ``attributes``: parameter name -> the attribute it sets, where the two differ.
 
     Raises:
         ValueError: an attribute the env does not have, one that is not a real number, bounds that are not
-            ``[low, high]`` with low <= high, or a current value outside them (each naming the attribute).
+            ``[low, high]`` with low <= high, or a current value outside them (each naming the parameter).
     """
     specs, cls = {}, type(unwrapped).__name__
     for name, b in bounds.items():
-        if not isinstance(name, str) or not name.isidentifier() or name.startswith("_"):
-            raise ValueError(f"parameter {str(name)[:60]!r}: not a public attribute name")
-        if not hasattr(unwrapped, name):
-            public = sorted(k for k, v in vars(unwrapped).items() if not k.startswith("_") and _is_number(v))
-            raise ValueError(f"parameter {name!r}: {cls} has no attribute {name!r}; its numeric attributes: {public}")
-        value = getattr(unwrapped, name)
+        attr = (attributes or {}).get(name, name)
+        if not isinstance(attr, str) or not attr.isidentifier() or attr.startswith("_"):
+            raise ValueError(f"parameter {str(name)[:60]!r}: {str(attr)[:60]!r} is not a public attribute name")
+        if not hasattr(unwrapped, attr):
+            public = _numeric_attributes(unwrapped)
+            raise ValueError(f"parameter {name!r}: {cls} has no attribute {attr!r}; its numeric attributes: {public}")
+        value = getattr(unwrapped, attr)
         if not _is_number(value):
-            raise ValueError(f"parameter {name!r}: {cls}.{name} is {type(value).__name__}, not a real number")
+            raise ValueError(f"parameter {name!r}: {cls}.{attr} is {type(value).__name__}, not a real number")
         try:
             lo, hi = (float(v) for v in b)
         except (TypeError, ValueError):
@@ -93,11 +98,27 @@ def attribute_specs(
         if math.isnan(lo) or math.isnan(hi) or lo > hi:
             raise ValueError(f"parameter {name!r}: bounds must be [low, high] with low <= high, got {b!r}")
         if not lo <= float(value) <= hi:
-            raise ValueError(f"parameter {name!r}: {cls}.{name} = {value} is outside its bounds [{lo}, {hi}]")
-        specs[name] = ParameterSpec(float(value), (lo, hi), (docs or {}).get(name, f"{cls}.{name}"))
+            raise ValueError(f"parameter {name!r}: {cls}.{attr} = {value} is outside its bounds [{lo}, {hi}]")
+        specs[name] = ParameterSpec(float(value), (lo, hi), (docs or {}).get(name, f"{cls}.{attr}"))
     if not specs:
         raise ValueError("no parameters named: give each attribute with its [low, high] bounds")
     return specs
+
+
+def _numeric_attributes(obj: Any) -> list[str]:
+    """The public attributes of ``obj`` (its own and its class's) that hold real numbers."""
+    import inspect
+
+    out = []
+    for k in dir(obj):
+        if not k.startswith("_"):
+            try:
+                value = inspect.getattr_static(obj, k)
+            except AttributeError:
+                continue
+            if _is_number(value):
+                out.append(k)
+    return out
 
 
 def _is_number(value: Any) -> bool:
@@ -109,13 +130,21 @@ class AttributeParameters(gym.Wrapper):
 
     Args:
         env: any Gymnasium env whose physics are attributes of ``env.unwrapped``.
-        bounds: attribute name -> [low, high], its physically meaningful range (values outside are refused).
-        docs: attribute name -> a note (units, meaning) for the error messages.
+        bounds: parameter name -> [low, high], its physically meaningful range (values outside are refused).
+        docs: parameter name -> a note (units, meaning) for the error messages.
+        attributes: parameter name -> the attribute it sets, where the two differ (default: the same name).
     """
 
-    def __init__(self, env: gym.Env, bounds: Mapping[str, Sequence[float]], docs: Mapping[str, str] | None = None):
+    def __init__(
+        self,
+        env: gym.Env,
+        bounds: Mapping[str, Sequence[float]],
+        docs: Mapping[str, str] | None = None,
+        attributes: Mapping[str, str] | None = None,
+    ):
         super().__init__(env)
-        self.parameter_specs = attribute_specs(env.unwrapped, bounds, docs)
+        self.parameter_specs = attribute_specs(env.unwrapped, bounds, docs, attributes)
+        self.attributes = {k: (attributes or {}).get(k, k) for k in self.parameter_specs}
         self._derive = derive_function(env.unwrapped)
         self.params: dict[str, float] = {k: s.nominal for k, s in self.parameter_specs.items()}
 
@@ -124,7 +153,7 @@ class AttributeParameters(gym.Wrapper):
         values = resolve_params(self.parameter_specs, params, 1)
         u = self.env.unwrapped
         for name, v in values.items():
-            setattr(u, name, float(v[0]))
+            setattr(u, self.attributes[name], float(v[0]))
         if self._derive is not None:
             self._derive(u)
         self.params = {k: float(v[0]) for k, v in values.items()}
@@ -159,13 +188,14 @@ class ParameterVectorEnv(VectorEnv):
         num_envs: int,
         bounds: Mapping[str, Sequence[float]] | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        attributes: Mapping[str, str] | None = None,
     ):
         self.num_envs = n = check_num_envs(num_envs)
         self.metadata = {**self.metadata, "autoreset_mode": vector_autoreset_mode(autoreset_mode)}
         self.envs = []
         for _ in range(n):
             env = make_env()
-            self.envs.append(AttributeParameters(env, bounds) if bounds is not None else env)
+            self.envs.append(AttributeParameters(env, bounds, attributes=attributes) if bounds is not None else env)
         specs = self.envs[0].get_wrapper_attr("parameter_specs")
         self.parameter_specs = dict(specs)
         self.single_observation_space = self.envs[0].observation_space
@@ -222,6 +252,7 @@ def make_vec(
     num_envs: int,
     bounds: Mapping[str, Sequence[float]] | None = None,
     autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+    attributes: Mapping[str, str] | None = None,
     **kwargs: Any,
 ) -> VectorEnv:
     """A batched env of ``env_id`` with per-sub-env physics: the id's own batched env (its
@@ -232,14 +263,19 @@ def make_vec(
         return gym.make_vec(
             env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", autoreset_mode=autoreset_mode, **kwargs
         )
-    return ParameterVectorEnv(lambda: gym.make(env_id, **kwargs), num_envs, bounds, autoreset_mode)
+    return ParameterVectorEnv(lambda: gym.make(env_id, **kwargs), num_envs, bounds, autoreset_mode, attributes)
 
 
-def make(env_id: str, bounds: Mapping[str, Sequence[float]] | None = None, **kwargs: Any) -> gym.Env:
+def make(
+    env_id: str,
+    bounds: Mapping[str, Sequence[float]] | None = None,
+    attributes: Mapping[str, str] | None = None,
+    **kwargs: Any,
+) -> gym.Env:
     """One env of ``env_id`` that takes its physics from ``reset(options={"params": ...})``: wrapped in
     :class:`AttributeParameters` when ``bounds`` are given (an env that does not declare its parameters)."""
     env = gym.make(env_id, **kwargs)
-    return AttributeParameters(env, bounds) if bounds is not None else env
+    return AttributeParameters(env, bounds, attributes=attributes) if bounds is not None else env
 
 
 def seeded_generators(n: int) -> list[np.random.Generator | int | None]:

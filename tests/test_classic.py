@@ -14,9 +14,9 @@ from envs.physics import AttributeParameters, ParameterVectorEnv
 
 CP_POINTS = [  # nominal, each parameter far from it, all at once (CARL's bounds allow these)
     {},
-    {"gravity": 2.45, "length": 0.875},
+    {"gravity": 2.45, "pole_length": 0.875},
     {"masscart": 1.75, "masspole": 0.025, "force_mag": 2.5},
-    {"gravity": 17.15, "masscart": 0.25, "masspole": 0.175, "length": 0.125, "force_mag": 17.5},
+    {"gravity": 17.15, "masscart": 0.25, "masspole": 0.175, "pole_length": 0.125, "force_mag": 17.5},
 ]
 PD_POINTS = [{}, {"g": 2.5}, {"m": 1.75, "l": 0.25}, {"g": 17.5, "m": 0.25, "l": 1.75}]
 
@@ -26,7 +26,7 @@ def gymnasium_cartpole(params: dict) -> gymnasium.Env:
     env = gymnasium.make("CartPole-v1")
     u = env.unwrapped
     for k, v in params.items():
-        setattr(u, k, v)
+        setattr(u, "length" if k == "pole_length" else k, v)  # CARL's length is pole_length here
     u.total_mass = u.masspole + u.masscart
     u.polemass_length = u.masspole * u.length
     return env
@@ -85,7 +85,8 @@ def test_the_batched_env_is_gymnasiums_env_step_for_step(env_id, points, specs, 
 
 def test_info_holds_the_objectives_running_values_from_the_state():
     env = gymnasium.make("cskill/CartPole-v0")
-    env.reset(seed=1, options={"params": {"length": 0.3}})
+    env.reset(seed=1, options={"params": {"pole_length": 0.3}})
+    assert env.unwrapped.length == 0.3
     xs = []
     for _ in range(30):
         *_, term, _, info = env.step(1)
@@ -118,6 +119,13 @@ def test_cartpoles_derived_masses_follow_its_parameters():
     stale.reset(seed=0)
     env.reset(seed=0, options={"params": {"masspole": 0.5}})
     assert not np.array_equal(stale.step(1)[0], env.step(1)[0])
+
+
+def test_a_parameter_may_set_an_attribute_of_another_name():
+    env = AttributeParameters(gymnasium.make("CartPole-v1"), {"pole": (0.05, 5.0)}, attributes={"pole": "length"})
+    env.reset(seed=0, options={"params": {"pole": 2.0}})
+    assert (env.unwrapped.length, env.unwrapped.polemass_length) == (2.0, 0.2)
+    assert env.parameter_specs["pole"].nominal == 0.5
 
 
 def test_the_attribute_wrapper_refuses_what_the_env_cannot_be():

@@ -207,6 +207,20 @@ def _n_params(domain):
     return count_params("cs", domain.n_obs, domain.n_act)
 
 
+def test_a_parameter_named_as_a_table_column_is_refused(tmp_path):
+    """CartPole's own attribute ``length`` (CARL's name) would overwrite the tables' episode lengths."""
+    bad = write_domain(tmp_path, "col", **{"LINK_LENGTH_1:": "length:"})
+    out = run("train.py", f"+domain={bad}", cwd=tmp_path)
+    assert out.returncode != 0 and "domain.parameters.length: 'length' names a column" in out.stderr
+    line = "LINK_LENGTH_1: {train: [0.8, 1.2], general: [0.25, 1.75], grid_steps: 2, bounds: [0.01, 100.0]}"
+    arm = line.replace("LINK_LENGTH_1:", "arm:").replace("100.0]}", "100.0], attribute: LINK_LENGTH_1}")
+    good = user_domain(tmp_path, "col2", **{line: arm})
+    assert good.names == ("LINK_MASS_1", "arm") and good.specs["arm"].nominal == 1.0
+    env = good.make_env()
+    env.reset(seed=0, options={"params": {"arm": 1.5}})
+    assert env.unwrapped.LINK_LENGTH_1 == 1.5
+
+
 def test_a_box_action_space_gets_tanh_mapped_onto_its_bounds():
     pendulum = Domain(load_domain("pendulum"))
     out = np.array([[-1.0], [-0.5], [0.0], [1.0]], dtype=np.float32)

@@ -11,7 +11,7 @@ parameters:                     # training: +-20 %; generalization: +-75 %, all 
   gravity:   {train: [7.84, 11.76], general: [2.45, 17.15],  grid_steps: 5}
   masscart:  {train: [0.8, 1.2],    general: [0.25, 1.75],   grid_steps: 5}
   masspole:  {train: [0.08, 0.12],  general: [0.025, 0.175], grid_steps: 5}
-  length:    {train: [0.4, 0.6],    general: [0.125, 0.875], grid_steps: 5}
+  pole_length: {train: [0.4, 0.6],  general: [0.125, 0.875], grid_steps: 5}   # half the pole (CARL's length)
   force_mag: {train: [8.0, 12.0],   general: [2.5, 17.5],    grid_steps: 5}
 objectives:                     # f0 safety: the cart's mean distance from the track's centre; f1 performance
   - {name: abs_x,    source: "info:abs_x", sense: min, hv_ref: 2.4}

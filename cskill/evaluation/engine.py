@@ -18,13 +18,12 @@ import torch
 from gymnasium.vector import AutoresetMode
 
 from cskill.config import MemoryReset
-from cskill.domain import ActionMap, Domain, TaskSet, mean_scores  # noqa: F401  (mean_scores: re-exported)
+from cskill.domain import RESERVED, ActionMap, Domain, TaskSet, mean_scores  # noqa: F401  (re-exported)
 from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
 
 Table = dict[str, np.ndarray]
-RESERVED = ("individual", "task", "episode", "f0", "f1", "length", "seed", "role", "network")
 
 
 def make_vector_env(domain: Domain, n: int):
