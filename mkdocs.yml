@@ -19,6 +19,9 @@ nav:
       - Flappy Ball: domains/flappy-ball.md
       - LunarLander: domains/lunar-lander.md
       - Driving: domains/driving.md
+      - CartPole: domains/cartpole.md
+      - Pendulum: domains/pendulum.md
+  - Your own domain: your-own-domain.md
   - The study: study.md
   - Baselines: baselines.md
   - Running on a cluster: cluster.md
