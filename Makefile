@@ -6,7 +6,7 @@ STAMP := $(VENV)/.install-stamp
 export OMP_NUM_THREADS ?= 1
 export SDL_AUDIODRIVER ?= dummy
 
-.PHONY: install test test-results test-fast test-e2e test-cluster lint format docs docs-serve bench train baseline tensorboard record results clean
+.PHONY: install test test-results test-docs test-fast test-e2e test-cluster lint format docs docs-serve bench train baseline tensorboard record results clean
 
 install: $(STAMP)
 
@@ -16,14 +16,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: lint  ## every tier but the results': unit, e2e (subprocess runs, the docs build), cluster (Ray, launchers), on both cores
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=10 --ignore=tests/test_results.py
+test: lint  ## every tier but the results' and the docs' commands: unit, e2e (subprocess runs, the docs build), cluster (Ray, launchers), on both cores
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=10 --ignore=tests/test_results.py -m "not docs_run"
+
+test-docs: install  ## the docs' commands as written: each train/baseline/study command composes, the tutorial runs (about 6 min)
+	$(BIN)/python -m pytest -q -n 2 --durations=5 -m docs_run
 
 test-results: install  ## the published results' reproductions: every committed small study recomputed (about 10 min)
 	$(BIN)/python -m pytest -q -n 2 --durations=10 tests/test_results.py
 
 test-fast: install  ## the unit tier only: fast, in-process
-	$(BIN)/python -m pytest -q -m "not e2e and not cluster"
+	$(BIN)/python -m pytest -q -m "not e2e and not cluster and not docs_run"
 
 test-e2e: install  ## the end-to-end tier: train.py, generalize.py, baseline.py, the install, the docs, in subprocesses
 	$(BIN)/python -m pytest -q -m e2e

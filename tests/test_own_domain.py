@@ -13,7 +13,7 @@ import pytest
 from gymnasium.envs.registration import register
 
 import envs  # noqa: F401
-from cskill.config import ConfigError, DomainConfig, MetricConfig, load_domain, typed
+from cskill.config import DOMAIN_FILES_ENV, ConfigError, DomainConfig, MetricConfig, domain_file, load_domain, typed
 from cskill.domain import Domain
 from envs.classic import CartPoleVectorEnv
 
@@ -66,7 +66,7 @@ def user_domain(tmp_path, name="acro", **replace) -> Domain:
 PAGE = ROOT / "docs" / "your-own-domain.md"
 
 
-@pytest.mark.e2e
+@pytest.mark.docs_run
 def test_the_tutorial_runs_as_written(tmp_path):
     """Gymnasium's Acrobot, which the package does not ship: the page's file and commands, as they are written."""
     import json
@@ -116,7 +116,7 @@ def test_an_installed_packages_entry_point_adds_a_domain(tmp_path):
     assert "acrobot_ep" in listing.stderr  # the domains a user may pick
 
 
-def test_a_domain_file_that_cannot_be_is_refused_in_one_line_naming_file_and_key(tmp_path):
+def test_a_domain_file_that_cannot_be_is_refused_in_one_line_naming_file_and_key(tmp_path, monkeypatch):
     cases = [
         ({"LINK_MASS_1:": "LINK_MAS_1:"}, "domain.parameters.LINK_MAS_1.bounds", "has no attribute 'LINK_MAS_1'"),
         (
@@ -136,27 +136,26 @@ def test_a_domain_file_that_cannot_be_is_refused_in_one_line_naming_file_and_key
             "missing",
         ),
     ]
-    for i, (replace, key, why) in enumerate(cases):
+    for i, (replace, key, why) in enumerate(cases):  # as the command line reads the file, in this process
         path = write_domain(tmp_path, f"bad{i}", **replace)
-        out = run(
-            "train.py",
-            f"+domain={path}",
-            "evolution.generations=1",
-            f"hydra.run.dir={tmp_path / f'r{i}'}",
-            cwd=tmp_path,
-        )
-        lines = out.stderr.strip().splitlines()
-        assert out.returncode != 0 and len(lines) == 1, out.stderr[-1500:]
-        assert str(path) in lines[0] and key in lines[0] and why in lines[0], lines[0]
-        assert not (tmp_path / f"r{i}").exists()  # nothing written
+        monkeypatch.setenv(DOMAIN_FILES_ENV, "")
+        with pytest.raises(ConfigError) as err:
+            Domain(load_domain(domain_file(str(path)))).check_env()
+        message = str(err.value)
+        assert "\n" not in message and str(path) in message and key in message and why in message, message
     for text, why in [("name: other\n", "key 'name' must be the file's name"), ("- a list\n", "YAML mapping")]:
         path = tmp_path / "odd.yaml"
         path.write_text(text)
-        out = run("train.py", f"+domain={path}", cwd=tmp_path)
-        assert out.returncode != 0 and why in out.stderr and str(path) in out.stderr
-    path = write_domain(tmp_path, "fb")
-    out = run("train.py", f"+domain={path}", cwd=tmp_path)
-    assert out.returncode != 0 and "built-in domain's name" in out.stderr
+        with pytest.raises(ConfigError, match=why):
+            domain_file(str(path))
+    with pytest.raises(ConfigError, match="built-in domain's name"):
+        domain_file(str(write_domain(tmp_path, "fb")))
+    # and through the command, once: one line, nothing written
+    path = write_domain(tmp_path, "bad_cli", **cases[0][0])
+    out = run("train.py", f"+domain={path}", f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode != 0 and len(lines) == 1 and str(path) in lines[0] and cases[0][1] in lines[0], lines
+    assert not (tmp_path / "r").exists()
 
 
 class _WrongGravity(CartPoleVectorEnv):
