@@ -8,7 +8,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV_INTERNALS = ("pymunk", "Box2D", "pygame", "gymnasium.envs")
-ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters", "envs.procs"}  # what cskill may import of envs/
+# what cskill may import of envs/: its interfaces (physics set on any env's attributes among them), no env's code
+ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters", "envs.procs", "envs.physics"}
 
 
 def modules(package: str):
@@ -37,7 +38,8 @@ def domain_vocabulary() -> set[str]:
         words |= {m["name"] for m in d.get("metrics", [])} | {m["source"] for m in d.get("metrics", [])}
         beh = d.get("behaviour", {})
         words |= {v for k, v in beh.items() if k.endswith("_key")} | set(beh.get("task", {}))
-    return {w for w in words if w not in ("return", "length")}
+    # an objective's source words, and one-letter names (Pendulum's g, m, l), which name nothing of a domain
+    return {w for w in words if w not in ("return", "length") and len(w) > 1}
 
 
 def test_cskill_imports_no_env_internals():
