@@ -230,7 +230,11 @@ def summary_lines() -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    out = Path((argv or sys.argv[1:] or [str(RESULTS / "forest.png")])[0])
+    args = argv if argv is not None else sys.argv[1:]
+    if args and args[0] in ("-h", "--help"):
+        print(f"{__doc__}\n    python tools/forest.py [OUT.png]   (default results/forest.png; prints the verdict)")
+        return
+    out = Path((args or [str(RESULTS / "forest.png")])[0])
     found = rows()
     plot(found, out)
     print("\n".join(verdict_table(found) + [""] + summary_lines()))

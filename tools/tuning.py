@@ -68,8 +68,9 @@ def table(domain_name: str, found: dict[str, dict[str, dict]], chosen: dict[str,
 
 def main(argv: list[str] | None = None) -> dict[str, str]:
     args = argv if argv is not None else sys.argv[1:]
-    if len(args) != 1:
-        sys.exit(__doc__)
+    if len(args) != 1 or args[0] in ("-h", "--help"):
+        print(__doc__)
+        sys.exit(0 if args and args[0] in ("-h", "--help") else 2)
     found = runs(args[0])
     if not found:
         sys.exit(f"error: no tuning runs in {RESULTS}/{args[0]}_tune_*/")
