@@ -105,6 +105,35 @@ def _table(cls, prefix: str, app: dict | None = None) -> list[str]:
     return out
 
 
+def _algo_value(v) -> str:
+    """An algo file's value; ``${cskill.default:${arch},cs}`` as what it means: the command line's, else cs."""
+    m = re.fullmatch(r"\$\{cskill\.default:\$\{(\w+)\},(\w+)\}", str(v))
+    return f"the command line's `{m.group(1)}=` (default `{m.group(2)}`)" if m else _shown(v)
+
+
+def _algo_defaults() -> list[str]:
+    """Each algorithm's own values (conf/algo/NAME.yaml) of the ``algo.*`` keys it sets, side by side: what
+    ``algo=NAME`` gives before a domain's ``baseline:`` block and the command line."""
+    import yaml
+
+    files = sorted((ROOT / "conf" / "algo").glob("*.yaml"))
+    data = {p.stem: {k: v for k, v in (yaml.safe_load(p.read_text()) or {}).items() if k != "defaults"} for p in files}
+    keys = sorted({k for d in data.values() for k in d if k not in ("name",)})
+    rows = [
+        "### Each algorithm's own values (`algo=NAME`)",
+        "",
+        "What each `conf/algo/NAME.yaml` sets; a domain's `baseline:` block (e.g. a shorter discount) and the "
+        "command line (`algo.KEY=VALUE`) go over them. Keys an algorithm does not set keep the schema's default "
+        "(the table above).",
+        "",
+        "| key | " + " | ".join(f"`{n}`" for n in data) + " |",
+        "|---|" + "---|" * len(data),
+    ]
+    for k in keys:
+        rows.append(f"| `algo.{k}` | " + " | ".join(_algo_value(d[k]) if k in d else "" for d in data.values()) + " |")
+    return rows + [""]
+
+
 def config_reference() -> str:
     sys.path.insert(0, str(ROOT))
     from cskill import config as c
@@ -128,6 +157,7 @@ def config_reference() -> str:
         "| `-m` | off | a sweep over comma-separated values (`seed=0,1,2`) |",
         "| `--cfg job` | | print the resolved config and exit |",
         "",
+        *_algo_defaults(),
         "## A domain: `conf/domain/NAME.yaml` (`domain.*`)",
         *_table(c.DomainConfig, "domain"),
         *_table(c.ParameterConfig, "domain.parameters.NAME"),
