@@ -35,6 +35,8 @@ ABLATIONS = {"fb": {"public": "fb_public", "fair": "fb_fair"}}
 
 
 TUNING = "_tune_"  # folders of tuning runs (DOMAIN_tune_SETTING): they choose a setting on validation episodes only
+# folders of a campaign still under way: studied once all their planned runs are in (results/README.md says which)
+PENDING = ("ll_deap",)
 
 
 def domains() -> list[str]:
@@ -47,6 +49,7 @@ def domains() -> list[str]:
         if p.is_dir()
         and p.name not in inside
         and TUNING not in p.name
+        and p.name not in PENDING
         and (list(p.glob("*_seed*/network.pt")) or list(p.glob("*_seed*/agent.pt")))
     )
 
