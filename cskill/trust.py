@@ -33,12 +33,20 @@ def typed_from_file(schema: type, data: Any, source: str) -> Any:
 
 # what decides how a network plays and is scored: a file that differs from the installed domain in these is refused
 PLAY_KEYS = ("env_id", "env_kwargs", "objectives", "metrics", "episode_variants", "memory_reset")
+PHYSICAL_KEYS = ("bounds", "attribute")  # of each parameter: the env attribute it sets and the values it may take
 
 
 def play_differences(embedded: DomainConfig, installed: DomainConfig) -> list[str]:
     """``KEY: file VALUE vs installed VALUE`` for each setting that decides play and differs."""
     a, b = plain(embedded), plain(installed)
-    return [f"domain.{k}: file {a.get(k)!r} vs installed {b.get(k)!r}" for k in PLAY_KEYS if a.get(k) != b.get(k)]
+    out = [f"domain.{k}: file {a.get(k)!r} vs installed {b.get(k)!r}" for k in PLAY_KEYS if a.get(k) != b.get(k)]
+    # which attribute of the env a parameter sets, and its physical bounds, decide play too (the ranges do not)
+    for name in sorted(set(a.get("parameters") or {}) | set(b.get("parameters") or {})):
+        pa, pb = (a.get("parameters") or {}).get(name) or {}, (b.get("parameters") or {}).get(name) or {}
+        for key in PHYSICAL_KEYS:
+            if pa.get(key) != pb.get(key):
+                out.append(f"domain.parameters.{name}.{key}: file {pa.get(key)!r} vs installed {pb.get(key)!r}")
+    return out
 
 
 def trusted_domain(embedded: DomainConfig, given: DomainConfig | None = None, source: str = "the file") -> DomainConfig:

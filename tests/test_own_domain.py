@@ -227,3 +227,18 @@ def test_a_box_action_space_gets_tanh_mapped_onto_its_bounds():
     llc = Domain(load_domain("llc"))  # a Box of [-1, 1]: the outputs themselves, bit for bit
     x = np.random.default_rng(0).uniform(-1, 1, (5, 2)).astype(np.float32)
     np.testing.assert_array_equal(llc.map_actions(x), x)
+
+
+def test_a_received_file_cannot_change_which_attribute_a_parameter_sets(tmp_path):
+    """A network file's domain is data: a parameter's attribute or bounds that differ from the installed domain's
+    (which decide what is set on the env) are refused, as its env id is."""
+    from cskill.trust import trusted_domain
+
+    installed = load_domain("cartpole")
+    pole = dataclasses.replace(installed.parameters["pole_length"], attribute="x_threshold", bounds=[0.0, 9.0])
+    embedded = dataclasses.replace(installed, parameters={**installed.parameters, "pole_length": pole})
+    with pytest.raises(ValueError, match=r"domain.parameters.pole_length.bounds: file \[0.0, 9.0\] vs installed None"):
+        trusted_domain(embedded, source="net.pt")
+    with pytest.raises(ValueError, match="domain.parameters.pole_length.attribute: file 'x_threshold'"):
+        trusted_domain(embedded, installed, source="net.pt")
+    assert trusted_domain(installed, source="net.pt").parameters == installed.parameters
