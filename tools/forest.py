@@ -26,8 +26,6 @@ STUDIES = (
     ("driving, track B", "drive/study/B/stats.json"),
     ("driving 500 gen., track A", "drive_long/study/A/stats.json"),
     ("driving 500 gen., track B", "drive_long/study/B/stats.json"),
-    ("CartPole", "cartpole/study/stats.json"),
-    ("Pendulum", "pendulum/study/stats.json"),
 )
 ANALYSES = ("primary", "all_runs")  # drawn and tabled; the report-wide family also counts the feasible parts
 FAMILY_ANALYSES = ("primary", "all_runs", "feasible", "feasible_all_runs")
