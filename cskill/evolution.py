@@ -36,6 +36,7 @@ from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.problems.static import StaticProblem
 
+from cskill import streams
 from cskill.config import EvolutionConfig, Protocol, Sampling
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, Table
@@ -75,7 +76,7 @@ class Evolution:
         self.told: list[np.ndarray] = []  # per generation: the minimised scores told (parents first with fair)
         self.digests: list[str] = []  # per generation: digest of the genomes asked
         self.problem = Problem(n_var=n_params, n_obj=2, xl=-cfg.gene_bound, xu=cfg.gene_bound)
-        init = np.random.default_rng([seed, 0x1A17]).normal(0.0, cfg.init_std, (cfg.population, n_params))
+        init = streams.rng(streams.init(seed)).normal(0.0, cfg.init_std, (cfg.population, n_params))
         self.algorithm = NSGA2(
             pop_size=cfg.population,
             sampling=init,  # N(0, std), unclipped, as in the authors' code
@@ -116,7 +117,7 @@ class Evolution:
     ) -> Generation:
         """Ask, evaluate (the offspring; with ``fair`` the parents too), tell."""
         off, parents, X = self._ask(protocol)
-        tasks = domain.training_tasks(np.random.default_rng([self.seed, self.generation]), sampling)
+        tasks = domain.training_tasks(streams.rng(streams.generation(self.seed, self.generation)), sampling)
         table = evaluator.evaluate(arch, X, tasks)
         evaluated = domain.scores(table, len(X))
         F = domain.to_min(evaluated)

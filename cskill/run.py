@@ -15,11 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from cskill import streams
 from cskill.config import Sampling
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator
-
-_VALIDATION_STREAM = 0x7A11D
 
 
 class RunDirBusy(RuntimeError):
@@ -196,7 +195,7 @@ def interruptible():
 def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) -> TaskSet:
     """The run's validation episodes: at least ``episodes`` fresh training-range episodes from the validation
     stream of the run's seed (the same for every network validated with that seed)."""
-    return d.validation_tasks(np.random.default_rng([seed, _VALIDATION_STREAM]), episodes, sampling)
+    return d.validation_tasks(streams.rng(streams.validation(seed)), episodes, sampling)
 
 
 def validate(
@@ -212,7 +211,7 @@ def validate(
     cols = {k: v.reshape(-1, d.n_variants).sum(1) for k, v in cols.items()}  # per drawn episode: its plays summed
     return {
         "episodes": int(len(table["f0"])),
-        "seed_stream": [seed, _VALIDATION_STREAM],
+        "seed_stream": streams.validation(seed),
         "env_steps": int(table["length"].sum()),
         "scores": {k: {"mean": float(v.mean()), "median": float(np.median(v))} for k, v in cols.items()},
         "is_safe": bool(d.safe(means[None])[0]),

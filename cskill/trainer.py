@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from cskill import checkpoint
+from cskill import checkpoint, streams
 from cskill.checks import check_train, resolve_train
 from cskill.config import ConfigError, EvaluatorKind, TrainConfig, plain
 from cskill.dashboard import Dashboard, pareto_figure
@@ -47,7 +47,6 @@ FREE_KEYS = {
     "stop_early",
     "validation_episodes",
 }
-_RECHECK_STREAM = 0x2EC4EC  # the fresh episode sets on which the individual that met the rule is checked again
 RECHECK_SETS = 5
 
 
@@ -315,7 +314,7 @@ class Trainer:
         d, cfg = self.domain, self.cfg
         sets = []
         for k in range(RECHECK_SETS):
-            tasks = d.training_tasks(np.random.default_rng([cfg.seed, _RECHECK_STREAM, k]), cfg.tasks.sampling)
+            tasks = d.training_tasks(streams.rng(streams.recheck(cfg.seed, k)), cfg.tasks.sampling)
             means = d.scores(evaluator.evaluate(self.arch, self.stop_genome[None], tasks), 1)[0]
             sets.append(
                 {"scores": dict(zip(d.obj_names, map(float, means))), "meets_stop": bool(d.meets_stop(means[None])[0])}
@@ -325,7 +324,7 @@ class Trainer:
             "sets": RECHECK_SETS,
             "met": met,
             "share": met / RECHECK_SETS,
-            "seed_stream": [cfg.seed, _RECHECK_STREAM],
+            "seed_stream": [cfg.seed, streams.RECHECK],
             "per_set": sets,
         }
 

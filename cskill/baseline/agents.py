@@ -16,12 +16,11 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from cskill import streams
 from cskill.config import Algo, AlgoConfig, MemoryReset
 from cskill.domain import ActionMap, Domain
 from cskill.networks import has_context
 from envs.wrappers import MultiBinaryAsDiscrete, PerturbParameters, TaskAsEpisode, bits, task_sampler
-
-_ENV_STREAM = 0xE57  # seed stream of the training envs' parameter draws
 
 
 def episodes_per_outer(domain: Domain) -> int:
@@ -32,7 +31,7 @@ def episodes_per_outer(domain: Domain) -> int:
 def _draws(domain: Domain, seed: int | None, index: int, start: int):
     """Training env ``index``'s parameter draws: (its generator, its task sampler), as ``PerturbParameters``
     takes them (the generator from the OS's entropy when ``seed`` is None)."""
-    ss = None if seed is None else np.random.SeedSequence([seed, _ENV_STREAM, index, start])
+    ss = None if seed is None else np.random.SeedSequence(streams.baseline_env(seed, index, start))
     ranges = {name: tuple(p.train) for name, p in domain.cfg.parameters.items()}
     return np.random.default_rng(ss), task_sampler(ranges, domain.cfg.episodes_per_task)
 
@@ -66,7 +65,7 @@ def make_vec_env(domain: Domain, algo: AlgoConfig, n_envs: int, seed: int, start
         )
     else:
         venv = DummyVecEnv([lambda i=i: Monitor(make_env(domain, seed, i, start)) for i in range(n_envs)])
-    venv.seed(int(np.random.SeedSequence([seed, _ENV_STREAM, start]).generate_state(1)[0] % 2**31))
+    venv.seed(streams.int_seed(streams.baseline_vec_env(seed, start)))
     venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
     if algo.normalize_reward:  # rewards only: the policy sees the env's own observations, in training and tests
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=algo.gamma)

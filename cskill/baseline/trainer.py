@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from cskill import checkpoint
+from cskill import checkpoint, streams
 from cskill.baseline import agents
 from cskill.baseline.agent_file import FILE, AgentSpec, save_agent
 from cskill.checkpoint import CheckpointError, write_atomic
@@ -35,7 +35,6 @@ from cskill.evaluation import LocalEvaluator
 from cskill.run import RunLock, code_version, flatten, interruptible, study_only, validate, write_config, write_curve
 
 FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
-_CHECK_STREAM = 0xC4EC
 STATE = "state.json"
 MODEL_NAME = re.compile(r"model_[0-9]{1,15}\.zip")  # the only files a checkpoint's state may name
 
@@ -144,7 +143,7 @@ class BaselineTrainer:
                 ) from None
             model.num_timesteps = int(state["timesteps"])
             model._n_updates = int(state.get("n_updates", 0))
-            model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0] % 2**31))
+            model.set_random_seed(streams.int_seed(streams.baseline_policy(cfg.seed, start)))
         model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
         return model
 
@@ -226,7 +225,7 @@ class BaselineTrainer:
     def _check(self, model, evaluator: LocalEvaluator, k: int) -> dict[str, Any]:
         """The current deterministic policy on one fresh generation's training tasks."""
         d = self.domain
-        tasks = d.training_tasks(np.random.default_rng([self.cfg.seed, _CHECK_STREAM, k]), Sampling.per_episode)
+        tasks = d.training_tasks(streams.rng(streams.baseline_check(self.cfg.seed, k)), Sampling.per_episode)
         t0 = time.perf_counter()
         table = evaluator.evaluate(self.spec(model), np.zeros((1, 0), np.float32), tasks)
         scores = d.scores(table, 1)
