@@ -16,6 +16,7 @@ import hashlib
 import io
 import json
 import os
+import re
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -23,11 +24,8 @@ from typing import Any
 
 import numpy as np
 
-MAGIC = b"CSKILL-CKPT-4\n"
-_OLDER = (b"CSKILL-CKPT-1\n",)
-# version 2: written before the default experiment became the authors' (an env's default game, DEAP's SBX swap)
-_BEFORE_AUTHORS = (b"CSKILL-CKPT-2\n",)
-_PICKLED = (b"CSKILL-CKPT-3\n",)  # the authors' experiment, but a pickled state: never unpickled
+MAGIC = b"CSKILL-CKPT-4\n"  # the format's version: a run continues only from a checkpoint of its own format
+_HEADER = re.compile(rb"CSKILL-CKPT-(\d{1,6})\n")
 _META = "__meta__"
 
 
@@ -108,25 +106,12 @@ def fix_for(err: OSError) -> str:
 def load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Read and verify a checkpoint: (its plain data, its arrays). Nothing in the file is executed."""
     data = Path(path).read_bytes()
-    if data.startswith(_OLDER):
+    other = _HEADER.match(data)
+    if other is not None and not data.startswith(MAGIC):
         raise CheckpointError(
-            f"{path} was written by an older cskill whose checkpoints this version cannot "
-            "resume; it was left untouched. Finish that run with the older version, or move "
-            "the file away to start afresh"
-        )
-    if data.startswith(_BEFORE_AUTHORS):
-        raise CheckpointError(
-            f"{path} was written before the experiment changed: the default game of the first "
-            "domain is now the authors' own (see its env's 'rules'), and SBX swaps each crossed "
-            "gene's children as DEAP does, in every mating. A run cannot be "
-            "continued across that change, so it was left untouched: finish it with the older "
-            "cskill, or move the run directory away and start afresh"
-        )
-    if data.startswith(_PICKLED):
-        raise CheckpointError(
-            f"{path} holds a pickled state, which this cskill never unpickles (a pickle can run "
-            "code); it was left untouched. Finish that run with the cskill that wrote it, or move "
-            "the file away to start afresh"
+            f"{path} is a checkpoint of format {int(other.group(1))}, written by another version of cskill (this "
+            f"one reads {int(MAGIC[12:-1])}); it was left untouched. Finish that run with the cskill that "
+            "wrote it, or move the file away to start afresh"
         )
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a cskill checkpoint (bad header); move it away to start afresh")

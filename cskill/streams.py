@@ -10,8 +10,7 @@ Evolution (``train.py``):
 
 - ``[seed]``: pymoo's own generator (``NSGA2.setup(seed=seed)``: selection, crossover, mutation);
 - ``[seed, generation]``: generation ``generation``'s training tasks (``[seed, ALIAS, generation]`` for a
-  generation equal to a tag, the only change to the historical streams: generation 6,679 used to draw the
-  initial population's numbers);
+  generation whose number is a tag, so that generation 6,679 does not draw the initial population's numbers);
 - ``[seed, INIT]``: the initial population;
 - ``[seed, RECHECK, k]``: the k-th fresh check of the individual that met the stopping rule;
 - ``[seed, VALIDATION]``: the final network's validation episodes (also a baseline's).

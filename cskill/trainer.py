@@ -103,13 +103,6 @@ class Trainer:
                 tmp.unlink(missing_ok=True)
 
     def _read_checkpoint(self) -> dict[str, Any] | None:
-        old = self.run_dir / "checkpoint.pkl"
-        if old.exists() and not self.ckpt.exists():
-            raise checkpoint.CheckpointError(
-                f"{old} is a pickled checkpoint of an older cskill, which this one never loads (a pickle can run "
-                "code); it was left untouched. Finish that run with the cskill that wrote it, or use another "
-                "hydra.run.dir"
-            )
         if not self.ckpt.exists():
             return None
         meta, arrays = checkpoint.load(self.ckpt)

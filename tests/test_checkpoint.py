@@ -47,7 +47,7 @@ def test_temp_files_are_unique_per_writer(tmp_path, monkeypatch):
 def test_older_and_foreign_checkpoints_are_refused_clearly(tmp_path):
     old = tmp_path / "old.pkl"
     old.write_bytes(b"CSKILL-CKPT-1\nabc\n" + pickle.dumps({}))
-    with pytest.raises(CheckpointError, match="older cskill"):
+    with pytest.raises(CheckpointError, match="format 1, written by another version of cskill .this one reads 4"):
         checkpoint.load(old)
     other = tmp_path / "other.pkl"
     other.write_bytes(pickle.dumps({}))
@@ -55,15 +55,16 @@ def test_older_and_foreign_checkpoints_are_refused_clearly(tmp_path):
         checkpoint.load(other)
 
 
-def test_a_checkpoint_from_before_the_authors_experiment_is_refused_not_continued(tmp_path):
-    """A version-2 checkpoint, checksum valid, was made with the corrected Flappy Ball and pymoo's old SBX swap."""
-    payload = pickle.dumps({"generation": 3})
-    old = tmp_path / "checkpoint.pkl"
-    data = b"CSKILL-CKPT-2\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
-    old.write_bytes(data)
-    with pytest.raises(CheckpointError, match="before the experiment changed.*authors' own.*DEAP"):
-        checkpoint.load(old)
-    assert old.read_bytes() == data  # left untouched
+def test_a_checkpoint_of_another_format_is_refused_not_continued(tmp_path):
+    """A checksum-valid checkpoint of another format version (older or newer) is left untouched."""
+    for version in (2, 3, 5, 12):
+        payload = pickle.dumps({"generation": 3})
+        old = tmp_path / f"checkpoint{version}.npz"
+        data = f"CSKILL-CKPT-{version}\n".encode() + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
+        old.write_bytes(data)
+        with pytest.raises(CheckpointError, match=f"format {version}, written by another version of cskill"):
+            checkpoint.load(old)
+        assert old.read_bytes() == data  # left untouched
     assert checkpoint.dumps({}).startswith(b"CSKILL-CKPT-4\n")
 
 
@@ -88,7 +89,7 @@ def test_a_tampered_checkpoint_with_a_valid_checksum_runs_no_code(tmp_path):
     marker.unlink()
     pickled = tmp_path / "pickled.npz"  # ...but not from a checkpoint of the pickled format
     pickled.write_bytes(_signed(b"CSKILL-CKPT-3\n", pickle.dumps({"evolution": _WritesAFile(marker)})))
-    with pytest.raises(CheckpointError, match="pickled state, which this cskill never unpickles"):
+    with pytest.raises(CheckpointError, match="format 3, written by another version"):
         checkpoint.load(pickled)
     buf = io.BytesIO()  # nor from the current format with an object array (a pickle inside the .npz)
     np.savez(buf, __meta__=np.frombuffer(b"{}", np.uint8), evil=np.array([_WritesAFile(marker)], dtype=object))

@@ -70,7 +70,7 @@ def run(
             "it met its stopping rule (the primary analysis above keeps them apart)",
             "groups": by_arch,
             "seed_tests": seed_tests(by_arch, domain, cfg.seed, cfg.bootstrap),
-            # descriptive, added after the FB study: the paper's view when runs missed their rule
+            # descriptive, outside the analysis plan: the paper's view when runs missed their rule
             "paper_view": paper_view(table, nets, domain, by_arch=True),
         }
     st["paper_view"] = paper_view(table, nets, domain)

@@ -354,7 +354,7 @@ def _all_runs(st: dict, domain: Domain) -> list[str]:
         view[0] = "### The paper's view, all runs (descriptive)"
         view[1:1] = [
             "",
-            "Added after the FB study, outside the analysis plan: one network per architecture chosen "
+            "Outside the analysis plan (descriptive): one network per architecture chosen "
             "by its validation score among all its runs, met rule or not, so that a domain whose runs "
             "missed the rule still has the paper's per-episode differences "
             "(`differences_all_runs.png`). Never used to decide the claim.",
