@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 from cskill.networks import CONTEXT_SIZE, PopulationNet
+from envs.compiled import OBS, REWARDS, CompiledRunner, CompiledStep
 
 _F = np.float32
 # tanh(x) ~ x P(x^2) / Q(x^2): Eigen's float32 minimax coefficients (degree 13/6), evaluated here in float64
@@ -156,11 +157,12 @@ def run_threshold(
 ):  # fmt: skip
     """k steps of the population and a ``MultiBinary`` env in one compiled loop: the network's step
     (:func:`step_kernel`), an output > 0 fires (``threshold``, as ``Domain.map_actions``), then the env's compiled
-    ``step(bits, move, state)``, which writes its rewards to ``state[-2]`` and its observations to ``state[-1]``
-    (starting from ``obs0``); each step's reward of the active slots is added to ``returns``. Returns the steps
-    done: fewer than k when a network output NaN (that step is not taken)."""
-    obs = state[-1]
-    rewards = state[-2]
+    ``step(bits, move, state)``, which writes its rewards to ``state[REWARDS]`` and its observations to
+    ``state[OBS]`` (the :mod:`envs.compiled` contract; starting from ``obs0``); each step's reward of the active
+    slots is added to ``returns``. Returns the steps done: fewer than k when a network output NaN (that step is
+    not taken)."""
+    obs = state[OBS]
+    rewards = state[REWARDS]
     S, n_obs = obs.shape
     for s in range(S):  # (a loop: numba's slice assignment alone costs seconds of compile time)
         for j in range(n_obs):
@@ -246,17 +248,18 @@ class FusedPopulationNet:
         )
         return self.out.T
 
-    def threshold_runner(self):
-        """A runner for ``envs.wrappers``' ``run_compiled``: k steps of these networks and a compiled
-        ``MultiBinary`` env (an output > 0 fires), in one compiled loop; returns the steps done."""
+    def threshold_runner(self) -> CompiledRunner:
+        """A runner for ``envs.wrappers``' ``run_compiled`` (an :class:`envs.compiled.CompiledRunner`): k steps of
+        these networks and a compiled ``MultiBinary`` env (an output > 0 fires), in one compiled loop; returns the
+        steps done."""
         obs_t = np.zeros((self.n_obs, self.S), _F)
         bits = np.zeros((self.S, self.out.shape[0]), np.int8)
 
-        def run(k, step, state, move, obs0, returns, active) -> int:
+        def run(k: int, offer: CompiledStep, obs0: np.ndarray, returns: np.ndarray, active: np.ndarray) -> int:
             return run_threshold(
-                k, step, state, move, obs0, returns, active, self.h, self.c, self.w_in, self.b_in, self.w_s2,
-                self.b_s2, self.w_c0, self.b_c0, self.w_c2, self.b_c2, self.pre, self.x, self.hid, self.out,
-                self.has_context, obs_t, bits,
+                k, offer.step, offer.state, offer.moving, obs0, returns, active, self.h, self.c, self.w_in,
+                self.b_in, self.w_s2, self.b_s2, self.w_c0, self.b_c0, self.w_c2, self.b_c2, self.pre, self.x,
+                self.hid, self.out, self.has_context, obs_t, bits,
             )  # fmt: skip
 
         return run

@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from envs.compiled import OBS, CompiledEnv, CompiledRunner
 from envs.parameters import reset_options
 
 Params = Mapping[str, float]
@@ -356,23 +357,22 @@ class _DriveEpisodes(VectorWrapper):
             for j, (src, reduce, _, _) in enumerate(self._stats)
         }
 
-    def run_compiled(self, runner, obs: np.ndarray) -> np.ndarray | None:
+    def run_compiled(self, runner: CompiledRunner, obs: np.ndarray) -> np.ndarray | None:
         """Step the env with a compiled policy for as long as no episode can end (all but the last step before
-        the first end), when the env offers a compiled step (``env.unwrapped.compiled()``); returns the new
-        observations, or None when it offers none (then nothing happened).
+        the first end), when the env offers a compiled step (its unwrapped env is an
+        :class:`envs.compiled.CompiledEnv`); returns the new observations, or None when it offers none (then
+        nothing happened).
 
-        ``runner(k, step_fn, state, moving, obs, returns, active) -> steps done`` plays k steps from ``obs``
-        (its policy and the env's step function, all compiled), adding each step's reward of the active
-        sub-envs to ``returns`` as :meth:`step` does; it stops early only when its policy cannot act (it
-        raises then). The next :meth:`step` is an ordinary one, which ends the episodes."""
-        offer = getattr(self.env.unwrapped, "compiled", None)
-        got = offer() if offer is not None and not self._stats else None  # statistics are kept step by step
-        if got is None or got[3] < 2:
+        ``runner`` (an :class:`envs.compiled.CompiledRunner`) plays k steps from ``obs``, adding each step's
+        reward of the active sub-envs to ``returns`` as :meth:`step` does. The next :meth:`step` is an ordinary
+        one, which ends the episodes."""
+        env = self.env.unwrapped
+        offer = env.compiled() if isinstance(env, CompiledEnv) and not self._stats else None  # stats: step by step
+        if offer is None or offer.steps < 2:
             return None
-        fn, state, moving, steps = got
-        k = runner(steps - 1, fn, state, moving, np.ascontiguousarray(obs, dtype=np.float32), self._return, self.active)
+        k = runner(offer.steps - 1, offer, np.ascontiguousarray(obs, dtype=np.float32), self._return, self.active)
         self._length += k * self.active
-        return state[-1].copy()
+        return offer.state[OBS].copy()
 
 
 class PerturbParametersVector(_DriveEpisodes):

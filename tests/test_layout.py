@@ -9,7 +9,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 ENV_INTERNALS = ("pymunk", "Box2D", "pygame", "gymnasium.envs")
 # what cskill may import of envs/: its interfaces (physics set on any env's attributes among them), no env's code
-ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters", "envs.procs", "envs.physics"}
+ENVS_PUBLIC = {"envs", "envs.wrappers", "envs.parameters", "envs.procs", "envs.physics", "envs.compiled"}
 
 
 def modules(package: str):

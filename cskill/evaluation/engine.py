@@ -21,6 +21,7 @@ from cskill.config import MemoryReset
 from cskill.domain import RESERVED, ActionMap, Domain, TaskSet, mean_scores  # noqa: F401  (re-exported)
 from cskill.fused import FusedPopulationNet
 from cskill.networks import PopulationNet
+from envs.compiled import CompiledRunner
 from envs.wrappers import EpisodeSchedule, GroupEpisodesByTaskVector
 
 Table = dict[str, np.ndarray]
@@ -93,14 +94,15 @@ class GenomePlayer:
     def reset(self, mask: np.ndarray | None) -> None:
         self.net.reset(mask)
 
-    def compiled_runner(self):
-        """The network and the env's steps in one compiled loop (``run_compiled`` of the episode wrappers), when
-        the backend is compiled and the action space is ``MultiBinary`` (threshold); else None."""
+    def compiled_runner(self) -> CompiledRunner | None:
+        """The network and the env's steps in one compiled loop (``run_compiled`` of the episode wrappers, the
+        :mod:`envs.compiled` contract), when the backend is compiled and the action space is ``MultiBinary``
+        (threshold); else None."""
         if not isinstance(self.net, FusedPopulationNet) or self.domain.action is not ActionMap.threshold:
             return None
         run = self.net.threshold_runner()
 
-        def checked(k, *args) -> int:
+        def checked(k: int, *args) -> int:
             done = run(k, *args)
             if done < k:
                 raise FloatingPointError(
@@ -158,7 +160,7 @@ def rollout(
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}
-    fast = getattr(player, "compiled_runner", lambda: None)() if compiled else None
+    fast = player.compiled_runner() if compiled and isinstance(player, GenomePlayer) else None
     try:
         obs, info = env.reset()
         player.reset(None)

@@ -13,6 +13,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs import actions as check_actions
+from envs.compiled import CompiledStep
 from envs.flappy_ball import sim as fb
 from envs.flappy_ball.fused import FusedFlappyBallSim
 from envs.parameters import (
@@ -233,11 +234,10 @@ class FlappyBallVectorEnv(VectorEnv):
         self._rngs[i] = rng
         return rng
 
-    def compiled(self):
-        """What a compiled rollout loop needs to step this env without Python in between: (step function, its
-        state, moving balls, steps every moving ball can take before its episode ends), or None (no compiled
-        engine, an autoreset mode that restarts balls itself, or no ball moving). See
-        :meth:`FusedFlappyBallSim.compiled_step`."""
+    def compiled(self) -> CompiledStep | None:
+        """What a compiled rollout loop needs to step this env without Python in between (the
+        :class:`envs.compiled.CompiledEnv` contract), or None (no compiled engine, an autoreset mode that restarts
+        balls itself, or no ball moving). See :meth:`FusedFlappyBallSim.compiled_step`."""
         if not (self._started and hasattr(self.sim, "compiled_step")):
             return None
         if self.metadata["autoreset_mode"] != AutoresetMode.DISABLED:
@@ -246,7 +246,7 @@ class FlappyBallVectorEnv(VectorEnv):
         if not move.any():
             return None
         fn, state = self.sim.compiled_step()
-        return fn, state, move, int(fb.EPISODE_STEPS - self.sim.t[move].max())
+        return CompiledStep(fn, state, move, int(fb.EPISODE_STEPS - self.sim.t[move].max()))
 
     def _info(self) -> dict[str, Any]:
         s = self.sim

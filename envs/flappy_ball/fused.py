@@ -23,6 +23,15 @@ from envs.flappy_ball import sim as fb
 
 _R2 = float(fb.RADIUS * fb.RADIUS)
 _HALF_GAP = fb.PIPE_GAP / 2
+# The step functions' state, by name, in their arguments' order (after actions and moving balls); the last two
+# are the envs.compiled contract's rewards and observations. A test checks them against the kernels' signatures.
+AUTHORS_STATE = (
+    "p_flap", "p_fwd", "p_grav", "p_drag", "y", "vy", "vx", "last_dy", "px", "track", "removed_track", "gaps", "hit",
+    "n_spawned", "n_passed", "n_removed", "hits", "pipe_hits", "offscreen", "pipes", "t", "rewards", "obs",
+)  # fmt: skip
+CORRECTED_STATE = tuple(name for name in AUTHORS_STATE if name not in ("px", "removed_track"))  # the kernel moves pipes
+_PARAMS = {"flap": "flap", "fwd": "fwd", "grav": "gravity", "drag": "drag"}
+_VX, _TRACK = AUTHORS_STATE.index("vx"), AUTHORS_STATE.index("track")
 
 
 @numba.njit(cache=True, inline="always")
@@ -258,31 +267,18 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
         self._obs = np.zeros((self.n, 6), dtype=np.float32)  # the kernel rounds each double as astype does
 
     def _state(self) -> tuple:
-        """The game's kernel arguments after (actions, moving balls): parameters, state, rewards, observations.
-        Built at each call (a reset may replace the arrays)."""
+        """The game's kernel arguments after (actions, moving balls), in the order of :data:`AUTHORS_STATE` or
+        :data:`CORRECTED_STATE`: parameters, state, rewards, observations. Built at each call (a reset may
+        replace the arrays)."""
         p = self.params
-        params = tuple(np.ascontiguousarray(p[k]) for k in ("flap", "fwd", "gravity", "drag"))
-        pipes = (self.px, self.track, self.removed_track) if self.authors else (self.track,)
-        return (
-            *params,
-            self.y,
-            self.vy,
-            self.vx,
-            self.last_dy,
-            *pipes,
-            self.gaps,
-            self.hit,
-            self.n_spawned,
-            self.n_passed,
-            self.n_removed,
-            self.hits,
-            self.pipe_hits,
-            self.offscreen_steps,
-            self.pipes,
-            self.t,
-            self._rewards,
-            self._obs,
+        arrays = {f"p_{k}": np.ascontiguousarray(p[name]) for k, name in _PARAMS.items()}
+        arrays.update(
+            {name: getattr(self, name, None) for name in ("y", "vy", "vx", "last_dy", "px", "track", "removed_track")}
         )
+        arrays.update({name: getattr(self, name) for name in ("gaps", "hit", "n_spawned", "n_passed", "n_removed")})
+        arrays.update(hits=self.hits, pipe_hits=self.pipe_hits, offscreen=self.offscreen_steps, pipes=self.pipes)
+        arrays.update(t=self.t, rewards=self._rewards, obs=self._obs)
+        return tuple(arrays[name] for name in (AUTHORS_STATE if self.authors else CORRECTED_STATE))
 
     def step(self, action: np.ndarray, m: np.ndarray) -> np.ndarray:
         step = authors_steps_state if self.authors else corrected_steps_state
@@ -292,8 +288,8 @@ class FusedFlappyBallSim(fb.FlappyBallSim):
 
     def compiled_step(self):
         """(step function, its state): ``fn(actions (n, 2), moving (n,) bool, state)`` does what :meth:`step`
-        does, compiled, writing the rewards to ``state[-2]`` and the observations to ``state[-1]`` (what a
-        compiled rollout loop calls; :meth:`observe` then returns them)."""
+        does, compiled, writing the rewards to ``state[REWARDS]`` and the observations to ``state[OBS]`` (the
+        :mod:`envs.compiled` contract; :meth:`observe` then returns them)."""
         self._fresh = True  # observe() returns what the steps write
         return (authors_steps_state if self.authors else corrected_steps_state), self._state()
 
@@ -314,7 +310,7 @@ def authors_steps_state(action, move, state):
     the course position of each moving ball (not used by their rules): what ``step`` and a compiled rollout
     loop call."""
     step_observe_authors(action, move, *state)
-    vx, track = state[6], state[9]
+    vx, track = state[_VX], state[_TRACK]
     for i in range(track.shape[0]):
         track[i] += vx[i] if move[i] else 0.0
 
