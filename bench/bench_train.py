@@ -24,7 +24,7 @@ import torch
 
 import envs  # noqa: F401
 from bench.bench_env import _TimedWorld
-from cskill.config import load_domain
+from cskill.config import EvaluatorConfig, load_domain
 from cskill.domain import Domain
 from cskill.evaluation import engine, make_evaluator
 from cskill.fused import FusedPopulationNet
@@ -81,24 +81,6 @@ def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int
     return best
 
 
-class _Loop:
-    """``with _Loop(on):`` the engine's compiled rollout loop on or off (``CSKILL_COMPILED_LOOP``), for this
-    process and the workers it starts."""
-
-    def __init__(self, on: bool):
-        self.on = on
-
-    def __enter__(self):
-        self.before = os.environ.get("CSKILL_COMPILED_LOOP")
-        os.environ["CSKILL_COMPILED_LOOP"] = "1" if self.on else "0"
-
-    def __exit__(self, *exc):
-        if self.before is None:
-            os.environ.pop("CSKILL_COMPILED_LOOP", None)
-        else:
-            os.environ["CSKILL_COMPILED_LOOP"] = self.before
-
-
 def _network_alone(genomes: np.ndarray, tasks, steps: int, backend: str = "fused") -> float:
     """The network's steps alone on the share's shapes (fixed observations), as the engine calls them."""
     net = engine.BACKENDS[backend](genomes, "cs", 6, 2, tasks.n_tasks)
@@ -147,7 +129,7 @@ def _ray_generation(domain: Domain, genomes: np.ndarray, tasks, actors: int) -> 
         ev.close()
 
 
-def trainer_generation(protocol: str, generations: int = 10, workers: int = 0) -> float:
+def trainer_generation(protocol: str, generations: int = 10, workers: int = 0, compiled: bool = True) -> float:
     """A whole training generation as ``train.py`` runs it (ask, evaluate, tell, the per-episode table,
     TensorBoard, the checkpoint): a real run of the Trainer, the median gap between its per-generation tables
     (written once per generation), its first gap left out (workers starting)."""
@@ -159,6 +141,7 @@ def trainer_generation(protocol: str, generations: int = 10, workers: int = 0) -
 
     cfg = TrainConfig(domain=load_domain("fb"), protocol=Protocol(protocol), workers=workers, validation_episodes=4)
     cfg.evolution.generations, cfg.stop_early, cfg.log.progress = generations, False, False
+    cfg.evaluator.compiled_loop = compiled
     with tempfile.TemporaryDirectory() as d:
         Trainer(cfg, Path(d) / "run").run()
         times = sorted(f.stat().st_mtime for f in (Path(d) / "run" / "tables").glob("gen_*.npz"))
@@ -173,12 +156,11 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     tasks = domain.training_tasks(np.random.default_rng(0))
     rows = {}
     for on in (True, False):  # the compiled rollout loop (the default), then step by step: the same numbers
-        with _Loop(on):
-            evaluator = make_evaluator(domain, 0)
-            evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels and loop loaded
-            for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
-                rows[name + ("" if on else ", step by step")] = _generation(evaluator, genomes[:P], tasks, repeat=3)
-            evaluator.close()
+        evaluator = make_evaluator(domain, 0, EvaluatorConfig(compiled_loop=on))
+        evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels and loop loaded
+        for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
+            rows[name + ("" if on else ", step by step")] = _generation(evaluator, genomes[:P], tasks, repeat=3)
+        evaluator.close()
     ray_row = _ray_generation(domain, genomes[:96], tasks, workers)
     if ray_row:
         rows["paper on Ray (local cluster)"] = ray_row
@@ -202,8 +184,7 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     )
     for protocol, on in (("paper", True), ("fair", True), ("paper", False)):
         n = rows[next(k for k in rows if k.startswith(protocol))][1]
-        with _Loop(on):
-            whole = trainer_generation(protocol, generations=14 if on else 10)
+        whole = trainer_generation(protocol, generations=14 if on else 10, compiled=on)
         print(
             f"  the whole training generation as train.py runs it, {protocol} protocol"
             f"{'' if on else ', step by step'} (ask, evaluate, tell, table, TensorBoard, checkpoint; median gap): "

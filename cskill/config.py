@@ -99,6 +99,9 @@ class EvaluatorConfig:
     cpus_per_actor: float = 1.0  # CPUs each Ray actor reserves
     # the same value as cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
     recycle_after: int = 500  # evaluations after which the workers are replaced by fresh ones (0: never); bounds memory
+    # the compiled rollout loop (network and physics between episode ends in one compiled loop) where the domain
+    # offers it (Flappy Ball): the same numbers, several times faster; false plays step by step (the reference)
+    compiled_loop: bool = True
 
 
 @dataclass

@@ -44,6 +44,7 @@ FREE_KEYS = {
     "evaluator.address",
     "evaluator.num_actors",
     "evaluator.cpus_per_actor",
+    "evaluator.compiled_loop",
     "stop_early",
     "validation_episodes",
 }

@@ -3,10 +3,6 @@
 import os
 
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # Ray clusters of the suite bind to loopback only
-# Flappy Ball's compiled rollout loop costs each process a compile of a few seconds: the suite's short runs (and their
-# subprocesses, which inherit this) play step by step instead; tests/test_compiled_loop.py turns it on and binds
-# it to that path, table for table
-os.environ.setdefault("CSKILL_COMPILED_LOOP", "0")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402

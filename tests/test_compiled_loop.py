@@ -3,6 +3,7 @@ gives exactly the step-by-step engine's tables."""
 
 from __future__ import annotations
 
+import gymnasium
 import numpy as np
 import pytest
 
@@ -45,3 +46,59 @@ def test_a_nan_network_in_the_compiled_loop_is_the_engines_clear_error(fb_domain
     tasks = fb_domain.training_tasks(np.random.default_rng(0))
     with pytest.raises(FloatingPointError, match="output NaN"):
         rollout(fb_domain, "cs", genomes, tasks, compiled=True)
+
+
+def test_the_compiled_loop_is_the_default_and_a_setting_of_the_evaluator(fb_domain, tmp_path):
+    """On by default for every evaluator; ``evaluator.compiled_loop=false`` reaches the worker processes; a real
+    training run gives the same per-generation tables both ways."""
+    from cskill.config import EvaluatorConfig, TrainConfig
+    from cskill.evaluation import make_evaluator
+    from cskill.trainer import Trainer
+
+    assert EvaluatorConfig().compiled_loop is True
+    assert make_evaluator(fb_domain, 1).compiled is True
+    off = make_evaluator(fb_domain, 2, EvaluatorConfig(compiled_loop=False))
+    try:
+        assert off.compiled is False
+    finally:
+        off.close()
+    tables = {}
+    for on in (True, False):
+        cfg = TrainConfig(domain=load_domain("fb"), workers=1, validation_episodes=4)
+        cfg.evolution.population, cfg.evolution.generations, cfg.log.progress = 8, 2, False
+        cfg.evaluator.compiled_loop = on
+        Trainer(cfg, tmp_path / str(on)).run()
+        tables[on] = [dict(np.load(f)) for f in sorted((tmp_path / str(on) / "tables").glob("gen_*.npz"))]
+    assert len(tables[True]) == 2 and [t.keys() for t in tables[True]] == [t.keys() for t in tables[False]]
+    for fast, slow in zip(tables[True], tables[False]):
+        for k in fast:
+            np.testing.assert_array_equal(fast[k], slow[k], err_msg=k)
+
+
+def test_flappy_balls_named_state_is_its_kernels_arguments_and_ends_in_the_contracts_rewards_and_observations():
+    """The envs.compiled contract as Flappy Ball implements it: the state's names are the kernels' arguments
+    after (actions, moving), in order, and its last two are what a compiled loop reads."""
+    import inspect
+
+    from gymnasium.vector import AutoresetMode
+
+    from envs.compiled import OBS, REWARDS, CompiledEnv, CompiledStep
+    from envs.flappy_ball import fused
+
+    kernels = ((fused.AUTHORS_STATE, fused.step_observe_authors), (fused.CORRECTED_STATE, fused.step_observe))
+    for names, kernel in kernels:
+        assert list(names) == list(inspect.signature(kernel.py_func).parameters)[2:]
+        assert (names[REWARDS], names[OBS]) == ("rewards", "obs")
+    for rules in ("authors", "corrected"):
+        env = gymnasium.make_vec(
+            "cskill/FlappyBall-v0", 4, "vector_entry_point", rules=rules, autoreset_mode=AutoresetMode.DISABLED
+        )
+        assert isinstance(env.unwrapped, CompiledEnv)
+        env.reset(seed=0)
+        offer = env.unwrapped.compiled()
+        assert isinstance(offer, CompiledStep) and offer.moving.all() and offer.steps > 100
+        assert len(offer.state) == len(fused.AUTHORS_STATE if rules == "authors" else fused.CORRECTED_STATE)
+        assert offer.state[OBS].shape == (4, 6) and offer.state[OBS].dtype == np.float32
+        assert offer.state[REWARDS].shape == (4,) and offer.state[REWARDS].dtype == np.float64
+        assert offer.state[fused.AUTHORS_STATE.index("vx")] is env.unwrapped.sim.vx
+        env.close()

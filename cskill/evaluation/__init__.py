@@ -35,8 +35,11 @@ def make_evaluator(domain: Domain, workers: int, cfg=None) -> Evaluator:
     if kind is EvaluatorKind.ray:
         from cskill.evaluation.ray_evaluator import RayEvaluator
 
-        return RayEvaluator(domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor, cfg.recycle_after)
+        return RayEvaluator(
+            domain, cfg.address, cfg.num_actors, cfg.cpus_per_actor, cfg.recycle_after, cfg.compiled_loop
+        )
     n = workers or os.cpu_count() or 1
+    compiled = cfg.compiled_loop if cfg is not None else True
     if kind is EvaluatorKind.local or (kind is EvaluatorKind.auto and n == 1):
-        return LocalEvaluator(domain)
-    return ProcessEvaluator(domain, n, cfg.recycle_after if cfg is not None else RECYCLE_AFTER)
+        return LocalEvaluator(domain, compiled)
+    return ProcessEvaluator(domain, n, cfg.recycle_after if cfg is not None else RECYCLE_AFTER, compiled)

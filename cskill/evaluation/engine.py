@@ -9,7 +9,6 @@ The result is the per-episode table: one row per (individual, task, episode).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from typing import Any, Protocol
 
@@ -129,7 +128,7 @@ def rollout(
     genomes: np.ndarray,
     tasks: TaskSet,
     backend: str = "fused",
-    compiled: bool | None = None,
+    compiled: bool = True,
 ) -> Table:
     """Play every genome on every task; returns the per-episode table.
 
@@ -139,12 +138,10 @@ def rollout(
     (the fused backend on an env with a compiled ``MultiBinary`` step), the steps between episode
     ends run in one compiled loop with no Python per step: the same numbers (tested), several times
     faster, after numba compiles the loop once per process (a few seconds; it cannot be cached, as it
-    is compiled for the env's step function). Default: on, unless the environment variable
-    ``CSKILL_COMPILED_LOOP=0`` turns it off (the test suite does, to spare each process the compile).
+    is compiled for the env's step function). The evaluators take it from ``EvaluatorConfig.compiled_loop``
+    (default on); off plays step by step, the reference the compiled loop is tested against.
     Raises ``FloatingPointError`` if a network outputs NaN.
     """
-    if compiled is None:
-        compiled = os.environ.get("CSKILL_COMPILED_LOOP", "1") != "0"
     P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
     schedule = EpisodeSchedule(

@@ -54,10 +54,13 @@ def plan(n_genomes: int, n_tasks: int, workers: int, max_slots: int = MAX_SLOTS)
     ]
 
 
-def play(domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice]) -> Table:
-    """One job: a slice of the genomes on a slice of the tasks, indices made global."""
+def play(
+    domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice], compiled: bool = True
+) -> Table:
+    """One job: a slice of the genomes on a slice of the tasks, indices made global (``compiled``: the engine's
+    compiled rollout loop where the domain offers it, as ``EvaluatorConfig.compiled_loop``)."""
     pop, sub = job
-    part = rollout(domain, arch, genomes[pop], tasks.select(sub.start, sub.stop))
+    part = rollout(domain, arch, genomes[pop], tasks.select(sub.start, sub.stop), compiled=compiled)
     part["individual"] = part["individual"] + pop.start
     part["task"] = part["task"] + sub.start
     return part
@@ -70,8 +73,8 @@ def gather(parts: list[Table]) -> Table:
 class LocalEvaluator:
     """Evaluates in this process (one torch thread while it plays, as the workers)."""
 
-    def __init__(self, domain: Domain):
-        self.domain = domain
+    def __init__(self, domain: Domain, compiled: bool = True):
+        self.domain, self.compiled = domain, compiled
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         parts = []
@@ -79,7 +82,7 @@ class LocalEvaluator:
         torch.set_num_threads(1)  # for this evaluation only: the caller's process keeps its own setting
         try:
             for job in plan(len(genomes), tasks.n_tasks, 1):
-                parts.append(play(self.domain, arch, genomes, tasks, job))
+                parts.append(play(self.domain, arch, genomes, tasks, job, self.compiled))
                 if progress:
                     progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
         finally:
@@ -120,8 +123,9 @@ class ProcessEvaluator:
     (tested); it costs one spawn (a few seconds) per ``recycle_after`` evaluations. ``recycle_after=0``: never.
     """
 
-    def __init__(self, domain: Domain, workers: int, recycle_after: int = RECYCLE_AFTER):
+    def __init__(self, domain: Domain, workers: int, recycle_after: int = RECYCLE_AFTER, compiled: bool = True):
         self.domain, self.workers, self.recycling = domain, workers, Recycling(recycle_after)
+        self.compiled = compiled
         self.pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:
@@ -132,7 +136,7 @@ class ProcessEvaluator:
             self.pool.shutdown(wait=True)
             self.pool = self._start()
         jobs = plan(len(genomes), tasks.n_tasks, self.workers)
-        futures = [self.pool.submit(play, self.domain, arch, genomes, tasks, job) for job in jobs]
+        futures = [self.pool.submit(play, self.domain, arch, genomes, tasks, job, self.compiled) for job in jobs]
         parts = []
         for job, fut in zip(jobs, futures):
             parts.append(fut.result())

@@ -44,11 +44,11 @@ def _reachable(address: str | None) -> None:
 class _Actor:
     """A Ray actor: one domain, one torch thread, the same job function as a worker process."""
 
-    def __init__(self, domain: Domain):
+    def __init__(self, domain: Domain, compiled: bool = True):
         import torch
 
         torch.set_num_threads(1)
-        self.domain = domain
+        self.domain, self.compiled = domain, compiled
 
     def pid(self) -> int:
         import os
@@ -56,7 +56,7 @@ class _Actor:
         return os.getpid()
 
     def play(self, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice]) -> Table:
-        return play(self.domain, arch, genomes, tasks, job)
+        return play(self.domain, arch, genomes, tasks, job, self.compiled)
 
 
 class RayEvaluator:
@@ -71,8 +71,9 @@ class RayEvaluator:
         num_actors: int | None = None,
         cpus_per_actor: float = 1.0,
         recycle_after: int = RECYCLE_AFTER,
+        compiled: bool = True,
     ):
-        self.recycling = Recycling(recycle_after)
+        self.recycling, self.compiled = Recycling(recycle_after), compiled
         import os
         import sys
 
@@ -95,13 +96,13 @@ class RayEvaluator:
                 ) from err
         n = num_actors or int(ray.cluster_resources().get("CPU", 1) // cpus_per_actor) or 1
         self._cls = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_Actor)
-        self.actors = [self._cls.remote(domain) for _ in range(n)]
+        self.actors = [self._cls.remote(domain, compiled) for _ in range(n)]
 
     def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
         ray = self.ray
         if self.recycling.due():
             self._kill_actors()
-            self.actors = [self._cls.remote(self.domain) for _ in range(len(self.actors))]
+            self.actors = [self._cls.remote(self.domain, self.compiled) for _ in range(len(self.actors))]
         jobs = plan(len(genomes), tasks.n_tasks, len(self.actors))
         try:
             g_ref, t_ref = ray.put(genomes), ray.put(tasks)
@@ -123,7 +124,7 @@ class RayEvaluator:
                         raise
                     slot = i % len(self.actors)
                     if self.actors[slot] is actor:  # not yet replaced for another of its jobs
-                        self.actors[slot] = self._cls.remote(self.domain)
+                        self.actors[slot] = self._cls.remote(self.domain, self.compiled)
                     new = self.actors[slot]
                     pending[new.play.remote(arch, g_ref, t_ref, jobs[i])] = (i, tries + 1, new)
                     continue
