@@ -73,11 +73,12 @@ def unknown_key(key: str, schema: type) -> str | None:
     return None
 
 
-def check_keys(argv: list[str], schema: type) -> None:
-    """Refuse, before anything is written, a command line key that no setting of ``schema`` has (with or without
-    ``+``), naming the closest known one; Hydra's own keys and the config groups are left to Hydra."""
+def key_errors(argv: list[str], schema: type) -> list[str]:
+    """Each command line key that no setting of ``schema`` has (with or without ``+``), as a one-line message
+    naming the closest known one; Hydra's own keys and the config groups are left to Hydra."""
     from cskill.checks import command_line_keys
 
+    errors = []
     for arg in argv:
         if arg.startswith("-") or "=" not in arg and not arg.startswith("~"):
             continue
@@ -86,12 +87,21 @@ def check_keys(argv: list[str], schema: type) -> None:
                 continue
             why = unknown_key(key, schema)
             if why:
-                sys.exit(f"error: {arg}: {why}")
+                errors.append(f"{arg}: {why}")
+    return errors
 
 
-def domain_files(argv: list[str]) -> list[str]:
+def check_keys(argv: list[str], schema: type) -> None:
+    """:func:`key_errors`, the first one as the command's one-line exit, before anything is written."""
+    errors = key_errors(argv, schema)
+    if errors:
+        sys.exit(f"error: {errors[0]}")
+
+
+def resolve_domains(argv: list[str]) -> list[str]:
     """The command line with each ``+domain=path/to/NAME.yaml`` (a domain of the user's, by its file) made a domain
-    of this process and chosen as ``+domain=NAME``; a bad file exits with one line naming it."""
+    of this process and chosen as ``+domain=NAME``; raises ``ConfigError`` (one line naming the file or the
+    unknown domain)."""
     from cskill.config import ConfigError, available, domain_file
 
     out = []
@@ -100,19 +110,26 @@ def domain_files(argv: list[str]) -> list[str]:
         if sep and key.lstrip("+~") == "domain" and not any(c in value for c in "()[]{}*"):  # no sweep function
             names = []
             for v in value.split(","):
-                try:
-                    names.append(domain_file(v) if v.endswith((".yaml", ".yml")) else v)
-                except ConfigError as err:
-                    sys.exit(f"error: {err}")
+                names.append(domain_file(v) if v.endswith((".yaml", ".yml")) else v)
                 known = available("domain")
                 if names[-1] not in known:
-                    sys.exit(
-                        f"error: {arg}: unknown domain {v!r}; available: {', '.join(known)} "
+                    raise ConfigError(
+                        f"{arg}: unknown domain {v!r}; available: {', '.join(known)} "
                         "(or the path of a domain file, +domain=path/to/NAME.yaml)"
                     )
             arg = f"{key}={','.join(names)}"
         out.append(arg)
     return out
+
+
+def domain_files(argv: list[str]) -> list[str]:
+    """:func:`resolve_domains` for a command: a bad file or domain exits with its one line."""
+    from cskill.config import ConfigError
+
+    try:
+        return resolve_domains(argv)
+    except ConfigError as err:
+        sys.exit(f"error: {err}")
 
 
 def launch(main: Callable[[], object], program: str, schema: type | None = None) -> None:

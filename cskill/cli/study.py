@@ -72,16 +72,22 @@ def prepare(cfg):
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="generalize")
 def main(cfg: DictConfig) -> dict:
-    from cskill.checkpoint import fix_for
-    from cskill.run import RunDirBusy, RunLock
-    from cskill.trust import SymlinkInRunDir
 
     if OmegaConf.is_missing(cfg, "runs"):
         sys.exit(
             "No runs given: a study tests finished runs. Pass runs=[DIR,...] or a glob, e.g.:\n"
             "  python generalize.py runs='[runs/fb/cs/seed0,runs/fb/c/seed0]'   or   runs='runs/sweeps/DATE/*'"
         )
-    cfg = OmegaConf.to_object(cfg)
+    return run_study(OmegaConf.to_object(cfg))
+
+
+def run_study(cfg) -> dict:
+    """The study of a composed ``StudyConfig``: its inputs checked, then ``out`` locked and written (what the
+    command and :func:`cskill.study` run); a refusal exits with its one line."""
+    from cskill.checkpoint import fix_for
+    from cskill.run import RunDirBusy, RunLock
+    from cskill.trust import SymlinkInRunDir
+
     try:
         nets, domain, tasks = prepare(cfg)
     except (FileNotFoundError, ValueError) as err:
