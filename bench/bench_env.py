@@ -137,7 +137,7 @@ def main() -> None:
 LL = "cskill/LunarLander-v0"
 
 
-class _TimedWorld:
+class TimedWorld:
     """A Box2D world whose ``Step`` adds its own duration to a shared counter."""
 
     def __init__(self, world, clock: list[float]):
@@ -158,7 +158,7 @@ def _box2d_seconds(n: int, steps: int, acts: np.ndarray) -> float:
     class Timed(LunarLanderVectorEnv):
         def _reset_one(self, i, seed, params):
             super()._reset_one(i, seed, params)
-            self._worlds[i] = _TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
+            self._worlds[i] = TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
 
     env = Timed(num_envs=n)
     env.reset(seed=0)

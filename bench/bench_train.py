@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 import envs  # noqa: F401
-from bench.bench_env import _TimedWorld
+from bench.bench_env import TimedWorld
 from cskill.config import EvaluatorConfig, load_domain
 from cskill.domain import Domain
 from cskill.evaluation import engine, make_evaluator
@@ -242,7 +242,7 @@ def bench_lunar_lander(population: int = 48) -> None:
 
     def timed_reset(self, i, seed, params):
         original(self, i, seed, params)
-        self._worlds[i] = _TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
+        self._worlds[i] = TimedWorld(self._worlds[i], clock)  # the world the in-memory path steps
 
     def timed_gym_reset(self, *args, **kwargs):
         start = time.perf_counter()

@@ -226,7 +226,7 @@ def test_seed_level_statistics_on_a_fixed_table_against_hand_worked_values(fb_do
 
 
 def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb_domain):
-    from cskill.study.report import _claim
+    from cskill.study.report import claim_lines
 
     # 4 CS seeds with hits 1..4 and 10 pipes; 4 C seeds with hits 5..8 and 20 pipes; S: one seed met the rule
     # (hits 2.5), one missed it (hits 3.5), both 10 pipes
@@ -275,7 +275,7 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
     assert [(r["verdict"], r["seeds"]) for r in none["primary"]["rows"] if r["pair"] == "cs-c"] == [
         ("not testable", [4, 0])
     ] * 2
-    md = "\n".join(_claim({"claim": c}))
+    md = "\n".join(claim_lines({"claim": c}))
     assert f"| {row['mean_diff']:.3f} [" in md and f"| {row['detectable_80']:.3f} |" in md
     assert "`primary`: runs that met their rule (the paper's grouping); a family of 2 tests (fb/primary)." in md
     assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md

@@ -186,7 +186,7 @@ def refresh_claims(folder: str) -> list[Path]:
     from cskill.config import load_domain
     from cskill.domain import Domain
     from cskill.study.pipeline import dump_json
-    from cskill.study.report import _claim
+    from cskill.study.report import claim_lines
     from cskill.study.stats import claim
 
     domain = Domain(load_domain(domain_of(folder)))
@@ -200,7 +200,7 @@ def refresh_claims(folder: str) -> list[Path]:
             text = md.read_text()
             start = text.index(CLAIM_HEADING)
             end = text.find("\n## ", start + len(CLAIM_HEADING))
-            section = "\n".join(_claim(st)).strip("\n")
+            section = "\n".join(claim_lines(st)).strip("\n")
             md.write_text(text[:start] + section + ("\n" + text[end:] if end >= 0 else "\n"))
         done.append(path)
     return done

@@ -92,7 +92,7 @@ def score_maps(table, nets: list[Network], domain: Domain, column: str, name: st
     return fig
 
 
-def _arch_order(archs) -> list[str]:
+def arch_order(archs) -> list[str]:
     """The paper's architectures first, in its order, then the others (the baselines) by name."""
     order = list(ARCHS)
     return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
@@ -103,7 +103,7 @@ def seed_plot(st: dict, domain: Domain):
     their rule; hollow: ``-unfinished``), with the group's mean and its 95 % bootstrap interval, per objective;
     one colour per architecture."""
     arch = {g: g.removesuffix(UNFINISHED) for g in st["groups"]}
-    archs = _arch_order(set(arch.values()))
+    archs = arch_order(set(arch.values()))
     groups = sorted(st["groups"], key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
     fig, axes = subplots(
         1,
@@ -154,7 +154,7 @@ def distance_plot(st: dict, domain: Domain):
 
     bd = st["by_distance"]
     shells = [k for k in SHELLS if bd["points"][k]]
-    archs = _arch_order(bd["groups"])
+    archs = arch_order(bd["groups"])
     panels = [(ob.name, ob.sense.value) for ob in domain.objectives] + (
         [("safe_share", "max")] if "safety" in bd else []
     )
@@ -176,7 +176,7 @@ def distance_plot(st: dict, domain: Domain):
                 color=f"C{a_i % 10}",
                 label=f"{a} ({len(e[shells[0]]['per_seed'])} seeds)",
             )
-        ax.set_xticks(range(len(shells)), [f"{k}\n({_points(bd['points'][k])})" for k in shells], fontsize=7)
+        ax.set_xticks(range(len(shells)), [f"{k}\n({points_label(bd['points'][k])})" for k in shells], fontsize=7)
         better = "lower" if sense == "min" else "higher"
         if name == "safe_share":
             ax.set_ylabel(f"% of test episodes with {bd['safety']}", fontsize=8)
@@ -246,7 +246,7 @@ def reference_maps(points: np.ndarray, arrays: dict, domain: Domain):
     return fig
 
 
-def _points(n: int) -> str:
+def points_label(n: int) -> str:
     return f"{n} point" if n == 1 else f"{n} points"
 
 

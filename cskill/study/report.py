@@ -7,7 +7,7 @@ import numpy as np
 from cskill.domain import Domain
 from cskill.network_file import Network
 from cskill.study.families import bound_text
-from cskill.study.figures import PairSet, _arch_order, _points  # noqa: F401
+from cskill.study.figures import PairSet, arch_order, points_label  # noqa: F401
 from cskill.study.runs import UNFINISHED
 from cskill.study.stats import columns
 
@@ -110,10 +110,10 @@ def _distance(st: dict, domain: Domain) -> list[str]:
         out += [
             f"{ob.name} ({ob.sense.value}):",
             "",
-            "| architecture | " + " | ".join(f"{k} ({_points(bd['points'][k])})" for k in shells) + " |",
+            "| architecture | " + " | ".join(f"{k} ({points_label(bd['points'][k])})" for k in shells) + " |",
             "|---|" + "---|" * len(shells),
         ]
-        for a in _arch_order(bd["groups"]):
+        for a in arch_order(bd["groups"]):
             e = bd["groups"][a][ob.name]
             out.append(f"| {a} | " + " | ".join(f"{_f(e[k]['mean'])} +- {_f(e[k]['std'])}" for k in shells) + " |")
         out.append("")
@@ -122,10 +122,12 @@ def _distance(st: dict, domain: Domain) -> list[str]:
             f"Share of test episodes that meet the safety rule on their own ({bd['safety']}, one episode's "
             "scores against the rule's thresholds):",
             "",
-            "| architecture | " + " | ".join(f"{k} ({_points(bd['points'][k])})" for k in shells) + " | whole grid |",
+            "| architecture | "
+            + " | ".join(f"{k} ({points_label(bd['points'][k])})" for k in shells)
+            + " | whole grid |",
             "|---|" + "---|" * (len(shells) + 1),
         ]
-        for a in _arch_order(bd["groups"]):
+        for a in arch_order(bd["groups"]):
             e = bd["groups"][a]["safe_share"]
             out.append(
                 f"| {a} | "
@@ -156,7 +158,7 @@ def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | No
     ]
     lines += (
         _networks(nets, domain)
-        + _claim(st)
+        + claim_lines(st)
         + _groups(st, domain)
         + _seed_tests(st)
         + _all_runs(st, domain)
@@ -219,7 +221,7 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
     return out
 
 
-def _claim(st: dict) -> list[str]:
+def claim_lines(st: dict) -> list[str]:
     """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`)."""
     if not st.get("claim"):
         return []
