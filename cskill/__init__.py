@@ -20,10 +20,10 @@ __all__ = ["generalize", "load_network", "score", "train"]
 
 
 def __getattr__(name: str):
-    if name in __all__:
-        from cskill import api
+    if name in __all__:  # loaded on first use, so that ``import cskill`` stays light and imports no module of its own
+        import importlib
 
-        return getattr(api, name)
+        return getattr(importlib.import_module("cskill.api"), name)
     raise AttributeError(f"module 'cskill' has no attribute {name!r}")
 
 

@@ -100,7 +100,7 @@ class EvaluatorConfig:
     # the same value as cskill.evaluation.evaluators.RECYCLE_AFTER (a test binds the two)
     recycle_after: int = 500  # evaluations after which the workers are replaced by fresh ones (0: never); bounds memory
     # the compiled rollout loop (network and physics between episode ends in one compiled loop) where the domain
-    # offers it (Flappy Ball): the same numbers, several times faster; false plays step by step (the reference)
+    # offers it (an env with a compiled step): the same numbers, several times faster; false plays step by step
     compiled_loop: bool = True
 
 
