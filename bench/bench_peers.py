@@ -15,8 +15,8 @@ the slowest, timed once after its warm-up). Each peer runs in its own process:
   Box2D) in a synchronous vector env;
 - this package: ``make_evaluator`` with one process per core, as ``train.py`` runs it.
 
-The floors: this package's network kernel alone on the same slot-steps (CartPole), Box2D's ``world.Step``
-alone (LunarLander, from ``bench_env``). Needs the ``peers`` extra (``pip install '.[peers]'``).
+The floor on CartPole: this package's network kernel alone on the same slot-steps (LunarLander's, Box2D's
+``world.Step`` alone, is ``make bench``'s). Needs the ``peers`` extra (``pip install '.[peers]'``).
 """
 
 from __future__ import annotations
