@@ -155,6 +155,7 @@ class Domain:
         if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
             raise ConfigError(f"{self.env_id}: cskill needs a flat Box observation space, got {obs}")
         self.n_obs = int(obs.shape[0])
+        self.observation_space, self.action_space = obs, act  # the env's own, read once here
         if isinstance(act, spaces.MultiBinary) and np.ndim(act.n) == 0:
             self.action, self.n_act = ActionMap.threshold, int(act.n)
         elif isinstance(act, spaces.Discrete):

@@ -415,3 +415,19 @@ def test_hydra_command_line_runs_and_resumes(tmp_path):
         timeout=300,
     )
     assert bad.returncode != 0 and "n_envs=0" in bad.stderr and not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("name", ["fb", "ll", "cartpole", "pendulum"])
+def test_the_agents_spaces_are_the_training_envs_without_building_one(name):
+    """spaces_of reads the domain's spaces; they equal those of the training env SB3 sees (frame-stacked or not)."""
+    domain = Domain(load_domain(name))
+    for algo_name in ("ppo_stack", "recurrent_ppo"):
+        algo = load_algo(algo_name)
+        venv = DummyVecEnv([lambda: agents.make_env(domain)])
+        venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
+        try:
+            obs, act = agents.spaces_of(domain, algo)
+            assert obs == venv.observation_space and obs.dtype == venv.observation_space.dtype, (name, algo_name)
+            assert act == venv.action_space, (name, algo_name)
+        finally:
+            venv.close()

@@ -85,15 +85,18 @@ def set_reward_scale(venv, stats: dict | None) -> None:
 
 
 def spaces_of(domain: Domain, algo: AlgoConfig) -> tuple[gymnasium.Space, gymnasium.Space]:
-    """(observation, action) spaces the agent sees, exactly as in training (stacked, discretized)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
+    """(observation, action) spaces the agent sees, exactly as in training (stacked, discretized), from the
+    domain's own spaces without building an env: a ``MultiBinary`` action space becomes ``Discrete(2**n)``
+    (:class:`~envs.wrappers.MultiBinaryAsDiscrete`), a frame stack stacks the observation space as SB3's
+    ``VecFrameStack`` does (a test binds the two to the training env's)."""
+    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
-    venv = DummyVecEnv([lambda: make_env(domain)])
-    try:
-        venv = VecFrameStack(venv, algo.n_stack) if algo.n_stack > 1 else venv
-        return venv.observation_space, venv.action_space
-    finally:
-        venv.close()
+    obs, act = domain.observation_space, domain.action_space
+    if isinstance(act, gymnasium.spaces.MultiBinary):
+        act = gymnasium.spaces.Discrete(2 ** int(act.n))
+    if algo.n_stack > 1:
+        obs = StackedObservations(1, algo.n_stack, obs).stacked_observation_space
+    return obs, act
 
 
 def is_recurrent(algo: AlgoConfig) -> bool:
