@@ -35,6 +35,7 @@ from cskill.run import (
     write_config,
     write_curve,
 )
+from cskill.writer import Writer
 
 # settings that may change between a checkpoint and its resumption: they do not change the evolution
 FREE_KEYS = {
@@ -167,11 +168,12 @@ class Trainer:
         progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
         finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
         saved_at, interrupted = len(history), False
+        writer = Writer()  # tables, TensorBoard and checkpoints written while the next generation is evaluated
         try:
             with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
                 while evo.generation < cfg.evolution.generations and not finished():
                     stop.check()  # a signal whose exception Python had to drop
-                    gen, stats = self._generation(evo, evaluator, board)
+                    gen, stats = self._generation(evo, evaluator, board, writer)
                     if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
                         met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
                         self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
@@ -183,11 +185,13 @@ class Trainer:
                         or remote
                         or evo.generation == cfg.evolution.generations
                     ):
-                        checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
+                        writer.submit(checkpoint.write_atomic, self.ckpt, self._state(evo, history, stop_at))
                         saved_at = len(history)
                     progress.update(stats)
+                writer.flush()
         except (KeyboardInterrupt, EvaluatorError) as err:
             interrupted = True
+            writer.flush()  # every finished generation's files, in order, before the checkpoint below
             if saved_at != len(history):  # keep every finished generation; never a half-done one
                 checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
             what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
@@ -200,6 +204,7 @@ class Trainer:
             raise
         finally:
             progress.close()
+            writer.close()
             if interrupted:
                 evaluator.close(force=True)
         try:
@@ -209,7 +214,10 @@ class Trainer:
             board.close()
         return summary
 
-    def _generation(self, evo: Evolution, evaluator: Evaluator, board: Dashboard) -> tuple[Generation, dict]:
+    def _generation(
+        self, evo: Evolution, evaluator: Evaluator, board: Dashboard, writer: Writer
+    ) -> tuple[Generation, dict]:
+        """One generation (ask, evaluate, tell), its files handed to ``writer``."""
         cfg, start = self.cfg, time.perf_counter()
         gen = evo.step(evaluator, self.domain, self.arch, cfg.protocol, cfg.tasks.sampling)
         seconds = time.perf_counter() - start
@@ -217,6 +225,12 @@ class Trainer:
         stats["time/generation_s"] = seconds
         stats["time/rollout_steps_per_s"] = gen.steps / seconds
         stats["time/env_steps"] = gen.steps
+        writer.submit(self._write_generation, board, gen, dict(stats))
+        return gen, {"generation": gen.index, **stats}
+
+    def _write_generation(self, board: Dashboard, gen: Generation, stats: dict) -> None:
+        """A generation's scalars, Pareto figure and per-episode table (on the writer's thread)."""
+        cfg = self.cfg
         board.scalars(stats, gen.index)
         if gen.index % cfg.log.pareto_image_every == 0:
             board.figure("pareto/population", pareto_figure(self.domain, gen.scores, gen.index), gen.index)
@@ -224,7 +238,6 @@ class Trainer:
             buf = io.BytesIO()
             np.savez_compressed(buf, **gen.table, protocol=cfg.protocol.value, sampling=cfg.tasks.sampling.value)
             checkpoint.write_atomic(self.run_dir / "tables" / f"gen_{gen.index:05d}.npz", buf.getvalue(), "table")
-        return gen, {"generation": gen.index, **stats}
 
     def _state(self, evo: Evolution, history: list, stop_at: int | None) -> bytes:
         """The checkpoint's bytes after the generations in ``history`` (the finished ones: an interruption may
