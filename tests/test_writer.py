@@ -94,7 +94,9 @@ def test_a_runs_files_are_the_same_written_behind_or_at_once(tmp_path, monkeypat
     for run in (inline, behind):
         acc = EventAccumulator(str(run / "tb"), size_guidance={"scalars": 0, "images": 0})
         acc.Reload()
-        scalars = {t: [e.step for e in acc.Scalars(t)] for t in acc.Tags()["scalars"] if not t.startswith("time/")}
+        scalars = {  # the timings differ; every other scalar is the same, value and step
+            t: [(e.step, e.value) for e in acc.Scalars(t)] for t in acc.Tags()["scalars"] if not t.startswith("time/")
+        }
         events.append((scalars, [e.step for e in acc.Images("pareto/population")]))
     assert events[0] == events[1]
     assert events[0][1] == [0, 1, 2, 3]  # a Pareto figure per generation, written from the writer's thread
