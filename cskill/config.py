@@ -24,6 +24,62 @@ class ConfigError(ValueError):
     """A setting with a value it may not have; the message names the key, the value and what is allowed."""
 
 
+# ------------------------------------------------------- what may change on resume
+# A field's metadata says who reads it, so that a resumed run knows which settings may differ from its
+# checkpoint's: FREE_ON_RESUME for a setting that changes no result (how long a run goes on, where it runs, what
+# it logs), read_by(...) for a domain block only some commands read (a study's settings, the other trainer's).
+FREE_ON_RESUME = {"on_resume": "free"}
+
+
+def read_by(*commands: str) -> dict[str, frozenset[str]]:
+    """Field metadata: only these commands (``train``, ``baseline``, ``study``) read the setting."""
+    return {"read_by": frozenset(commands)}
+
+
+READ_BY_STUDY = read_by("study")
+
+
+def _marked(meta: dict, default: Any = dataclasses.MISSING, factory: Any = dataclasses.MISSING) -> Any:
+    return field(default=default, default_factory=factory, metadata=meta)
+
+
+def _free(default: Any = dataclasses.MISSING, factory: Any = dataclasses.MISSING) -> Any:
+    """A field that may change on resume (FREE_ON_RESUME)."""
+    return _marked(FREE_ON_RESUME, default, factory)
+
+
+def _study(default: Any = dataclasses.MISSING, factory: Any = dataclasses.MISSING) -> Any:
+    """A domain field only the study reads."""
+    return _marked(READ_BY_STUDY, default, factory)
+
+
+def free_on_resume(schema: type, command: str, key: str) -> bool:
+    """True when the dotted ``key`` of a ``schema`` config (e.g. ``evolution.generations``) may differ between a
+    ``command``'s checkpoint and its resumption: the key, or a block it is in, is marked FREE_ON_RESUME, or only
+    other commands read it. An unknown key is not free."""
+    import typing
+
+    node: Any = schema
+    parts = key.split(".")
+    i = 0
+    while i < len(parts):
+        if not (isinstance(node, type) and dataclasses.is_dataclass(node)):
+            return False
+        fields = {f.name: f for f in dataclasses.fields(node)}
+        if parts[i] not in fields:
+            return False
+        meta = fields[parts[i]].metadata
+        if meta.get("on_resume") == "free" or command not in meta.get("read_by", (command,)):
+            return True
+        node = typing.get_type_hints(node)[parts[i]]
+        if typing.get_origin(node) is typing.Union:  # Optional[X]
+            node = next(a for a in typing.get_args(node) if a is not type(None))
+        if typing.get_origin(node) is dict:  # Dict[str, X]: the next part is a key of the mapping
+            node, i = typing.get_args(node)[1], i + 1
+        i += 1
+    return False
+
+
 class Choice(Enum):
     """An enum whose text is its value (so ``${arch}`` in a path reads ``cs``, not ``Arch.cs``)."""
 
@@ -109,8 +165,8 @@ class ParameterConfig:
     """A physical parameter's ranges (its nominal value and physical bounds come from the env)."""
 
     train: List[float] = MISSING  # [low, high]
-    general: List[float] = MISSING  # [low, high]
-    grid_steps: int = 10
+    general: List[float] = _study(MISSING)  # [low, high]
+    grid_steps: int = _study(10)
     # [low, high], its physically meaningful range, for an env that does not declare its parameters: the parameter
     # is then an attribute of the unwrapped env, set per episode (envs.physics.AttributeParameters); nominal = the
     # attribute's value when the env is made. An env that declares them (parameter_specs) gives its own bounds.
@@ -162,10 +218,10 @@ class DomainConfig:
     name: str = MISSING
     env_id: str = MISSING
     env_kwargs: Dict[str, Any] = field(default_factory=dict)
-    action_labels: List[str] = field(default_factory=list)  # names of the outputs / discrete actions
+    action_labels: List[str] = _study(factory=list)  # names of the outputs / discrete actions
     parameters: Dict[str, ParameterConfig] = MISSING
     objectives: List[ObjectiveConfig] = MISSING  # [f0 safety, f1 performance]
-    metrics: List[MetricConfig] = field(default_factory=list)
+    metrics: List[MetricConfig] = _study(factory=list)
     episodes_per_task: int = 5
     tasks_per_parameter: int = 1  # training tasks per parameter and generation (each varies it alone)
     # Each drawn episode is played once per value of these reset options (e.g. {track: [A, A_rev]}), with the
@@ -173,28 +229,28 @@ class DomainConfig:
     # two-track costs). Lists are zipped; empty: one play per episode.
     episode_variants: Dict[str, List[str]] = field(default_factory=dict)
     memory_reset: MemoryReset = MemoryReset.task
-    general_episodes: int = 3  # episodes per generalization grid point
+    general_episodes: int = _study(3)  # episodes per generalization grid point
     # The study is run once per entry, with these reset options (e.g. {A: {track: A}, B: {track: B}}).
-    study_variants: Dict[str, Dict[str, str]] = field(default_factory=dict)
+    study_variants: Dict[str, Dict[str, str]] = _study(factory=dict)
     stop: List[RuleConfig] = field(default_factory=list)  # all must hold for one individual
     safety: List[RuleConfig] = field(default_factory=list)
     # The study's feasible part of the grid: the points where the planner's mean scores meet this rule (default:
     # the safety rule), e.g. driving's "the planner reaches the target"
-    feasible: List[RuleConfig] = field(default_factory=list)
+    feasible: List[RuleConfig] = _study(factory=list)
     selection: Selection = Selection.best_performance_among_safe
     selection_weights: List[float] = field(default_factory=lambda: [1.0, 1.0])  # for weighted_squares
     # Reference controllers played on the study's episodes: name -> "module:function" (cskill/study/references.py)
-    references: Dict[str, str] = field(default_factory=dict)
+    references: Dict[str, str] = _study(factory=dict)
     # the references play only the points of a coarser grid with this many steps per axis (each a point of the
     # study's grid), when playing them everywhere costs too much (a planner that replays its copies)
-    reference_grid_steps: Optional[int] = None
+    reference_grid_steps: Optional[int] = _study(None)
     # The domain's own NSGA-II settings (e.g. the paper's population 48 for driving): they replace the
     # evolution.* values of a run; change them as domain.evolution.KEY=VALUE.
-    evolution: Dict[str, Any] = field(default_factory=dict)
+    evolution: Dict[str, Any] = _marked(read_by("train"), factory=dict)
     # The domain's own gradient-RL settings (keys of AlgoConfig, e.g. a shorter discount): they replace the
     # algo.* values of a baseline run; change them as domain.baseline.KEY=VALUE.
-    baseline: Dict[str, Any] = field(default_factory=dict)
-    behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
+    baseline: Dict[str, Any] = _marked(read_by("baseline"), factory=dict)
+    behaviour: BehaviourConfig = _study(factory=BehaviourConfig)
 
 
 @dataclass
@@ -202,7 +258,7 @@ class EvolutionConfig:
     """NSGA-II settings (defaults: the authors' published settings)."""
 
     population: int = 96  # mu, even and >= 4; each generation evaluates mu offspring (and mu parents with fair)
-    generations: int = 2500  # the limit; the domain's stopping rule usually ends a run earlier
+    generations: int = _free(2500)  # the limit; the domain's stopping rule usually ends a run earlier
     crossover_prob: float = 0.9  # SBX on a mating's pair
     crossover_eta: float = 20.0  # SBX distribution index
     crossover_prob_var: float = 0.5  # SBX on each gene; its two children then swapped with prob 0.5 (DEAP's)
@@ -238,12 +294,12 @@ class TrainConfig:
     protocol: Protocol = Protocol.paper  # paper: only offspring played, parents keep their scores; fair: replayed
     tasks: TasksConfig = field(default_factory=TasksConfig)
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
-    log: LogConfig = field(default_factory=LogConfig)
+    log: LogConfig = _free(factory=LogConfig)
     seed: int = 0  # every random draw of the run derives from it
-    workers: int = 0  # evaluation processes; 0 = one per core; 1 = in this process
-    evaluator: EvaluatorConfig = field(default_factory=EvaluatorConfig)
-    stop_early: bool = True  # end the run when the domain's stopping rule is met
-    validation_episodes: int = 100  # fresh training-range episodes scoring the final network
+    workers: int = _free(0)  # evaluation processes; 0 = one per core; 1 = in this process
+    evaluator: EvaluatorConfig = _free(factory=EvaluatorConfig)
+    stop_early: bool = _free(True)  # end the run when the domain's stopping rule is met
+    validation_episodes: int = _free(100)  # fresh training-range episodes scoring the final network
 
 
 class Algo(Choice):
@@ -288,12 +344,12 @@ class BaselineConfig:
     arch: Optional[str] = None  # algo=ppo_arch: the architecture of its actor (cs, c, s, s_large; default cs)
     seed: int = 0
     n_envs: int = 8  # envs stepped together (one process)
-    total_timesteps: int = 3_000_000  # env steps of training
-    check_every: int = 50_000  # env steps between checks of the stopping rule on one fresh generation's tasks
-    stop_early: bool = True  # stop once a check meets the domain's stopping rule
-    checkpoint_every: int = 100_000  # env steps between checkpoints
-    validation_episodes: int = 100
-    progress: bool = True
+    total_timesteps: int = _free(3_000_000)  # env steps of training
+    check_every: int = _free(50_000)  # env steps between checks of the stopping rule on one generation's tasks
+    stop_early: bool = _free(True)  # stop once a check meets the domain's stopping rule
+    checkpoint_every: int = _free(100_000)  # env steps between checkpoints
+    validation_episodes: int = _free(100)
+    progress: bool = _free(True)
 
 
 @dataclass

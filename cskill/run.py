@@ -114,15 +114,6 @@ def check_output_args(argv: list[str], default: str = "runs") -> None:
             sys.exit(f"error: {problem}")
 
 
-def study_only(key: str) -> bool:
-    """True for a domain setting read by the study (or the other trainer) only, never by a training run."""
-    return (
-        key in ("domain.action_labels", "domain.general_episodes", "domain.reference_grid_steps", "domain.feasible")
-        or key.startswith(("domain.behaviour.", "domain.metrics", "domain.study_variants", "domain.references"))
-        or key.endswith((".general", ".grid_steps"))
-    )
-
-
 def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     """{'a': {'b': 1}} -> {'a.b': 1}."""
     out = {}

@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from cskill import checkpoint, streams
 from cskill.checks import check_train, resolve_train
-from cskill.config import ConfigError, EvaluatorKind, TrainConfig, plain
+from cskill.config import ConfigError, EvaluatorKind, TrainConfig, free_on_resume, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
@@ -30,31 +30,20 @@ from cskill.run import (
     code_version,
     flatten,
     interruptible,
-    study_only,
     validate,
     write_config,
     write_curve,
 )
 from cskill.writer import Writer
 
-# settings that may change between a checkpoint and its resumption: they do not change the evolution
-FREE_KEYS = {
-    "evolution.generations",
-    "workers",
-    "evaluator.kind",
-    "evaluator.address",
-    "evaluator.num_actors",
-    "evaluator.cpus_per_actor",
-    "evaluator.compiled_loop",
-    "stop_early",
-    "validation_episodes",
-}
 RECHECK_SETS = 5
 
 
 def is_free(key: str) -> bool:
-    """True for a setting that only affects logging, the study, or how long the run goes on."""
-    return key in FREE_KEYS or key.startswith(("log.", "domain.baseline")) or study_only(key)
+    """True for a setting that may change between a checkpoint and its resumption: one the schema marks as
+    changing no result (how long the run goes on, where it is evaluated, what it logs) or one a training run
+    never reads (:func:`cskill.config.free_on_resume`)."""
+    return free_on_resume(TrainConfig, "train", key)
 
 
 class Trainer:

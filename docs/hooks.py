@@ -93,10 +93,10 @@ def _table(cls, prefix: str, app: dict | None = None) -> list[str]:
         if dataclasses.is_dataclass(t):
             nested.append((t, key))
         default = _shown(app[f.name]) if f.name in app else _default(f)
-        rows.append(
-            f"| `{key}` | {_type(t) if not dataclasses.is_dataclass(t) else 'block'} | {default} | "
-            f"{notes.get(f.name, '').replace('|', '/')} |"
-        )
+        note = notes.get(f.name, "").replace("|", "/")
+        if f.metadata.get("on_resume") == "free":  # the schema's mark (cskill.config.free_on_resume)
+            note += (". " if note else "") + "*May change when a run resumes.*"
+        rows.append(f"| `{key}` | {_type(t) if not dataclasses.is_dataclass(t) else 'block'} | {default} | {note} |")
     out = rows + [""]
     for t, key in nested:
         if key.endswith("domain"):

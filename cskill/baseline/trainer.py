@@ -28,20 +28,20 @@ from cskill.baseline import agents
 from cskill.baseline.agent_file import FILE, AgentSpec, save_agent
 from cskill.checkpoint import CheckpointError, write_atomic
 from cskill.checks import check_baseline, resolve_baseline
-from cskill.config import BaselineConfig, Sampling, plain
+from cskill.config import BaselineConfig, Sampling, free_on_resume, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.run import RunLock, code_version, flatten, interruptible, study_only, validate, write_config, write_curve
+from cskill.run import RunLock, code_version, flatten, interruptible, validate, write_config, write_curve
 
-FREE_KEYS = {"total_timesteps", "check_every", "stop_early", "checkpoint_every", "validation_episodes", "progress"}
 STATE = "state.json"
 MODEL_NAME = re.compile(r"model_[0-9]{1,15}\.zip")  # the only files a checkpoint's state may name
 
 
 def is_free(key: str) -> bool:
-    """True for a setting that only affects logging, the study, or how long the run goes on."""
-    return key in FREE_KEYS or key.startswith("domain.evolution") or study_only(key)
+    """True for a setting that may change between a checkpoint and its resumption (the schema's marks:
+    :func:`cskill.config.free_on_resume`)."""
+    return free_on_resume(BaselineConfig, "baseline", key)
 
 
 class BaselineTrainer:
