@@ -319,3 +319,30 @@ def test_a_tuning_setting_is_chosen_on_validation_by_the_domains_own_rule(tmp_pa
     run("lr3e-4", "rppo-s", 180.0, 500.0)  # none safe: the highest reward
     found = tuning.runs("ll", tmp_path)
     assert tuning.choose("ll", found) == {"rppo-cs": "lr1e-4", "rppo-s": "lr3e-4"}
+
+
+def test_the_ll_optimizer_arm_runs_each_architecture_at_its_tuned_setting(tmp_path, no_results):
+    """plan_rppo_ll: seeds 0-4 of cs, c and s, each at the learning rate its committed tuning runs chose on
+    validation (tools/tuning.py), with the tuning's budget and code; into LL's study folder."""
+    import tuning
+
+    chosen = tuning.choose("ll", tuning.runs("ll", ROOT / "results"))
+    assert set(chosen) == {"rppo-cs", "rppo-c", "rppo-s"}
+    lines = status.plan(status.plan_file("rppo_ll"))
+    want = [
+        f"baseline ll_deap rppo_arch {s} arch={a} algo.learning_rate={chosen['rppo-' + a][2:]} total_timesteps=3000000"
+        for s in range(5)
+        for a in ("cs", "c", "s")
+    ]
+    assert lines == want
+    tune = [ln for ln in status.plan(status.plan_file("rppo_tune")) if ln.startswith("baseline ll_")]
+    assert {ln.split("total_timesteps=")[1] for ln in tune} == {"3000000"}  # the tuning's budget
+    commit = (
+        lambda name: [  # noqa: E731
+            ln
+            for ln in (ROOT / "tools" / "campaign" / f"code_commit_{name}.txt").read_text().splitlines()
+            if ln[:1] != "#"
+        ]
+    )
+    assert commit("rppo_ll") == commit("rppo_tune")  # the tuning's code
+    assert status.where(lines[0], tmp_path)[1] == no_results / "ll_deap" / "rppo-cs_seed0"
