@@ -164,11 +164,7 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     ray_row = _ray_generation(domain, genomes[:96], tasks, workers)
     if ray_row:
         rows["paper on Ray (local cluster)"] = ray_row
-    slow = 0.0
-    for _ in range(3):  # the fastest of 3, as the fast paths
-        start = time.perf_counter()
-        steps = naive_rollouts(genomes, domain, tasks, naive_sample)
-        slow = max(slow, steps / (time.perf_counter() - start))
+    slow = authors_loop_rate(domain, genomes, tasks, naive_sample)
     print(
         f"Flappy Ball generation, CS, 4 tasks x 5 episodes x 500 steps per individual, {workers} workers "
         "(fastest of 3):"
@@ -334,6 +330,51 @@ def bench_driving() -> None:
     print(
         f"Driving generation, CS, 96 individuals x 12 tasks x 2 tracks (random genomes), {workers} workers: "
         f"{seconds:.2f} s, {steps:,} car-steps ({steps / seconds:,.0f}/s; target <= 10 s)"
+    )
+
+
+def authors_loop_rate(domain: Domain, genomes: np.ndarray, tasks, sample: int = 6) -> float:
+    """The authors' loop's rollout-steps/s, the fastest of 3 (as every fast path here)."""
+    best = 0.0
+    for _ in range(3):
+        start = time.perf_counter()
+        steps = naive_rollouts(genomes, domain, tasks, sample)
+        best = max(best, steps / (time.perf_counter() - start))
+    return best
+
+
+def bench_trainer(runs: int = 3, evaluations: int = 10) -> None:
+    """The whole training generation against its evaluation alone, ``runs`` times side by side: Flappy Ball, the
+    paper protocol, 96 offspring, every core. Evaluation alone is the median of ``evaluations`` evaluations of one
+    population on one generation's tasks (workers warm); the trainer's is :func:`trainer_generation`'s median gap.
+    Target: the trainer within 1.15x of its evaluation, >= 1000x the authors' loop, in the median of the runs."""
+    torch.set_num_threads(1)
+    domain = Domain(load_domain("fb"))
+    genomes = np.random.default_rng(0).normal(size=(96, count_params("cs", 6, 2))).astype(np.float32)
+    tasks = domain.training_tasks(np.random.default_rng(0))
+    slow = authors_loop_rate(domain, genomes, tasks)
+    ratios, factors = [], []
+    print(f"Flappy Ball, paper protocol, 96 offspring x 4 tasks x 5 episodes, {os.cpu_count()} workers:")
+    for r in range(runs):
+        evaluator = make_evaluator(domain, 0, EvaluatorConfig())
+        evaluator.evaluate("cs", genomes, tasks)  # workers up, kernels loaded
+        times = []
+        for _ in range(evaluations):
+            start = time.perf_counter()
+            table = evaluator.evaluate("cs", genomes, tasks)
+            times.append(time.perf_counter() - start)
+        evaluator.close()
+        alone, n = float(np.median(times)), int(table["length"].sum())
+        whole = trainer_generation("paper", generations=24)
+        ratios.append(whole / alone)
+        factors.append(n / whole / slow)
+        print(
+            f"  run {r + 1}: evaluation alone {alone:.3f} s, the whole training generation {whole:.3f} s: "
+            f"{whole / alone:.2f}x its evaluation; {factors[-1]:.0f}x the authors' loop"
+        )
+    print(
+        f"  median of {runs}: the trainer {np.median(ratios):.2f}x its evaluation (target <= 1.15x), "
+        f"{np.median(factors):.0f}x the authors' loop ({slow:,.0f} rollout-steps/s; target >= 1000x)"
     )
 
 

@@ -33,7 +33,7 @@ def test_without_the_extra_the_peer_bench_says_what_to_install_in_one_line():
 
 def test_an_unknown_bench_is_refused_with_the_usage():
     res = _bench("pears")
-    assert res.returncode == 1 and "usage: python -m bench [peers]" in res.stderr
+    assert res.returncode == 1 and "usage: python -m bench [peers | trainer]" in res.stderr
 
 
 @pytest.mark.parametrize("domain", ["cartpole", "ll"])
