@@ -32,7 +32,6 @@ import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
 from pymoo.core.termination import NoTermination
-from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.problems.static import StaticProblem
 
@@ -40,6 +39,7 @@ from cskill import streams
 from cskill.config import EvolutionConfig, Protocol, Sampling
 from cskill.domain import Domain
 from cskill.evaluation import Evaluator, Table
+from cskill.operators import SBX
 
 ROLE_PARENT, ROLE_OFFSPRING = 0, 1
 
