@@ -16,9 +16,9 @@ the domain's study is rebuilt once all of its runs are in (``make results``).
 
 results/README.md's tables are generated: each block between ``<!-- generated: KIND FOLDER -->`` and
 ``<!-- /generated -->`` is rewritten from the committed files (KIND ``rows``, ``costs``, ``luck`` or ``pergen``
-from results/FOLDER's summaries, FOLDER being FOLDER,FOLDER,... for ``pergen``; ``claim``, ``ablations``,
-``baselines`` or ``ppo_arch`` from the stats.json of the study directory FOLDER), and a test checks that the
-committed file is what ``--readme`` writes.
+from results/FOLDER's summaries, FOLDER being FOLDER,FOLDER,... for ``pergen``; ``tuning`` from the tuning
+runs of results/FOLDER_tune_*/; ``claim``, ``ablations``, ``baselines`` or ``ppo_arch`` from the stats.json of
+the study directory FOLDER), and a test checks that the committed file is what ``--readme`` writes.
 """
 
 from __future__ import annotations
@@ -349,6 +349,14 @@ def block(kind: str, folder: Path) -> list[str]:
         return forest.verdict_table(forest.rows()) + [""] + forest.summary_lines()
     if kind == "claims":  # the paper's claims point by point, from the current studies
         return _forest().claims_table()
+    if kind == "tuning":  # folder: results/DOMAIN, whose tuning runs are in results/DOMAIN_tune_*/
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import tuning
+
+        found = tuning.runs(folder.name, folder.parent)
+        if not found:
+            return [f"*(no tuning runs in {folder.name}_tune_*/ yet)*"]
+        return tuning.table(folder.name, found, tuning.choose(folder.name, found))
     if kind == "pergen":  # folder: FOLDER,FOLDER,... under results/
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
@@ -360,7 +368,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return luck(found)
     raise ValueError(
         f"unknown table kind {kind!r} (rows, costs, luck, claim, ablations, baselines, ppo_arch, pergen, "
-        "verdict, claims)"
+        "tuning, verdict, claims)"
     )
 
 
