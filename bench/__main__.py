@@ -1,6 +1,7 @@
 """`python -m bench`: every benchmark of the project, fast path and baseline side by side.
 `python -m bench peers`: this package beside EvoTorch and JAX (gymnax) on the same work (the ``peers`` extra).
-`python -m bench trainer`: the whole training generation beside its evaluation alone, three times."""
+`python -m bench trainer`: only the whole training generation beside its evaluation alone, three times (also part
+of `python -m bench`)."""
 
 import os
 import sys

@@ -381,6 +381,7 @@ def bench_trainer(runs: int = 3, evaluations: int = 10) -> None:
 def main() -> None:
     bench_driving()
     bench_flappy_ball()
+    bench_trainer()
     peak = (
         max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
         / 1024
