@@ -27,6 +27,7 @@ def _compose(command: str, overrides: list[str], schema: type):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
+    from hydra.initialize import get_gh_backup, restore_gh_from_backup
     from omegaconf.errors import OmegaConfBaseException
 
     from cskill.cli import key_errors, resolve_domains
@@ -37,13 +38,15 @@ def _compose(command: str, overrides: list[str], schema: type):
     errors = key_errors(overrides, schema)
     if errors:
         raise ConfigError(errors[0])
-    if GlobalHydra.instance().is_initialized():  # a caller's own Hydra app (or an earlier call) holds it
-        GlobalHydra.instance().clear()
+    callers = get_gh_backup()  # a caller's own Hydra app may hold the global instance: it gets it back after
+    GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=command):
             return compose(config_name=command, overrides=overrides), overrides
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(f"{command}: {str(err).splitlines()[0]}") from None
+    finally:
+        restore_gh_from_backup(callers)
 
 
 def train(domain: str, *overrides: str, out: str | Path | None = None) -> dict[str, Any]:

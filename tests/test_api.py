@@ -86,3 +86,20 @@ def test_importing_cskill_loads_nothing_heavy():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "[]"
     assert sorted(cskill.__all__) == ["generalize", "load_network", "score", "train"]
+
+
+def test_a_callers_own_hydra_is_left_as_it_was(tmp_path):
+    """A caller that holds Hydra's global instance (its own app, its own config directory) gets it back."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from cskill.api import _compose
+    from cskill.config import TrainConfig
+
+    (tmp_path / "mine.yaml").write_text("answer: 42\n")
+    with initialize_config_dir(config_dir=str(tmp_path), version_base="1.3"):
+        cfg, _ = _compose("train", ["+domain=fb", "seed=3"], TrainConfig)
+        assert cfg.seed == 3 and cfg.domain.name == "fb"
+        assert GlobalHydra.instance().is_initialized()
+        assert compose(config_name="mine").answer == 42  # the caller's search path, not the package's
+    assert not GlobalHydra.instance().is_initialized()
