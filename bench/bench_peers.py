@@ -34,6 +34,23 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 PEERS = ("evotorch", "jax", "evosax", "gymnax")
 POPULATION = 96
+# the Context+Skill module's parameters in EvoTorch's flat order (its module's parameters()), and their names in
+# the plain-JAX peer's parameter dict
+STATE_KEYS = (
+    "context.weight_ih",
+    "context.bias_ih",
+    "context.weight_hh",
+    "context.bias_hh",
+    "skill.0.weight",
+    "skill.0.bias",
+    "skill.2.weight",
+    "skill.2.bias",
+    "controller.0.weight",
+    "controller.0.bias",
+    "controller.2.weight",
+    "controller.2.bias",
+)
+JAX_NAMES = ("w_ih", "b_ih", "w_hh", "b_hh", "s0", "sb0", "s2", "sb2", "c0", "cb0", "c2", "cb2")
 NETWORKS = {"cartpole": "results/cartpole/cs_seed0/network.pt", "ll": "results/ll/cs_seed0/network.pt"}
 RANGES = {  # Gymnasium's attribute names; the training ranges of conf/domain/cartpole.yaml
     "gravity": (7.84, 11.76),
@@ -122,20 +139,7 @@ def jax_cartpole(devices: int) -> dict:
     d, modules = _modules("cartpole")
     tasks = d.training_tasks(np.random.default_rng(0))
     phys = tasks.params.reshape(-1, tasks.params.shape[-1])  # (50, 5): gravity, masscart, masspole, length, force
-    names = {
-        "w_ih": "context.weight_ih",
-        "b_ih": "context.bias_ih",
-        "w_hh": "context.weight_hh",
-        "b_hh": "context.bias_hh",
-        "s0": "skill.0.weight",
-        "sb0": "skill.0.bias",
-        "s2": "skill.2.weight",
-        "sb2": "skill.2.bias",
-        "c0": "controller.0.weight",
-        "cb0": "controller.0.bias",
-        "c2": "controller.2.weight",
-        "cb2": "controller.2.bias",
-    }
+    names = dict(zip(JAX_NAMES, STATE_KEYS))
     params = {k: jnp.asarray(np.stack([m.state_dict()[v].numpy() for m in modules])) for k, v in names.items()}
     env, base = gymnax.make("CartPole-v1")
     steps = int(base.max_steps_in_episode)
@@ -220,21 +224,7 @@ def _cs_module(n_obs: int, n_act: int):
 
 def _evotorch_solutions(modules) -> np.ndarray:
     """The population as EvoTorch's flat vectors (its module's parameter order) from this package's modules."""
-    order = [
-        "context.weight_ih",
-        "context.bias_ih",
-        "context.weight_hh",
-        "context.bias_hh",
-        "skill.0.weight",
-        "skill.0.bias",
-        "skill.2.weight",
-        "skill.2.bias",
-        "controller.0.weight",
-        "controller.0.bias",
-        "controller.2.weight",
-        "controller.2.bias",
-    ]
-    return np.stack([np.concatenate([m.state_dict()[k].numpy().ravel() for k in order]) for m in modules])
+    return np.stack([np.concatenate([m.state_dict()[k].numpy().ravel() for k in STATE_KEYS]) for m in modules])
 
 
 def _cartpole_vector(num_envs: int, **_):
