@@ -337,12 +337,10 @@ def test_the_ll_optimizer_arm_runs_each_architecture_at_its_tuned_setting(tmp_pa
     assert lines == want
     tune = [ln for ln in status.plan(status.plan_file("rppo_tune")) if ln.startswith("baseline ll_")]
     assert {ln.split("total_timesteps=")[1] for ln in tune} == {"3000000"}  # the tuning's budget
-    commit = (
-        lambda name: [  # noqa: E731
-            ln
-            for ln in (ROOT / "tools" / "campaign" / f"code_commit_{name}.txt").read_text().splitlines()
-            if ln[:1] != "#"
-        ]
-    )
+
+    def commit(name: str) -> list[str]:
+        text = (ROOT / "tools" / "campaign" / f"code_commit_{name}.txt").read_text()
+        return [ln for ln in text.splitlines() if ln[:1] != "#"]
+
     assert commit("rppo_ll") == commit("rppo_tune")  # the tuning's code
     assert status.where(lines[0], tmp_path)[1] == no_results / "ll_deap" / "rppo-cs_seed0"
