@@ -23,6 +23,7 @@ STUDIES = (
     ("Flappy Ball", "fb/study/stats.json"),
     ("LunarLander", "ll/study/stats.json"),
     ("CartPole", "cartpole/study/stats.json"),
+    ("Pendulum", "pendulum/study/stats.json"),
     ("driving, track A", "drive/study/A/stats.json"),
     ("driving, track B", "drive/study/B/stats.json"),
     ("driving 500 gen., track A", "drive_long/study/A/stats.json"),

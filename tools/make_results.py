@@ -36,7 +36,7 @@ ABLATIONS = {"fb": {"public": "fb_public", "fair": "fb_fair"}}
 
 TUNING = "_tune_"  # folders of tuning runs (DOMAIN_tune_SETTING): they choose a setting on validation episodes only
 # folders of a campaign still under way: studied once all their planned runs are in (results/README.md says which)
-PENDING = ("ll_deap", "pendulum")
+PENDING = ("ll_deap",)
 
 
 def domains() -> list[str]:
