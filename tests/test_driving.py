@@ -314,13 +314,21 @@ def test_bad_actions_are_refused(action):
         vec.step(np.stack([action, action]) if action.shape == (2,) else action)
 
 
-def test_render_draws_the_road_and_rays():
+@pytest.mark.parametrize("video_driver", [None, "dummy"])
+def test_render_draws_the_road_and_rays(video_driver, monkeypatch):
+    """Also under SDL's dummy video driver (a machine without a screen; Flappy Ball's renderer sets it), under
+    which highway-env's own viewer draws nothing."""
+    if video_driver:
+        monkeypatch.setenv("SDL_VIDEODRIVER", video_driver)
+    else:
+        monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
     env = gymnasium.make("cskill/Driving-v0", render_mode="rgb_array")
     obs, _ = env.reset(options={"track": "B"})
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[:2] == (600, 600)
     ray_pixels = ((frame[..., 0] == 255) & (frame[..., 1] == 120) & (frame[..., 2] == 0)).sum()
     assert ray_pixels > 50  # the rays that hit a boundary, in orange
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # the road and the car too, not a black frame
     env.close()
 
 

@@ -282,6 +282,9 @@ class DrivingEnv(AbstractEnv):
 
         if self.viewer is None:
             self.viewer = EnvViewer(self)
+            # highway-env switches all drawing off under SDL's dummy video driver (the usual one on a machine
+            # without a screen, and what Flappy Ball's renderer sets); drawing offscreen needs no video driver
+            self.viewer.enabled = self.viewer.enabled or self.viewer.offscreen
         self.viewer.display()
         surface, car = self.viewer.sim_surface, self.vehicle
         origin = surface.pos2pix(*car.position)
