@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: lint  ## every tier but the results' and the docs' commands: unit, e2e (subprocess runs, the docs build), cluster (Ray, launchers), on both cores
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=10 --ignore=tests/test_results.py -m "not docs_run"
+test: lint  ## the unit and e2e tiers (subprocess runs, the docs build), on both cores; CI also runs test-cluster, test-results and test-docs
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=10 --ignore=tests/test_results.py -m "not docs_run and not cluster"
 
 test-docs: install  ## the docs' commands as written: each train/baseline/study command composes, the tutorial runs (about 6 min)
 	$(BIN)/python -m pytest -q -n 2 --durations=5 -m docs_run
@@ -31,8 +31,8 @@ test-fast: install  ## the unit tier only: fast, in-process
 test-e2e: install  ## the end-to-end tier: train.py, generalize.py, baseline.py, the install, the docs, in subprocesses
 	$(BIN)/python -m pytest -q -m e2e
 
-test-cluster: install  ## the cluster tier: a local Ray cluster and Hydra's launchers
-	$(BIN)/python -m pytest -q -m cluster
+test-cluster: install  ## the cluster tier: a local Ray cluster and Hydra's launchers (about 3 min)
+	$(BIN)/python -m pytest -q --durations=5 -m cluster
 
 lint: install  ## ruff: the rules and the formatting
 	$(BIN)/ruff check .
