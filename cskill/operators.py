@@ -4,10 +4,12 @@ pymoo's ``cross_sbx`` is about half of a generation's ask with a thousand genes:
 settings over every gene of every mating and evaluates both branches of its spread factor on every crossed
 gene. :func:`cross_sbx` draws the same random numbers, in the same order, from the same generator, and
 computes each crossed gene's two children in one compiled loop with pymoo's formula, operation for operation
-(IEEE arithmetic, no fused multiply-add, the C library's ``pow`` as numpy's own loop calls it). Its children
-equal pymoo's bit for bit (``tests/test_operators.py`` compares them on many draws, and the committed runs'
-checkpoints replay through it to their recorded digests). :class:`SBX` is pymoo's class with only that
-function changed: its settings, name and summary are pymoo's.
+(IEEE arithmetic, no fused multiply-add, the C library's ``pow``). Its children equal pymoo's bit for bit
+where numpy's ``power`` calls the C library's too, as on every CPU without AVX-512 (``tests/test_operators.py``
+compares them on many draws, and the committed runs' checkpoints replay through it to their recorded digests).
+On a CPU with AVX-512 numpy uses its own vectorized ``power`` instead, and a child may differ from pymoo's in
+its last bit; this module's children stay those of the runs made without it. :class:`SBX` is pymoo's class
+with only that function changed: its settings, name and summary are pymoo's.
 """
 
 from __future__ import annotations
