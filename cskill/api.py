@@ -17,9 +17,12 @@ written; running :func:`train` again with the same ``out`` resumes the run from 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cskill.config import ConfigError
+
+if TYPE_CHECKING:
+    from cskill.summary import RunSummary
 
 
 def _compose(command: str, overrides: list[str], schema: type):
@@ -49,7 +52,7 @@ def _compose(command: str, overrides: list[str], schema: type):
         restore_gh_from_backup(callers)
 
 
-def train(domain: str, *overrides: str, out: str | Path | None = None) -> dict[str, Any]:
+def train(domain: str, *overrides: str, out: str | Path | None = None) -> RunSummary:
     """Evolve networks on ``domain`` (a domain's name or the path of a domain file) as ``train.py`` does; returns
     the run's summary (``final/summary.json``). ``out``: the run directory (default, as the command's:
     ``runs/DOMAIN/ARCH/seedN``); an existing run there is resumed."""

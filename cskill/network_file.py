@@ -20,6 +20,7 @@ import torch
 from cskill.checkpoint import write_atomic
 from cskill.config import DomainConfig, available, plain
 from cskill.networks import ContextSkillNet, count_params, genome_to_module
+from cskill.summary import RunSummary
 from cskill.trust import closed_name, typed_from_file
 
 FORMAT = "cskill-network/2"
@@ -38,7 +39,7 @@ class TrainedPolicy(Protocol):
     arch: str
     seed: int
     domain: DomainConfig
-    summary: dict[str, Any]
+    summary: RunSummary | None
     kind: str  # "evolved" or "baseline"
     ablation: str  # a study's name for the training protocol its run ablates ("": the paper's)
 
@@ -66,7 +67,7 @@ class Network:
     n_act: int
     scores: dict[str, float] = field(default_factory=dict)
     generation: int = 0
-    summary: dict[str, Any] = field(default_factory=dict)  # the run's final/summary.json, when there is one
+    summary: RunSummary | None = None  # the run's final/summary.json, when there is one
     ablation: str = ""  # the study's name for the training protocol its run ablates ("": the paper's)
 
     @property
@@ -117,7 +118,7 @@ def save_network(
     write_atomic(Path(path), buf.getvalue(), what="network file")
 
 
-def read_network(path: Path, run: str | None = None, summary: dict | None = None) -> Network:
+def read_network(path: Path, run: str | None = None, summary: RunSummary | None = None) -> Network:
     """Read a network file (never running code from it); :class:`NetworkFileError` names a bad one."""
     path = Path(path)
     try:
@@ -148,7 +149,7 @@ def read_network(path: Path, run: str | None = None, summary: dict | None = None
             int(blob["n_act"]),
             dict(blob.get("scores", {})),
             int(blob.get("generation", 0)),
-            dict(summary or {}),
+            summary,
         )
         need = count_params(net.arch, net.n_obs, net.n_act)
     except Exception as err:
@@ -195,7 +196,7 @@ def run_files(run: str | Path) -> tuple[Path, Path]:
     return run / "final" / "network.pt", run / "final" / "summary.json"
 
 
-def read_final(run: str | Path, summary: dict | None = None):
+def read_final(run: str | Path, summary: RunSummary | None = None):
     """The final network of a run (a :class:`Network`) or, for a baseline run, its agent (an ``Agent``)."""
     path, _ = run_files(run)
     if path.name == "agent.pt":

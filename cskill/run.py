@@ -1,6 +1,6 @@
-"""The run machinery both trainers share: one writer per run directory, the config written once the
-directory is ours, which settings may change on resume, signals, learning curves, validation on fresh
-episodes, the code's version, and the output-directory checks of the commands."""
+"""The run machinery both trainers share: the life of a run (:class:`RunSkeleton`: checkpoint, lock, config,
+rounds, signals, progress, final files and its one summary), one writer per run directory, learning curves,
+validation on fresh episodes, the code's version, and the output-directory checks of the commands."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import csv
 import fcntl
 import os
 import signal
+import sys
 import threading
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from cskill import streams
 from cskill.config import Sampling
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import Evaluator
+from cskill.summary import RunSummary
 
 
 class RunDirBusy(RuntimeError):
@@ -250,3 +252,113 @@ def write_curve(path: Path, history: list[dict]) -> None:
     for h in history:
         w.writerow([h.get(k) if not isinstance(h.get(k), float) else f"{h[k]:.6g}" for k in keys])
     write_text_atomic(Path(path), buf.getvalue(), what="learning curve")
+
+
+class Progress:
+    """A bar on a terminal; a plain line every ``every`` rounds (and at the last) when output is a file; nothing
+    when ``enabled`` is off. ``update(position, scores)`` after each round, ``position`` counted in ``unit``."""
+
+    def __init__(self, label: str, total: int, start: int, unit: str, enabled: bool, every: int = 1):
+        self.label, self.total, self.unit, self.every, self.last = label, total, unit, max(int(every), 1), start
+        tty = sys.stderr.isatty()
+        self.bar = None
+        if enabled and tty:
+            from tqdm import tqdm
+
+            short = "gen" if unit == "generation" else "step"
+            self.bar = tqdm(
+                total=total, initial=start, desc=label, unit=short, unit_scale=short == "step", dynamic_ncols=True
+            )
+        self.lines = enabled and not tty
+
+    def update(self, position: int, scores: dict[str, float], prefix: str = "", note: str = "") -> None:
+        shown = {k: round(v, 3) for k, v in scores.items()}
+        if self.bar is not None:
+            self.bar.set_postfix(shown)
+            self.bar.update(position - self.last)
+        elif self.lines and ((position - 1) % self.every == 0 or position == self.total):
+            text = ", ".join(f"{k} {v}" for k, v in shown.items())
+            print(f"{self.label} {self.unit} {position}/{self.total}: {prefix}{text}{note}", flush=True)
+        self.last = position
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class RunSkeleton:
+    """The life of a training run, the same for an evolved run and a baseline.
+
+    :meth:`run`: the checkpoint is read and the env checked before anything is written; the run directory is
+    then locked (one writer) for the whole run, a killed writer's temp files removed, and the config written.
+    Rounds (a generation, or a round of env steps) follow until the run is done, each saved when due; SIGTERM
+    and Ctrl-C stop it between rounds or inside one, and what is finished is kept before the interrupt goes on
+    up. Then the final files, and the run's one summary (``final/summary.json``, :class:`RunSummary`) and
+    learning curve (``final/curve.csv``).
+
+    A trainer sets ``run_dir``, ``plain`` (its config as plain data), ``hydra_files``, ``domain``, ``seed``,
+    ``label`` and ``unit``, and gives the hooks: ``_read_checkpoint``, ``_resuming``, ``_start``, ``_done``,
+    ``_round``, ``_save_due``, ``_save``, ``_keep``, ``_finish`` and optionally ``_drain`` and ``_close``.
+    """
+
+    resume_hint = "run the same command again to resume"  # a sweep's command line sets its own
+    stops_on: tuple[type[BaseException], ...] = (KeyboardInterrupt,)  # what ends the rounds, keeping their work
+    temp_folders: tuple[str, ...] = (".", "final")  # where a killed writer may have left its temp files
+
+    def run(self) -> RunSummary:
+        """Train to the run's end (its budget, or its stopping rule); write and return its summary."""
+        state = self._read_checkpoint()
+        self.domain.check_env(self.seed)  # the env plays as its domain says, before a write
+        with RunLock(self.run_dir):
+            self._remove_stale_temp_files()
+            write_config(self.run_dir, self.plain, self.hydra_files)
+            resuming = self._resuming(state)
+            print(
+                f"run directory: {self.run_dir}  ({self.label}, {resuming or 'new run'}; {self.resume_hint})",
+                flush=True,
+            )
+            self._start(state)
+            interrupted = True
+            try:
+                self._rounds()
+                interrupted = False
+                summary, curve = self._finish()
+                final = self.run_dir / "final"
+                summary.write(final / "summary.json")
+                write_curve(final / "curve.csv", curve)
+                return summary
+            finally:
+                self._close(interrupted)
+
+    def _remove_stale_temp_files(self) -> None:
+        """Temp files of a writer that was killed mid-write (SIGKILL, power cut): ours now, as we hold the lock."""
+        for name in self.temp_folders:
+            for tmp in (self.run_dir / name).glob(".*.tmp*"):
+                if tmp.is_file() and not tmp.is_symlink():
+                    tmp.unlink(missing_ok=True)
+
+    def _rounds(self) -> None:
+        progress = self._progress()
+        try:
+            with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
+                while not self._done():
+                    stop.check()  # a signal whose exception Python had to drop
+                    position, scores = self._round()
+                    if self._save_due():
+                        self._save()
+                    self._report(progress, position, scores)
+                self._drain()
+        except self.stops_on as err:
+            print(f"\n{self._keep(err)}", file=sys.stderr)
+            raise
+        finally:
+            progress.close()
+
+    def _report(self, progress: Progress, position: int, scores: dict[str, float]) -> None:
+        progress.update(position, scores)
+
+    def _drain(self) -> None:
+        """After the last round: wait for its files (a trainer that writes them on another thread)."""
+
+    def _close(self, interrupted: bool) -> None:
+        """Free the run's resources (evaluators, envs, logs), on its end or its interruption."""

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import io
-import json
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
-from tqdm import tqdm
 
 from cskill import checkpoint, streams
 from cskill.checks import check_train, resolve_train
@@ -25,15 +22,8 @@ from cskill.limits import evolution_size_errors
 from cskill.metrics import generation_stats
 from cskill.network_file import save_network
 from cskill.networks import count_params
-from cskill.run import (
-    RunLock,
-    code_version,
-    flatten,
-    interruptible,
-    validate,
-    write_config,
-    write_curve,
-)
+from cskill.run import Progress, RunSkeleton, code_version, flatten, validate
+from cskill.summary import EVOLUTION, RunSummary
 from cskill.writer import Writer
 
 RECHECK_SETS = 5
@@ -46,14 +36,16 @@ def is_free(key: str) -> bool:
     return free_on_resume(TrainConfig, "train", key)
 
 
-class Trainer:
+class Trainer(RunSkeleton):
     """``Trainer(cfg, run_dir).run()``: evolves, or resumes from ``run_dir/checkpoint.npz``.
 
     The config is checked and the checkpoint read before anything is written; the run
-    directory is then locked (one writer) for the whole run.
+    directory is then locked (one writer) for the whole run (:class:`cskill.run.RunSkeleton`).
     """
 
-    resume_hint = "run the same command again to resume"  # a sweep's command line sets its own
+    unit = "generation"
+    stops_on = (KeyboardInterrupt, EvaluatorError)
+    temp_folders = (".", "tables", "final")
 
     def __init__(
         self,
@@ -69,7 +61,9 @@ class Trainer:
         self.cfg, self.run_dir, self.hydra_files = cfg, Path(run_dir), hydra_files or {}
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)
+        self.seed = cfg.seed
         self.arch = cfg.arch.value
+        self.label = f"{self.domain.name}/{self.arch}/seed{cfg.seed}"
         self.n_params = count_params(self.arch, self.domain.n_obs, self.domain.n_act)
         per_individual = self.domain.training_tasks(np.random.default_rng(0)).n_episodes  # one generation's tasks
         too_big = evolution_size_errors(cfg.evolution.population, self.n_params, per_individual)
@@ -77,22 +71,7 @@ class Trainer:
             raise ConfigError("invalid settings:\n  " + too_big[0])
         self.ckpt = self.run_dir / "checkpoint.npz"
 
-    # ------------------------------------------------------------------ run
-    def run(self) -> dict[str, Any]:
-        """Evolve to the stopping rule or the generation limit; save and return the final summary."""
-        state = self._read_checkpoint()
-        self.domain.check_env(self.cfg.seed)  # the env plays as its domain says, before a write
-        with RunLock(self.run_dir):
-            self._remove_stale_temp_files()
-            self._write_config()
-            return self._run(state)
-
-    def _remove_stale_temp_files(self) -> None:
-        """Temp files of a writer that was killed mid-write (SIGKILL, power cut): ours now, as we hold the lock."""
-        for folder in (self.run_dir, self.run_dir / "tables", self.run_dir / "final"):
-            for tmp in folder.glob(".*.tmp"):
-                tmp.unlink(missing_ok=True)
-
+    # ------------------------------------------------------------ checkpoint
     def _read_checkpoint(self) -> dict[str, Any] | None:
         if not self.ckpt.exists():
             return None
@@ -130,78 +109,91 @@ class Trainer:
                 "left untouched. Move it away to start afresh"
             ) from None
 
-    def _write_config(self) -> None:
-        (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
-        write_config(self.run_dir, self.plain, self.hydra_files)
+    # ------------------------------------------------------------------ run
+    def _resuming(self, state: dict[str, Any] | None) -> str | None:
+        proto = f"protocol {self.cfg.protocol.value}"
+        return f"{proto}, resuming at generation {state['evolution'].generation}" if state else f"{proto}, new run"
 
-    def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
+    def _start(self, state: dict[str, Any] | None) -> None:
         cfg = self.cfg
+        (self.run_dir / "tables").mkdir(parents=True, exist_ok=True)
         if state is None:
-            evo, history, stop_at = Evolution(cfg.evolution, self.n_params, cfg.seed), [], None
+            self.evo, self.history, self.stop_at = Evolution(cfg.evolution, self.n_params, cfg.seed), [], None
             self.stop_genome = None
         else:
-            evo, history, stop_at = state["evolution"], state["history"], state["stop_generation"]
+            self.evo, self.history, self.stop_at = state["evolution"], state["history"], state["stop_generation"]
             self.stop_genome = state.get("stop_genome")
-        print(
-            f"run directory: {self.run_dir}  ({self.domain.name}/{self.arch}/seed{cfg.seed}, protocol "
-            f"{cfg.protocol.value}, {'resuming at generation ' + str(evo.generation) if state else 'new run'}; "
-            f"{self.resume_hint})",
-            flush=True,
-        )
-        board = Dashboard(self.run_dir / "tb", purge_step=evo.generation if state else None)
+        self.board = Dashboard(self.run_dir / "tb", purge_step=self.evo.generation if state else None)
         if state is None:
-            board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
-            board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
-        evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
-        remote = cfg.evaluator.kind is EvaluatorKind.ray  # a cluster may vanish with the process: save every generation
-        progress = _Progress(cfg, evo.generation, f"{self.domain.name}/{self.arch}/seed{cfg.seed}")
-        finished = lambda: stop_at is not None and cfg.stop_early  # noqa: E731
-        saved_at, interrupted = len(history), False
-        writer = Writer()  # tables, TensorBoard and checkpoints written while the next generation is evaluated
+            self.board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
+            self.board.text("protocol", f"protocol={cfg.protocol.value}, tasks.sampling={cfg.tasks.sampling.value}")
+        self.evaluator = make_evaluator(self.domain, cfg.workers, cfg.evaluator)
+        self.remote = cfg.evaluator.kind is EvaluatorKind.ray  # a cluster may vanish with the process: save each
+        self.saved_at = len(self.history)
+        self.writer = Writer()  # tables, TensorBoard and checkpoints written while the next generation is evaluated
+
+    def _progress(self) -> Progress:
+        cfg = self.cfg
+        return Progress(
+            self.label, cfg.evolution.generations, self.evo.generation, self.unit, cfg.log.progress, cfg.log.print_every
+        )
+
+    def _stopped(self) -> bool:
+        return self.stop_at is not None and self.cfg.stop_early
+
+    def _done(self) -> bool:
+        return self.evo.generation >= self.cfg.evolution.generations or self._stopped()
+
+    def _round(self) -> tuple[int, dict[str, float]]:
+        gen, stats = self._generation(self.evo, self.evaluator, self.board, self.writer)
+        if self.stop_at is None and self.domain.meets_stop(gen.evaluated).any():
+            met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
+            self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
+            self.stop_at = gen.index
+        self.history.append(stats)  # the generation is finished once it is in the history
+        self._last = stats
+        best = {k.split("/")[1]: v for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")}
+        return gen.index + 1, best
+
+    def _report(self, progress: Progress, position: int, scores: dict[str, float]) -> None:
+        progress.update(position, scores, note=f" ({self._last['time/generation_s']:.2f} s)")
+
+    def _save_due(self) -> bool:
+        g = self.evo.generation
+        return (
+            self._stopped()
+            or g % self.cfg.log.checkpoint_every == 0
+            or self.remote
+            or g == self.cfg.evolution.generations
+        )
+
+    def _save(self) -> None:
+        self.writer.submit(checkpoint.write_atomic, self.ckpt, self._state(self.evo, self.history, self.stop_at))
+        self.saved_at = len(self.history)
+
+    def _drain(self) -> None:
+        self.writer.flush()
+
+    def _keep(self, err: BaseException) -> str:
+        self.writer.flush()  # every finished generation's files, in order, before the checkpoint below
+        if self.saved_at != len(self.history):  # keep every finished generation; never a half-done one
+            checkpoint.write_atomic(self.ckpt, self._state(self.evo, self.history, self.stop_at))
+        what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
+        kept = (
+            f"checkpoint of generation {len(self.history)} in {self.ckpt}; {self.resume_hint}"
+            if self.history
+            else "no generation had finished, so there is no checkpoint; the same command starts afresh"
+        )
+        return f"{what}: {kept}"
+
+    def _close(self, interrupted: bool) -> None:
         try:
-            with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
-                while evo.generation < cfg.evolution.generations and not finished():
-                    stop.check()  # a signal whose exception Python had to drop
-                    gen, stats = self._generation(evo, evaluator, board, writer)
-                    if stop_at is None and self.domain.meets_stop(gen.evaluated).any():
-                        met = np.flatnonzero(self.domain.meets_stop(gen.evaluated))
-                        self.stop_genome = gen.genomes[met[0]].copy()  # the first individual that met it
-                        stop_at = gen.index
-                    history.append(stats)  # the generation is finished once it is in the history
-                    if (
-                        finished()
-                        or evo.generation % cfg.log.checkpoint_every == 0
-                        or remote
-                        or evo.generation == cfg.evolution.generations
-                    ):
-                        writer.submit(checkpoint.write_atomic, self.ckpt, self._state(evo, history, stop_at))
-                        saved_at = len(history)
-                    progress.update(stats)
-                writer.flush()
-        except (KeyboardInterrupt, EvaluatorError) as err:
-            interrupted = True
-            writer.flush()  # every finished generation's files, in order, before the checkpoint below
-            if saved_at != len(history):  # keep every finished generation; never a half-done one
-                checkpoint.write_atomic(self.ckpt, self._state(evo, history, stop_at))
-            what = "interrupted" if isinstance(err, KeyboardInterrupt) else f"evaluation failed: {err}"
-            kept = (
-                f"checkpoint of generation {len(history)} in {self.ckpt}; {self.resume_hint}"
-                if history
-                else "no generation had finished, so there is no checkpoint; the same command starts afresh"
-            )
-            print(f"\n{what}: {kept}", file=sys.stderr)
-            raise
+            self.writer.close()
         finally:
-            progress.close()
-            writer.close()
-            if interrupted:
-                evaluator.close(force=True)
-        try:
-            summary = self._finish(evo, history, stop_at, board, evaluator)
-        finally:
-            evaluator.close()
-            board.close()
-        return summary
+            try:
+                self.evaluator.close(force=interrupted)
+            finally:
+                self.board.close()
 
     def _generation(
         self, evo: Evolution, evaluator: Evaluator, board: Dashboard, writer: Writer
@@ -245,10 +237,8 @@ class Trainer:
         )
 
     # --------------------------------------------------------------- final
-    def _finish(
-        self, evo: Evolution, history: list, stop_at: int | None, board: Dashboard, evaluator: Evaluator
-    ) -> dict[str, Any]:
-        cfg, d = self.cfg, self.domain
+    def _finish(self) -> tuple[RunSummary, list[dict]]:
+        cfg, d, evo, history, stop_at = self.cfg, self.domain, self.evo, self.history, self.stop_at
         X, scores = evo.genomes(), evo.scores(d)
         best = d.select_final(scores)
         final = self.run_dir / "final"
@@ -261,34 +251,33 @@ class Trainer:
         names = np.array(d.obj_names)
         checkpoint.savez_atomic(final / "population.npz", "final population", X=X, scores=scores, objectives=names)
         checkpoint.savez_atomic(final / "pareto.npz", "Pareto front", X=front_X, scores=front_scores, objectives=names)
-        validation = self._validate(X[best], evaluator)
-        recheck = self._recheck(evaluator) if self.stop_genome is not None else None
-        summary = {
-            "domain": d.name,
-            "arch": self.arch,
-            "seed": cfg.seed,
-            "protocol": cfg.protocol.value,
-            "sampling": cfg.tasks.sampling.value,
-            "n_params": self.n_params,
-            "operators": evo.operators(),  # the SBX and mutation settings the run's pymoo objects held
-            "generations": evo.generation,
-            "rule_met": stop_at is not None,
-            "rule_met_at": stop_at,
-            "stopped_by_rule": stop_at is not None and cfg.stop_early,
-            "stop_early": bool(cfg.stop_early),  # False: the rule was off, the run's result is its budget's
-            "final": result,
-            "final_scores_are": _scores_are(cfg),
-            "final_is_safe": bool(d.safe(scores[best : best + 1])[0]),
-            "final_chosen_by": d.cfg.selection.value,  # one individual: not each objective's best of the progress lines
-            "validation": validation,
-            "rule_recheck": recheck,
-            "wall_time_s": float(sum(h["time/generation_s"] for h in history)),
-            "env_steps": int(sum(h["time/env_steps"] for h in history)),
-            "code": code_version(),
-        }
-        checkpoint.write_text_atomic(final / "summary.json", json.dumps(summary, indent=2), what="run summary")
-        write_curve(final / "curve.csv", history)
-        board.hparams(
+        validation = self._validate(X[best], self.evaluator)
+        recheck = self._recheck(self.evaluator) if self.stop_genome is not None else None
+        summary = RunSummary(
+            kind=EVOLUTION,
+            domain=d.name,
+            arch=self.arch,
+            seed=cfg.seed,
+            protocol=cfg.protocol.value,
+            sampling=cfg.tasks.sampling.value,
+            n_params=self.n_params,
+            operators=evo.operators(),
+            generations=evo.generation,
+            rule_met=stop_at is not None,
+            rule_met_at=stop_at,
+            stopped_by_rule=stop_at is not None and cfg.stop_early,
+            stop_early=bool(cfg.stop_early),
+            final=result,
+            final_scores_are=_scores_are(cfg),
+            final_is_safe=bool(d.safe(scores[best : best + 1])[0]),
+            final_chosen_by=d.cfg.selection.value,  # one individual: not each objective's best of the progress lines
+            validation=validation,
+            rule_recheck=recheck,
+            wall_time_s=float(sum(h["time/generation_s"] for h in history)),
+            env_steps=int(sum(h["time/env_steps"] for h in history)),
+            code=code_version(),
+        )
+        self.board.hparams(
             {
                 "domain": d.name,
                 "arch": self.arch,
@@ -301,7 +290,7 @@ class Trainer:
                 **{f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
             },
         )
-        return summary
+        return summary, history
 
     def _recheck(self, evaluator: Evaluator) -> dict[str, Any]:
         """The luck of the rule: the individual that met it, played on ``RECHECK_SETS`` fresh generations' worth
@@ -340,36 +329,6 @@ def _scores_are(cfg: TrainConfig) -> str:
     if cfg.protocol.value == "paper":
         return "means over the episodes each individual was evaluated on when born (paper protocol)"
     return "means over the last generation's episodes, parents replayed (fair protocol)"
-
-
-class _Progress:
-    """A progress bar on a terminal; a plain line every ``log.print_every`` generations when output is a file."""
-
-    def __init__(self, cfg: TrainConfig, start: int, label: str):
-        self.total, self.every, self.label, self.start = cfg.evolution.generations, cfg.log.print_every, label, start
-        self.bar = None
-        self.lines = cfg.log.progress and not sys.stderr.isatty()
-        if cfg.log.progress and sys.stderr.isatty():
-            self.bar = tqdm(total=self.total, initial=start, desc=label, unit="gen", dynamic_ncols=True)
-
-    def update(self, stats: dict) -> None:
-        best = {
-            k.split("/")[1]: round(v, 3) for k, v in stats.items() if k.startswith("train/") and k.endswith("_best")
-        }
-        if self.bar is not None:
-            self.bar.set_postfix(best)
-            self.bar.update(1)
-        elif self.lines and (stats["generation"] % self.every == 0 or stats["generation"] + 1 == self.total):
-            text = ", ".join(f"{k} {v}" for k, v in best.items())
-            print(
-                f"{self.label} generation {stats['generation'] + 1}/{self.total}: {text} "
-                f"({stats['time/generation_s']:.2f} s)",
-                flush=True,
-            )
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 HISTORY_KEYS = ("time/generation_s", "time/env_steps")  # what the summary adds up from a checkpoint's history

@@ -59,3 +59,30 @@ def plain_episodes(domain, genome, arch: str, tasks, per_episode_memory: bool = 
                 done = term or trunc
             out.append({"task": t, "episode": e, **info})
     return out
+
+
+def run_summary(arch: str = "cs", seed: int = 0, met: bool = True, validation=None, **fields):
+    """A run's summary as a trainer writes it (an evolved run's unless ``kind="baseline"``): met at generation 3
+    or not, with these validation means."""
+    from cskill.summary import RunSummary
+
+    return RunSummary(
+        **{
+            "kind": "evolution",
+            "domain": "fb",
+            "arch": arch,
+            "seed": seed,
+            "protocol": "paper",
+            "rule_met": met,
+            "rule_met_at": 3 if met else None,
+            "stopped_by_rule": met,
+            "final": {},
+            "final_scores_are": "",
+            "validation": None
+            if validation is None
+            else {"scores": {k: {"mean": v} for k, v in validation.items()}, "env_steps": 0},
+            "wall_time_s": 0.0,
+            "env_steps": 0,
+            **fields,
+        }
+    )

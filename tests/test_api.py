@@ -31,8 +31,9 @@ def run(tmp_path_factory):
 
 def test_train_writes_the_commands_run_and_returns_its_summary(run):
     out, summary = run
-    assert summary == json.loads((out / "final" / "summary.json").read_text())
-    assert summary["seed"] == 3 and summary["arch"] == "cs" and summary["generations"] == 2
+    assert summary.to_dict() == json.loads((out / "final" / "summary.json").read_text())
+    assert json.loads((out / "final" / "summary.json").read_text())["kind"] == "evolution"
+    assert summary.seed == 3 and summary.arch == "cs" and summary.generations == 2
     assert sorted(p.name for p in (out / "tables").glob("gen_*.npz")) == ["gen_00000.npz", "gen_00001.npz"]
     assert "seed: 3" in (out / "config.yaml").read_text()
 

@@ -224,8 +224,8 @@ def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
     b = BaselineTrainer(_cfg(), tmp_path / "b").run()
     wa, wb = (read_agent(tmp_path / r / "final" / "agent.pt").state_dict for r in ("a", "b"))
     assert all(torch.equal(wa[k], wb[k]) for k in wa)  # same seed, same agent
-    assert a["validation"] == b["validation"] and a["timesteps"] == 256
-    assert a["env_steps"] == 256 and a["eval_env_steps"] > 0 and not a["rule_met"]
+    assert a.validation == b.validation and a.timesteps == 256
+    assert a.env_steps == 256 and a.eval_env_steps > 0 and not a.rule_met
     fresh = agents.new_model(
         Domain(load_domain("fb")), _cfg().algo, agents.make_vec_env(Domain(load_domain("fb")), _cfg().algo, 2, 0), 0
     ).policy.state_dict()
@@ -236,7 +236,7 @@ def test_a_tiny_run_trains_is_deterministic_and_resumes(tmp_path):
     assert models == [state["model"]] == ["model_256.zip"]  # the state names its model; older ones are gone
     more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # resume for one more round
     assert (
-        more["timesteps"] == 384
+        more.timesteps == 384
         and len(json.loads((tmp_path / "a" / "checkpoint" / "state.json").read_text())["checks"]) == 3
     )
     lines = (tmp_path / "a" / "final" / "curve.csv").read_text().splitlines()
@@ -270,7 +270,7 @@ def test_a_resumed_baseline_reads_only_tensors_from_sb3s_zip(tmp_path):
     assert marker.exists()
     marker.unlink()
     more = BaselineTrainer(_cfg(total_timesteps=384), tmp_path / "a").run()  # ...but not on resume
-    assert more["timesteps"] == 384 and not marker.exists()
+    assert more.timesteps == 384 and not marker.exists()
 
 
 class _WritesAFile:
@@ -287,7 +287,7 @@ def test_a_met_rule_stops_the_run(tmp_path):
     cfg = _cfg(total_timesteps=10_000)
     cfg.domain = d
     s = BaselineTrainer(cfg, tmp_path / "r").run()
-    assert s["rule_met"] and s["rule_met_at"] == 128 and s["timesteps"] == 128 and s["stopped_by_rule"]
+    assert s.rule_met and s.rule_met_at == 128 and s.timesteps == 128 and s.stopped_by_rule
 
 
 def test_bad_settings_and_files_are_refused(tmp_path):
@@ -367,8 +367,8 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     # its training cost counts its SB3 steps and its rule checks' episodes (curve.csv lists the checks), not its
     # validation's
     checks = np.genfromtxt(tmp_path / "rppo" / "final" / "curve.csv", delimiter=",", names=True, ndmin=1)
-    steps = nets[1].summary["timesteps"] + int(checks["env_steps"].sum())
-    assert checks.size >= 1 and nets[1].summary["validation"]["env_steps"] > 0
+    steps = nets[1].summary.timesteps + int(checks["env_steps"].sum())
+    assert checks.size >= 1 and nets[1].summary.validation["env_steps"] > 0
     assert f"| {steps:,} |" in report.split("| recurrent_ppo/seed0 |")[1].splitlines()[0]
     # the agent's test scores are what the engine gives when it plays the agent alone
     alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)

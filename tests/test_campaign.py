@@ -1,5 +1,6 @@
 """tools/campaign/status.py reads the campaign's plan, results/ and a campaign directory as they are laid out."""
 
+import dataclasses
 import json
 import re
 import subprocess
@@ -7,6 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tests.helpers import run_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools" / "campaign"))
@@ -137,14 +140,16 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     sys.path.insert(0, str(ROOT / "tools"))
     import collect_results
 
-    c1 = json.loads((ROOT / "results" / "fb_superseded" / "c_seed1" / "summary.json").read_text())
-    cs5 = json.loads((ROOT / "results" / "fb_superseded" / "cs_seed5" / "summary.json").read_text())
+    from cskill.summary import RunSummary
+
+    c1 = RunSummary.read(ROOT / "results" / "fb_superseded" / "c_seed1" / "summary.json")
+    cs5 = RunSummary.read(ROOT / "results" / "fb_superseded" / "cs_seed5" / "summary.json")
     # the values typed into results/README.md's FB table before this tool existed
     assert collect_results.row(c1) == "| C seed 1 | met at generation 1178 | 0.00, 25.00 | 3.30, 23.48 | 26 min |"
     assert collect_results.row(cs5).startswith(
         "| CS seed 5 | **not met** in 2500 generations | 14.65, 22.35 (no safe individual) | 32.82, 19.14 |"
     )
-    fb = [json.loads(p.read_text()) for p in sorted((ROOT / "results" / "fb_superseded").glob("*_seed*/summary.json"))]
+    fb = collect_results.load(ROOT / "results" / "fb_superseded")
     table = collect_results.costs(fb)
     assert [ln.split(" | ")[0] for ln in table[2:]] == [
         "| cs",
@@ -161,25 +166,26 @@ def test_results_rows_and_costs_read_the_committed_summaries():
     assert table[6].startswith("| ppo_stack | 3 | 3 | 11,845 | 0.8 M; 0.5-1.3 M | 7 min; 4-12 min |")
     assert table[2].startswith("| cs | 6 | 0 | 1,207 | 2,400.0 M; 2,400.0-2,400.0 M |")  # 2500 generations each
     assert table[4].startswith("| s | 6 | 4 | 287 |")  # S met the rule in 4 of 6 runs
-    baseline = {**c1, "arch": "ppo_stack", "rule_met_at": 120000, "rule_met_at_unit": "env steps", "timesteps": 3000000}
-    del baseline["generations"]
+    baseline = dataclasses.replace(
+        c1, kind="baseline", arch="ppo_stack", rule_met_at=120000, timesteps=3000000, generations=None
+    )
     assert collect_results.row(baseline).startswith("| `ppo_stack` seed 1 | met at env step 120,000 |")
-    missed = {**baseline, "rule_met": False, "rule_met_at": None}  # a baseline that used its whole budget
+    missed = dataclasses.replace(baseline, rule_met=False, rule_met_at=None)  # it used its whole budget
     assert collect_results.row(missed).startswith("| `ppo_stack` seed 1 | **not met** in 3,000,000 env steps |")
     # core time = wall time x evaluation processes: LL CS seed 3 ran 7,689 s with workers=2 (its config.yaml)
-    ll = {f"{s['arch']}_seed{s['seed']}": s for s in collect_results.load(ROOT / "results" / "ll")}
-    assert ll["cs_seed3"]["workers"] == 2 and ll["cs_seed0"]["workers"] == 1
+    ll = {f"{r.summary.arch}_seed{r.summary.seed}": r for r in collect_results.load(ROOT / "results" / "ll")}
+    assert ll["cs_seed3"].workers == 2 and ll["cs_seed0"].workers == 1
     assert collect_results.costs([ll["cs_seed3"]])[2].endswith("| 128 min; 128-128 min | 256 min; 256-256 min |")
     assert collect_results.costs([ll["cs_seed0"], ll["cs_seed3"]])[2].endswith(
-        f"| {(ll['cs_seed0']['wall_time_s'] + 7689.2) / 120:.0f} min; 128-219 min | "
-        f"{(ll['cs_seed0']['wall_time_s'] + 2 * 7689.2) / 120:.0f} min; 219-256 min |"
+        f"| {(ll['cs_seed0'].summary.wall_time_s + 7689.2) / 120:.0f} min; 128-219 min | "
+        f"{(ll['cs_seed0'].summary.wall_time_s + 2 * 7689.2) / 120:.0f} min; 219-256 min |"
     )
     # the facts of LL CS seed 3 as results/README.md's paragraph gives them (typed before --facts existed)
     text = collect_results.facts(ROOT / "results" / "ll" / "cs_seed3")
     assert "65.5 (691), 129.1 (781), 138.9 (1445), 177.3 (1453)" in text
     assert "best offspring -61.6, median offspring -154.1" in text and "mean -178.97, median -160.37" in text
     assert text.endswith("308 M env steps, 128 min")
-    unknown = collect_results.costs([{**ll["cs_seed0"], "workers": 0}])[2]
+    unknown = collect_results.costs([dataclasses.replace(ll["cs_seed0"], workers=0)])[2]
     assert unknown.endswith("n/a (a run with workers=0: one per core) |")
 
 
@@ -306,11 +312,8 @@ def test_a_tuning_setting_is_chosen_on_validation_by_the_domains_own_rule(tmp_pa
         d = tmp_path / f"ll_tune_{setting}" / f"{arch}_seed7"
         d.mkdir(parents=True)
         scores = {"reward": {"mean": reward}, "landing_time": {"mean": landing}}
-        (d / "summary.json").write_text(
-            json.dumps(
-                {"arch": arch, "rule_met": True, "rule_met_at": 1, "timesteps": 1, "validation": {"scores": scores}}
-            )
-        )
+        summary = run_summary(arch, 7, rule_met_at=1, kind="baseline", algo="rppo_arch", timesteps=1)
+        (d / "summary.json").write_text(json.dumps({**summary.to_dict(), "validation": {"scores": scores}}))
 
     run("lr1e-4", "rppo-cs", 210.0, 400.0)
     run("lr3e-4", "rppo-cs", 230.0, 450.0)  # safer, slower: not chosen

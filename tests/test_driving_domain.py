@@ -11,6 +11,7 @@ from cskill.config import MemoryReset, Sampling, Selection, load_domain
 from cskill.domain import Domain, TaskSet
 from cskill.evaluation import rollout
 from cskill.networks import count_params
+from cskill.summary import RunSummary
 from tests.helpers import plain_episodes
 
 
@@ -138,8 +139,8 @@ def test_a_tiny_driving_run_resumes_and_enters_a_two_track_study(tmp_path):
     done = train("evolution.generations=2", "stop_early=false")  # resumes both runs from generation 1
     assert done.returncode == 0, done.stderr
     assert "resuming at generation 1" in done.stdout
-    summary = json.loads((sweep / "drive_cs_seed0" / "final" / "summary.json").read_text())
-    assert summary["generations"] == 2 and summary["validation"]["episodes"] == 24  # 12 draws x 2 tracks
+    summary = RunSummary.read(sweep / "drive_cs_seed0" / "final" / "summary.json")
+    assert summary.generations == 2 and summary.validation["episodes"] == 24  # 12 draws x 2 tracks
     curve = (sweep / "drive_cs_seed0" / "final" / "curve.csv").read_text().splitlines()
     assert len(curve) == 3
     import yaml

@@ -16,6 +16,7 @@ from cskill.config import load_domain, plain
 from cskill.network_file import NetworkFileError, read_network, save_network
 from cskill.networks import count_params
 from cskill.run import RunLock
+from tests.helpers import run_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = "cskill_probe_module"
@@ -38,9 +39,7 @@ def _network(path: Path, domain) -> Path:
     n = count_params("s", 6, 2)
     path.parent.mkdir(parents=True, exist_ok=True)
     save_network(path, np.zeros(n, np.float32), "s", 6, 2, domain, 0, 1, {"hits": 0.0, "pipes": 0.0})
-    (path.parent / "summary.json").write_text(
-        json.dumps({"domain": d.name, "arch": "s", "seed": 0, "rule_met": True, "rule_met_at": 0})
-    )
+    (path.parent / "summary.json").write_text(json.dumps(run_summary("s", 0, domain=d.name, rule_met_at=0).to_dict()))
     return path
 
 

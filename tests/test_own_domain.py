@@ -15,6 +15,7 @@ from gymnasium.envs.registration import register
 import envs  # noqa: F401
 from cskill.config import DOMAIN_FILES_ENV, ConfigError, DomainConfig, MetricConfig, domain_file, load_domain, typed
 from cskill.domain import Domain
+from cskill.summary import RunSummary
 from envs.classic import CartPoleVectorEnv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,9 +83,9 @@ def test_the_tutorial_runs_as_written(tmp_path):
             ["bash", "-c", command], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600
         )
         assert out.returncode == 0, (command, out.stderr[-2000:])
-    summary = json.loads((tmp_path / "runs/acrobot/cs/final/summary.json").read_text())
-    assert summary["domain"] == "acrobot" and set(summary["final"]) == {"joint_speed", "swing_time"}
-    assert 0 < summary["final"]["swing_time"] <= 500 and summary["final"]["joint_speed"] > 0
+    summary = RunSummary.read(tmp_path / "runs/acrobot/cs/final/summary.json")
+    assert summary.domain == "acrobot" and set(summary.final) == {"joint_speed", "swing_time"}
+    assert 0 < summary.final["swing_time"] <= 500 and summary.final["joint_speed"] > 0
     stats = json.loads((tmp_path / "runs/acrobot/study/stats.json").read_text())
     assert stats["domain"] == "acrobot" and (tmp_path / "runs/acrobot/study/report.md").exists()
     # the run names its domain, never its file: without the file on the command line it is not installed

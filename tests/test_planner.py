@@ -8,6 +8,7 @@ import pytest
 
 import envs  # noqa: F401
 from envs.flappy_ball import planner as pl
+from tests.helpers import run_summary
 
 
 def _world(m, **values):
@@ -85,7 +86,7 @@ def test_with_a_floor_alone_the_study_reports_where_each_group_beats_it(fb_domai
     from cskill.study.references import analyse
 
     nets = [
-        SimpleNamespace(arch="cs", seed=s, summary={"rule_met": True}, label=f"cs/seed{s}", kind="evolved")
+        SimpleNamespace(arch="cs", seed=s, summary=run_summary("cs", s), label=f"cs/seed{s}", kind="evolved")
         for s in (0, 1)
     ]
     hits = np.array([0.0, 5.0, 9.0, 1.0, 3.0, 3.0, 3.0, 3.0])  # net 0 then net 1, tasks 0..3
@@ -112,7 +113,7 @@ def test_the_feasible_part_is_tested_in_both_groupings_on_the_planners_points_on
     from cskill.study.references import analyse
 
     nets = [
-        SimpleNamespace(arch=a, seed=s, summary={"rule_met": met}, label=f"{a}/seed{s}", kind="evolved")
+        SimpleNamespace(arch=a, seed=s, summary=run_summary(a, s, met), label=f"{a}/seed{s}", kind="evolved")
         for a, s, met in (("cs", 0, True), ("cs", 1, False), ("s", 0, True), ("s", 1, False))
     ]
     hits = np.array([[1.0, 50, 3, 50], [5, 50, 7, 50], [2, 0, 2, 0], [4, 0, 8, 0]])  # networks x tasks

@@ -169,14 +169,14 @@ def test_an_arch_run_trains_resumes_and_its_agent_reads_back(tmp_path, algo_name
     cfg.algo = load_algo(algo_name, arch=arch)
     cfg.algo.n_steps, cfg.algo.batch_size = 64, 32
     s = BaselineTrainer(cfg, tmp_path / arch).run()
-    assert s["arch"] == group and s["algo"] == algo_name and s["timesteps"] == 256
+    assert s.arch == group and s.algo == algo_name and s.timesteps == 256
     agent = read_agent(tmp_path / arch / "final" / "agent.pt")
     assert agent.arch == group and agent.algo["arch"] == arch
     genome = actor_genome(agents.rebuild_policy(Domain(agent.domain), cfg.algo, agent.state_dict), arch)
     fresh = ContextSkillNet(arch, 6, 2)
     assert genome.shape == (sum(p.numel() for p in fresh.parameters()),)
     more = BaselineTrainer(_with(cfg, total_timesteps=384), tmp_path / arch).run()
-    assert more["timesteps"] == 384
+    assert more.timesteps == 384
 
 
 def _with(cfg, **kw):

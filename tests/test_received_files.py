@@ -26,6 +26,7 @@ from cskill.domain import Domain
 from cskill.network_file import NetworkFileError, read_network, save_network
 from cskill.networks import count_params
 from cskill.trust import SymlinkInRunDir
+from tests.helpers import run_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -40,7 +41,7 @@ def _network(path: Path, domain=None, arch: str = "s", seed: int = 0) -> Path:
 
 
 def _summary(run: Path, **fields) -> Path:
-    s = {"domain": "fb", "arch": "s", "seed": 0, "rule_met": True, "rule_met_at": 0, **fields}
+    s = {**run_summary("s", 0, rule_met_at=0).to_dict(), **fields}
     path = run / "final" / "summary.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(s))

@@ -1,5 +1,6 @@
 """The generalization study: the grid, paired episodes, seed-level statistics and PCA/MSD by hand, end to end."""
 
+import dataclasses
 import json
 import signal
 import subprocess
@@ -30,14 +31,13 @@ from cskill.study.stats import (
     validation_choice,
     wilcoxon,
 )
+from tests.helpers import run_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def net(run, arch, seed, domain, validation=None, met=True, genome=None):
-    summary = {"rule_met": met, "rule_met_at": 3 if met else None}
-    if validation is not None:
-        summary["validation"] = {"scores": {k: {"mean": v} for k, v in validation.items()}}
+    summary = run_summary(arch, seed, met, validation)
     return Network(run, arch, seed, genome, domain.cfg, domain.n_obs, domain.n_act, summary=summary)
 
 
@@ -329,7 +329,7 @@ def test_a_run_with_its_rule_off_is_finished_at_its_budget(fb_domain, tmp_path):
 
     assert not finished(net("a", "cs", 0, fb_domain, met=False))
     off = net("b", "cs", 0, fb_domain, met=False)
-    off.summary["stop_early"] = False
+    off.summary = dataclasses.replace(off.summary, stop_early=False)
     assert finished(off) and group(off) == "cs"
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"stop_early": False}))
     assert _stop_early(tmp_path) is False and _stop_early(tmp_path / "nothing") is True
@@ -432,11 +432,11 @@ def test_paper_view_chooses_by_validation_not_by_test_score(fb_domain):
     ]
     assert validation_choice(nets, fb_domain) == {"cs": 0, "s": 2}
     # seed 0 of cs missed its rule: the paper's grouping chooses seed 1, all runs still seed 0
-    nets[0].summary["rule_met"] = False
+    nets[0].summary = dataclasses.replace(nets[0].summary, rule_met=False, rule_met_at=None)
     assert validation_choice(nets, fb_domain) == {"cs": 1, "s": 2}
     assert validation_choice(nets, fb_domain, by_arch=True) == {"cs": 0, "s": 2}
     assert paper_view(table, nets, fb_domain, by_arch=True)["chosen"] == {"cs": "cs/seed0", "s": "s/seed0"}
-    nets[0].summary["rule_met"] = True
+    nets[0].summary = dataclasses.replace(nets[0].summary, rule_met=True, rule_met_at=3)
     pv = paper_view(table, nets, fb_domain)
     assert pv["chosen"] == {"cs": "cs/seed0", "s": "s/seed0"} and pv["pairs"]["cs-s"]["hits"]["mean_diff"] == -2.0
 

@@ -13,6 +13,7 @@ import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cskill.network_file import load_network
+from cskill.summary import RunSummary
 
 pytestmark = pytest.mark.e2e
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,15 +58,15 @@ def test_run_writes_everything_and_tensorboard_has_the_tags(tmp_path):
         "tables/gen_00002.npz",
     ):
         assert (run / name).exists(), name
-    summary = json.loads((run / "final/summary.json").read_text())
-    assert (summary["arch"], summary["seed"], summary["generations"], summary["protocol"]) == ("s", 3, 3, "paper")
-    assert summary["rule_met"] is False and summary["rule_met_at"] is None and summary["rule_recheck"] is None
+    summary = RunSummary.read(run / "final/summary.json")
+    assert (summary.arch, summary.seed, summary.generations, summary.protocol) == ("s", 3, 3, "paper")
+    assert summary.rule_met is False and summary.rule_met_at is None and summary.rule_recheck is None
     # the operators as DEAP applies them (the spec's settings), read off the run's own pymoo objects
-    assert summary["operators"] == {
+    assert summary.operators == {
         "crossover": {"name": "SBX", "prob": 0.9, "prob_var": 0.5, "eta": 20.0, "prob_exch": 1.0, "prob_bin": 0.5},
         "mutation": {"name": "PM", "prob": 1.0, "prob_var": 1.0 / 287, "eta": 20.0},
     }
-    assert summary["validation"]["episodes"] == 4 and set(summary["validation"]["scores"]) == {
+    assert summary.validation["episodes"] == 4 and set(summary.validation["scores"]) == {
         "hits",
         "pipes",
         "pipe_hits",
@@ -234,8 +235,8 @@ def test_corrupt_or_mismatched_checkpoint_is_refused_and_the_directory_left_as_i
 def test_lunar_lander_trains_through_the_same_core(tmp_path):
     run = tmp_path / "ll"
     train("+domain=ll", "evolution.generations=2", *TINY, f"hydra.run.dir={run}")
-    summary = json.loads((run / "final/summary.json").read_text())
-    assert set(summary["final"]) == {"reward", "landing_time"} and summary["validation"]["episodes"] == 6
+    summary = RunSummary.read(run / "final/summary.json")
+    assert set(summary.final) == {"reward", "landing_time"} and summary.validation["episodes"] == 6
     table = np.load(run / "tables/gen_00001.npz")
     assert len(table["f0"]) == 8 * 3 and (table["f1"] == table["length"]).all()
     assert (table["length"] <= 1000).all() and len(set(table["length"].tolist())) > 1  # variable-length episodes
@@ -253,15 +254,15 @@ def test_stopping_rule_ends_the_run_records_when_and_a_rerun_does_not_continue(t
     ]  # met by anyone in generation 0
     out = train(*args)
     assert "stopping rule met at generation 0" in out.stdout
-    summary = json.loads((run / "final/summary.json").read_text())
-    assert (summary["generations"], summary["rule_met"], summary["rule_met_at"]) == (1, True, 0)
+    summary = RunSummary.read(run / "final/summary.json")
+    assert (summary.generations, summary.rule_met, summary.rule_met_at) == (1, True, 0)
     # the luck of the rule: the individual that met it, on 5 fresh sets of training episodes (a rule anyone meets)
-    recheck = summary["rule_recheck"]
+    recheck = summary.rule_recheck
     assert (recheck["sets"], recheck["met"], recheck["share"]) == (5, 5, 1.0)
     assert len({s["scores"]["hits"] for s in recheck["per_set"]}) > 1  # fresh episodes: other scores each time
     train(*args)
-    summary = json.loads((run / "final/summary.json").read_text())
-    assert summary["generations"] == 1 and summary["stopped_by_rule"]
+    summary = RunSummary.read(run / "final/summary.json")
+    assert summary.generations == 1 and summary.stopped_by_rule
     assert sorted(p.name for p in (run / "tables").iterdir()) == ["gen_00000.npz"]
 
 

@@ -23,43 +23,46 @@ the study directory FOLDER), and a test checks that the committed file is what `
 
 from __future__ import annotations
 
-import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's cskill, run as a script
+from cskill.study.results import SeedTest, StudyResults  # noqa: E402
+from cskill.summary import RunSummary  # noqa: E402
 
-def row(s: dict) -> str:
+
+def row(s: RunSummary) -> str:
     """One run as a row of results/README.md's table: run, stopping rule, final network's scores on its
     training episodes and on the validation episodes (the two objectives, in the summary's order), wall time."""
-    names = list(s["final"])[:2]
-    evolved = "generations" in s  # a baseline's budget is env steps, and it is named by its algo
-    arch = (s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()) if evolved else f"`{s['arch']}`"
-    budget = f"{s['generations']} generations" if evolved else f"{s.get('timesteps', 0):,} env steps"
-    if s["rule_met"]:
-        at = s["rule_met_at"]
-        rule = f"met at generation {at}" if evolved else f"met at env step {at:,}"
-    else:  # rule_met_at is None then
-        rule = f"**not met** in {budget}"
-    final = ", ".join(f"{s['final'][n]:.2f}" for n in names)
-    if s.get("final_is_safe") is False:
+    names = list(s.final)[:2]
+    arch = f"`{s.arch}`" if s.is_baseline else s.arch.upper() if len(s.arch) <= 2 else s.arch.capitalize()
+    rule = s.rule if s.rule_met else f"**not met** in {s.budget}"
+    final = ", ".join(f"{s.final[n]:.2f}" for n in names)
+    if s.final_is_safe is False:
         final += " (no safe individual)"
-    val = s.get("validation", {}).get("scores", {})
-    valid = ", ".join(f"{val[n]['mean']:.2f}" for n in names if n in val) or "n/a"
-    return f"| {arch} seed {s['seed']} | {rule} | {final} | {valid} | {s['wall_time_s'] / 60:.0f} min |"
+    valid = ", ".join(f"{v:.2f}" for v in (s.validation_mean(n) for n in names) if v is not None) or "n/a"
+    return f"| {arch} seed {s.seed} | {rule} | {final} | {valid} | {s.wall_time_s / 60:.0f} min |"
 
 
-def costs(summaries: list[dict]) -> list[str]:
+@dataclass(frozen=True)
+class Committed:
+    """A committed run of results/FOLDER: its summary, and the evaluation processes its config.yaml names."""
+
+    summary: RunSummary
+    workers: int = 1
+
+
+def costs(runs: list[Committed]) -> list[str]:
     """Per architecture or algorithm: runs, how many met the rule, parameters, env steps, wall time and
     core time per run (mean and range): what each approach cost, side by side. Core time is the wall time
     times the run's evaluation processes (a summary's ``workers``, 1 if absent: a baseline trains in one
     process), so a run on both cores is not counted as half the cost of one on one core. Env steps are every
     step an approach played to be trained and stopped, and wall time the time it took
-    (``cskill.study.runs.training_cost``: a baseline's rule checks included, validation left out of both)."""
-    from cskill.study.runs import training_cost
-
-    by: dict[str, list[dict]] = {}
-    for s in summaries:
-        by.setdefault(s["arch"], []).append(s)
+    (``RunSummary.training_cost``: a baseline's rule checks included, validation left out of both)."""
+    by: dict[str, list[Committed]] = {}
+    for r in runs:
+        by.setdefault(r.summary.arch, []).append(r)
     out = [
         "| approach | runs | met the rule | parameters | env steps per run, training and rule checks "
         "(mean; min-max) | wall time per run, the same work (mean; min-max) | core time per run: wall time x "
@@ -70,17 +73,19 @@ def costs(summaries: list[dict]) -> list[str]:
 
     order = list(ARCHS)
     for arch, runs in sorted(by.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])):
-        cost = [training_cost(r) for r in runs]  # a baseline's rule checks are extra steps and seconds
+        cost = [r.summary.training_cost() for r in runs]  # a baseline's rule checks are extra steps and seconds
         steps = [c[0] for c in cost]
         mins = [c[1] / 60 for c in cost]
-        cores = [c[1] / 60 * r.get("workers", 1) for c, r in zip(cost, runs)]  # workers 0: one per core, not recorded
+        cores = [c[1] / 60 * r.workers for c, r in zip(cost, runs)]  # workers 0: one per core, not recorded
         core_cell = (
             f"{sum(cores) / len(cores):.0f} min; {min(cores):.0f}-{max(cores):.0f} min"
-            if all(r.get("workers", 1) for r in runs)
+            if all(r.workers for r in runs)
             else "n/a (a run with workers=0: one per core)"
         )
+        params = runs[0].summary.n_params
         out.append(
-            f"| {arch} | {len(runs)} | {sum(bool(r['rule_met']) for r in runs)} | {runs[0]['n_params']:,} | "
+            f"| {arch} | {len(runs)} | {sum(r.summary.rule_met for r in runs)} | "
+            f"{'n/a' if params is None else f'{params:,}'} | "
             f"{sum(steps) / len(steps) / 1e6:,.1f} M; {min(steps) / 1e6:,.1f}-{max(steps) / 1e6:,.1f} M | "
             f"{sum(mins) / len(mins):.0f} min; {min(mins):.0f}-{max(mins):.0f} min | "
             f"{core_cell} |"
@@ -95,15 +100,15 @@ ROWS_HEADER = [
 ]
 
 
-def luck(summaries: list[dict]) -> list[str]:
+def luck(runs: list[Committed]) -> list[str]:
     """Per run that met its rule: when, and on how many of 5 fresh sets of training episodes the individual
     that met it meets it again (``rule_recheck``, the luck of the rule)."""
     out = ["| run | met at generation | meets it again on fresh episode sets |", "|---|---|---|"]
-    for s in summaries:
-        check = s.get("rule_recheck")
-        if s.get("rule_met") and check:
-            arch = s["arch"].upper() if len(s["arch"]) <= 2 else s["arch"].capitalize()
-            out.append(f"| {arch} seed {s['seed']} | {s['rule_met_at']} | {check['met']} of {check['sets']} |")
+    for s in (r.summary for r in runs):
+        check = s.rule_recheck
+        if s.rule_met and check:
+            arch = s.arch.upper() if len(s.arch) <= 2 else s.arch.capitalize()
+            out.append(f"| {arch} seed {s.seed} | {s.rule_met_at} | {check['met']} of {check['sets']} |")
     return out
 
 
@@ -114,31 +119,23 @@ def _num(x, fmt: str = ".3g") -> str:
 def claim_table(study: Path, analyses: tuple[str, ...] = ("primary", "all_runs")) -> list[str]:
     """The claim's verdicts of a committed study (its stats.json), per analysis, pair and objective, with the
     difference of per-seed means, the permutation p and the smallest difference the test detects at 80 % power."""
-    from cskill.study.families import bound_text
-
-    st = json.loads((study / "stats.json").read_text())
+    st = StudyResults.read(study)
     out = [
         "| analysis (family size) | pair | objective | verdict | seeds | mean difference | uncorrected p "
         "| Holm p | BH q | CS's largest compatible advantage (share) | detectable at 80 % power |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in analyses:
-        c = st.get("claim", {}).get(name, {})
-        for r in c.get("rows", []):
+        c = st.claim.get(name)
+        for r in c.rows if c else []:
             out.append(
-                f"| {name} ({c.get('tests', 'n/a')}) | "
-                f"{r['pair'].replace('-', ' vs ', 1) if r['pair'].count('-') == 1 else _pair(r['pair'])} | "
-                f"{r['objective']} ({r['sense']}) | **{r['verdict']}** | {r['seeds'][0]} vs {r['seeds'][1]} | "
-                f"{_num(r.get('mean_diff'), '.2f')} | {_num(r.get('perm_p'))} | {_num(r.get('holm_p'))} | "
-                f"{_num(r.get('bh_q'))} | {bound_text(r)} | {_detectable(r)} |"
+                f"| {name} ({'n/a' if c.tests is None else c.tests}) | "
+                f"{r.pair.replace('-', ' vs ', 1) if r.pair.count('-') == 1 else _pair(r.pair)} | "
+                f"{r.objective} ({r.sense}) | **{r.verdict}** | {r.seeds[0]} vs {r.seeds[1]} | "
+                f"{_num(r.mean_diff, '.2f')} | {_num(r.perm_p)} | {_num(r.holm_p)} | "
+                f"{_num(r.bh_q)} | {r.bound_text} | {r.detectable_text} |"
             )
     return out
-
-
-def _detectable(r: dict) -> str:
-    if r.get("detectable_80") is not None:
-        return f"{r['detectable_80']:.2f}"
-    return "none (no p below 0.05 with so few seeds)" if "pooled_sd" in r else "n/a"
 
 
 # ablations whose runs are the paper protocol's own runs at an earlier point (results/fb_public: the fb runs at
@@ -166,15 +163,14 @@ def ablation_table(study: Path) -> list[str]:
     """Each ablation's group against the paper protocol's group of the same architecture (``cs@NAME`` vs
     ``cs``), per objective, from a committed study's seed tests: all runs of each (the secondary analysis's
     grouping when the study has one, else the primary's)."""
-    st = json.loads((study / "stats.json").read_text())
-    tests = st.get("all_runs", {}).get("seed_tests") or st.get("seed_tests", {})
-    groups = st.get("all_runs", {}).get("groups") or st.get("groups", {})
+    st = StudyResults.read(study)
+    tests, groups = st.all_runs.seed_tests, st.all_runs.groups
     out = [
         "| ablation vs paper protocol | objective | seeds | mean difference [95 % interval] | permutation p | "
         "paired by seed (the same runs): mean of differences, sign-flip p |",
         "|---|---|---|---|---|---|",
     ]
-    objectives = {r["objective"] for c in st.get("claim", {}).values() for r in c.get("rows", [])}
+    objectives = st.claimed_objectives
     for key, entry in tests.items():
         a, b = _pair(key).split(" vs ")
         if "@" not in a or "@" in b:
@@ -182,16 +178,16 @@ def ablation_table(study: Path) -> list[str]:
         for obj, e in entry.items():
             if obj not in objectives or obj not in groups.get(a, {}):
                 continue
-            n = [len(groups[g][obj]["per_seed"]) for g in (a, b)]
-            ci = e.get("ci95") or [None, None]
+            n = [groups[g][obj].seeds for g in (a, b)]
+            ci = e.interval
             paired = "n/a (independent runs)"
             if a.partition("@")[2] in PAIRED_ABLATIONS:
-                x, y = groups[a][obj]["per_seed"], groups[b][obj]["per_seed"]
+                x, y = groups[a][obj].per_seed, groups[b][obj].per_seed
                 d, p = paired_difference(x, y)
                 paired = f"{_num(d, '.2f')}, p = {_num(p)} ({len(set(x) & set(y))} pairs)"
             out.append(
-                f"| {a} vs {b} | {obj} | {n[0]} vs {n[1]} | {_num(e.get('mean_diff'), '.2f')} "
-                f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e.get('perm_p'))} | {paired} |"
+                f"| {a} vs {b} | {obj} | {n[0]} vs {n[1]} | {_num(e.mean_diff, '.2f')} "
+                f"[{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | {_num(e.perm_p)} | {paired} |"
             )
     return out
 
@@ -209,28 +205,27 @@ def baselines_table(study: Path) -> list[str]:
     from cskill.config import load_domain
     from cskill.domain import Domain
 
-    st = json.loads((study / "stats.json").read_text())
-    groups = st.get("all_runs", {}).get("groups") or st["groups"]
+    st = StudyResults.read(study)
+    groups = st.all_runs.groups
     names = [a for a in APPROACHES if a in groups]
     baselines = [a for a in names if a in ("ppo_stack", "recurrent_ppo")]
     if not baselines:
         return ["*(no gradient-RL baseline in this study)*"]
-    objectives = Domain(load_domain(st["domain"])).objectives
+    objectives = Domain(load_domain(st.domain)).objectives
     out = [
         "| mean per test episode, all runs | " + " | ".join(f"`{a}`" if "_" in a else a.upper() for a in names) + " |",
         "|---|" + "---|" * len(names),
     ]
     for ob in objectives:
-        means = [groups[a][ob.name]["mean"] for a in names]
+        means = [groups[a][ob.name].mean for a in names]
         best = (min if ob.sense.value == "min" else max)(means)
         cells = [f"**{m:.1f}**" if m == best else f"{m:.1f}" for m in means]
         sense = "lower" if ob.sense.value == "min" else "higher"
         out.append(f"| {ob.name} ({sense} is better) | " + " | ".join(cells) + " |")
-    share = st.get("by_distance", {}).get("groups", {})
-    if all("safe_share" in share.get(a, {}) for a in names):
-        values = [share[a]["safe_share"]["all"]["mean"] for a in names]
+    values = [st.safe_share(a) for a in names]
+    if all(v is not None for v in values):
         cells = [f"**{100 * v:.1f} %**" if v == max(values) else f"{100 * v:.1f} %" for v in values]
-        rule = st["by_distance"].get("safety", "the safety rule")
+        rule = st.by_distance.get("safety", "the safety rule")
         out.append(f"| test episodes meeting the safety rule on their own ({rule}) | " + " | ".join(cells) + " |")
     out += [
         "",
@@ -238,30 +233,30 @@ def baselines_table(study: Path) -> list[str]:
         "one-sided; abs(T) >= abs(t) |",
         "|---|---|---|---|---|",
     ]
-    tests = st.get("all_runs", {}).get("seed_tests") or st["seed_tests"]
+    tests = st.all_runs.seed_tests
     for first in ("cs", "s"):
         for second in baselines:
             entry = tests.get(f"{first}-{second}")
             if first not in groups or entry is None:
                 continue
             for ob in objectives:
-                x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (first, second))
+                x, y = (groups[g][ob.name].values() for g in (first, second))
                 out.append(
                     f"| {first} vs {second} | {ob.name} | {len(x)} vs {len(y)} | {_test_cells(entry[ob.name], x, y)} |"
                 )
     return out
 
 
-def _test_cells(e: dict | None, x: list[float], y: list[float]) -> str:
+def _test_cells(e: SeedTest | None, x: list[float], y: list[float]) -> str:
     """A seed test's two cells, "difference [95 % interval] | doubled p; abs p" (n/a without a test)."""
     from cskill.study.power import permutation_p
 
-    if e is None or e.get("perm_p") is None:  # a group of one seed has no test
+    if e is None or e.perm_p is None:  # a group of one seed has no test
         return "n/a | n/a"
-    ci = e.get("ci95") or [None, None]
+    ci = e.interval
     return (
-        f"{_num(e['mean_diff'], '.2f')} [{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | "
-        f"{_num(e['perm_p'])}; {_num(permutation_p(x, y)['absolute'])}"
+        f"{_num(e.mean_diff, '.2f')} [{_num(ci[0], '.2f')}, {_num(ci[1], '.2f')}] | "
+        f"{_num(e.perm_p)}; {_num(permutation_p(x, y)['absolute'])}"
     )
 
 
@@ -272,9 +267,8 @@ def ppo_arch_table(study: Path) -> list[str]:
     from cskill.config import load_domain
     from cskill.domain import Domain
 
-    st = json.loads((study / "stats.json").read_text())
-    groups = st.get("all_runs", {}).get("groups") or st["groups"]
-    tests = st.get("all_runs", {}).get("seed_tests") or st["seed_tests"]
+    st = StudyResults.read(study)
+    groups, tests = st.all_runs.groups, st.all_runs.seed_tests
     archs = [a for a in ("cs", "c", "s") if a in groups and f"ppo-{a}" in groups]
     if not archs:
         return ["*(no architecture trained by PPO in this study)*"]
@@ -283,12 +277,12 @@ def ppo_arch_table(study: Path) -> list[str]:
         "[95 % interval] | permutation p: twice the smaller one-sided; abs(T) >= abs(t) |",
         "|---|---|---|---|---|---|---|",
     ]
-    objectives = Domain(load_domain(st["domain"])).objectives
+    objectives = Domain(load_domain(st.domain)).objectives
     for a in archs:
         entry = tests.get(f"{a}-ppo-{a}", {})
         for ob in objectives:
-            x, y = (list(groups[g][ob.name]["per_seed"].values()) for g in (a, f"ppo-{a}"))
-            means = (groups[a][ob.name]["mean"], groups[f"ppo-{a}"][ob.name]["mean"])
+            x, y = (groups[g][ob.name].values() for g in (a, f"ppo-{a}"))
+            means = (groups[a][ob.name].mean, groups[f"ppo-{a}"][ob.name].mean)
             out.append(
                 f"| {a.upper()} | {ob.name} | {means[0]:.1f} | {means[1]:.1f} | {len(x)} vs {len(y)} | "
                 f"{_test_cells(entry.get(ob.name), x, y)} |"
@@ -296,7 +290,7 @@ def ppo_arch_table(study: Path) -> list[str]:
     return out
 
 
-def per_generation(folders: list[tuple[str, list[dict]]]) -> list[str]:
+def per_generation(folders: list[tuple[str, list[Committed]]]) -> list[str]:
     """Per results/ folder of evolved runs: what a generation cost its campaign, in core-minutes (the run's wall
     time, validation included, times its evaluation processes, over the generations it ran: mean and range over
     its runs), with the commits that made the runs. Machine time, so read it as this 2-core machine's cost while
@@ -306,13 +300,13 @@ def per_generation(folders: list[tuple[str, list[dict]]]) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     for name, runs in folders:
-        runs = [r for r in runs if r.get("generations")]
+        runs = [r for r in runs if not r.summary.is_baseline and r.summary.generations]
         if not runs:
             continue
-        per = [r["wall_time_s"] / 60 * max(r.get("workers", 1), 1) / r["generations"] for r in runs]
-        commits = sorted({(r.get("code") or {}).get("git", "")[:7] or "?" for r in runs})
+        per = [r.summary.wall_time_s / 60 * max(r.workers, 1) / r.summary.generations for r in runs]
+        commits = sorted({(r.summary.code.get("git") or "")[:7] or "?" for r in runs})
         out.append(
-            f"| {name} | {runs[0]['domain']} | {len(runs)} | {sum(r['generations'] for r in runs):,} | "
+            f"| {name} | {runs[0].summary.domain} | {len(runs)} | {sum(r.summary.generations for r in runs):,} | "
             f"{sum(per) / len(per):.3f}; {min(per):.3f}-{max(per):.3f} | {', '.join(commits)} |"
         )
     return out
@@ -361,7 +355,7 @@ def block(kind: str, folder: Path) -> list[str]:
         return per_generation([(f, load(folder.parent / f)) for f in folder.name.split(",")])
     found = load(folder)
     if kind == "rows":
-        return ROWS_HEADER + [row(s) for s in found]
+        return ROWS_HEADER + [row(r.summary) for r in found]
     if kind == "costs":
         return costs(found)
     if kind == "luck":
@@ -411,10 +405,10 @@ def workers(run: Path) -> int:
     return value
 
 
-def load(folder: Path) -> list[dict]:
-    """The committed runs of results/FOLDER, in run-name order: each summary.json with ``workers`` added."""
+def load(folder: Path) -> list[Committed]:
+    """The committed runs of results/FOLDER, in run-name order, each with its evaluation processes."""
     return [
-        {**json.loads(p.read_text()), "workers": workers(p.parent)}
+        Committed(RunSummary.read(p), workers(p.parent))
         for p in sorted(folder.glob("*_seed*/summary.json"), key=lambda p: p.parent.name)
     ]
 
@@ -425,8 +419,8 @@ def facts(run: Path) -> str:
     offspring, the validation mean and median, env steps and wall time."""
     import csv
 
-    s = json.loads((run / "summary.json").read_text())
-    f0 = list(s["final"])[0]
+    s = RunSummary.read(run / "summary.json")
+    f0 = list(s.final)[0]
     rows = list(csv.DictReader((run / "curve.csv").open()))
     steps, last = [], None
     for r in rows:
@@ -435,29 +429,26 @@ def facts(run: Path) -> str:
             steps.append(f"{v:.1f} ({r['generation']})")
             last = v
     end = rows[-1]
-    val = s.get("validation", {}).get("scores", {}).get(f0, {})
-    rule = f"met at generation {s['rule_met_at']}" if s["rule_met"] else f"not met in {s['generations']} generations"
+    val = ((s.validation or {}).get("scores") or {}).get(f0, {})
     return "\n".join(
         [
-            f"{s['arch'].upper()} seed {s['seed']}: rule {rule}",
+            f"{s.arch.upper()} seed {s.seed}: rule {s.rule}",
             f"best recorded {f0} (generation first seen): " + ", ".join(steps),
             f"generation {end['generation']}: best offspring {float(end[f'eval_{f0}_best']):.1f}, "
             f"median offspring {float(end[f'eval_{f0}_median']):.1f}",
             f"validation {f0}: mean {val.get('mean', float('nan')):.2f}, median {val.get('median', float('nan')):.2f}",
-            f"{s['env_steps'] / 1e6:.0f} M env steps, {s['wall_time_s'] / 60:.0f} min",
+            f"{s.env_steps / 1e6:.0f} M env steps, {s.wall_time_s / 60:.0f} min",
         ]
     )
 
 
-def _destination(summary_path: Path, s, out: Path) -> Path:
+def _destination(summary_path: Path, s: RunSummary, out: Path) -> Path:
     """results/FOLDER/ARCH_seedN for a summary read from a received run: its ``arch`` one of the known groups and
     its ``seed`` a whole number, so the name built from them never leaves ``out`` (else a one-line ValueError)."""
     from cskill.trust import closed_name, run_groups
 
-    if not isinstance(s, dict):
-        raise ValueError(f"{summary_path}: not a run summary (a JSON object)")
-    arch = closed_name(s.get("arch"), run_groups(), "arch", str(summary_path))
-    seed = s.get("seed")
+    arch = closed_name(s.arch, run_groups(), "arch", str(summary_path))
+    seed = s.seed
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**32:
         raise ValueError(f"{summary_path}: seed={str(seed)[:40]!r} is not a whole number in [0, 2**32)")
     return out / f"{arch}_seed{seed}"
@@ -465,7 +456,6 @@ def _destination(summary_path: Path, s, out: Path) -> Path:
 
 def collect(campaign: Path, out: Path) -> None:
     """Copy each finished run's small outputs into ``out`` (never through a symlink, never outside ``out``)."""
-    from cskill.study.runs import read_summary
     from cskill.trust import refuse_symlinks
 
     done, going = [], []
@@ -475,7 +465,7 @@ def collect(campaign: Path, out: Path) -> None:
             going.append(run.name)
             continue
         refuse_symlinks(run)
-        s = read_summary(summary)  # every field type-checked
+        s = RunSummary.read(summary)  # every field type-checked
         dest = _destination(summary, s, out)
         dest.mkdir(parents=True, exist_ok=True)
         refuse_symlinks(dest, "results folder")
@@ -485,9 +475,7 @@ def collect(campaign: Path, out: Path) -> None:
             _copy(run / "final" / name, dest / name)
         if (run / "final" / "population.npz").exists():  # an evolved run's last population (0.1 MB): rescoring
             _copy(run / "final" / "population.npz", dest / "population.npz")
-        budget = f"{s['generations']} generations" if "generations" in s else f"{s['timesteps']} env steps"
-        rule = f"met at {s['rule_met_at']}" if s["rule_met"] else f"not met in {budget}"
-        done.append(f"{dest.name}: rule {rule}, {s['wall_time_s'] / 60:.0f} min")
+        done.append(f"{dest.name}: rule {s.rule}, {s.wall_time_s / 60:.0f} min")
     print("\n".join(["finished:", *done, "still going:", *going]))
 
 
@@ -501,7 +489,7 @@ def _copy(src: Path, dest: Path) -> None:
 if __name__ == "__main__":
     if sys.argv[1:2] in (["--rows"], ["--costs"]) and len(sys.argv) == 3:
         found = load(Path(sys.argv[2]))
-        print("\n".join(costs(found) if sys.argv[1] == "--costs" else map(row, found)))
+        print("\n".join(costs(found) if sys.argv[1] == "--costs" else (row(r.summary) for r in found)))
     elif sys.argv[1:2] == ["--facts"] and len(sys.argv) == 3:
         print(facts(Path(sys.argv[2])))
     elif sys.argv[1:2] == ["--readme"] and len(sys.argv) == 3:

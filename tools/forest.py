@@ -11,13 +11,16 @@ claim (runs that met their rule; all runs). Each is signed so that the right-han
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
+sys.path.insert(0, str(ROOT))  # the checkout's cskill, run as a script
+from cskill.study.results import ClaimRow, StudyResults  # noqa: E402
+from cskill.summary import RunSummary  # noqa: E402
+
 # the current studies of the report, in its order: (label, stats.json under results/)
 STUDIES = (
     ("Flappy Ball", "fb/study/stats.json"),
@@ -59,38 +62,38 @@ def rows(studies=STUDIES, results: Path = RESULTS, analyses: tuple[str, ...] = A
         path = results / rel
         if not path.exists():
             continue
-        st = json.loads(path.read_text())
+        st = StudyResults.read(path)
         for analysis in analyses:
-            c = st.get("claim", {}).get(analysis)
-            if not c:
+            c = st.claim.get(analysis)
+            if not c or not c.rows:
                 continue
-            for r in c["rows"]:
-                if r["verdict"] == "not testable" or "mean_diff" not in r:
+            for r in c.rows:
+                if not r.testable:
                     continue
-                sign = 1.0 if r["sense"] == "max" else -1.0
-                lo, hi = sorted(sign * v for v in r["ci95"])
+                sign = 1.0 if r.sense == "max" else -1.0
+                lo, hi = sorted(sign * v for v in r.ci95)
                 out.append(
                     {
                         "study": label,
                         "stats": rel,
                         "analysis": analysis,
-                        "family_size": c["tests"],
-                        "pair": r["pair"],
-                        "group": group_of(r["pair"]),
-                        "comparison": label_of(r["pair"]),
-                        "objective": r["objective"],
-                        "sense": r["sense"],
-                        "advantage": sign * r["mean_diff"],
+                        "family_size": c.tests,
+                        "pair": r.pair,
+                        "group": group_of(r.pair),
+                        "comparison": label_of(r.pair),
+                        "objective": r.objective,
+                        "sense": r.sense,
+                        "advantage": sign * r.mean_diff,
                         "low": lo,
                         "high": hi,
-                        "p": r["perm_p"],
-                        "holm_p": r.get("holm_p"),
-                        "bh_q": r.get("bh_q"),
-                        "bound": r.get("advantage_bound95"),
-                        "bound_share": r.get("bound_share"),
-                        "detectable": r.get("detectable_80"),
-                        "verdict": r["verdict"],
-                        "seeds": tuple(r["seeds"]),
+                        "p": r.perm_p,
+                        "holm_p": r.holm_p,
+                        "bh_q": r.bh_q,
+                        "bound": r.advantage_bound95,
+                        "bound_share": r.bound_share,
+                        "detectable": r.detectable_80,
+                        "verdict": r.verdict,
+                        "seeds": tuple(r.seeds),
                     }
                 )
     return out
@@ -242,32 +245,31 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT))
     main()
 
 
 # ------------------------------------------------------------------ the paper's claims, point by point
-def _stats(rel: str) -> dict:
-    return json.loads((RESULTS / rel).read_text())
+def _stats(rel: str) -> StudyResults:
+    return StudyResults.read(RESULTS / rel)
 
 
-def _claim_rows(rel: str, analysis: str, pairs: tuple[str, ...]) -> list[dict]:
-    c = _stats(rel).get("claim", {}).get(analysis, {})
-    return [r for r in c.get("rows", []) if r["pair"] in pairs]
+def _claim_rows(rel: str, analysis: str, pairs: tuple[str, ...]) -> list[ClaimRow]:
+    c = _stats(rel).claim.get(analysis)
+    return [r for r in (c.rows if c else []) if r.pair in pairs]
 
 
 def _seed_verdicts(rel: str, analysis: str, pairs=("cs-c", "cs-s")) -> str:
     """``CS vs C hits: not reproduced (p 0.2); ...`` for a study's claim rows."""
     out = []
     for r in _claim_rows(rel, analysis, pairs):
-        p = f" (p {r['perm_p']:.2g})" if r.get("perm_p") is not None and r["verdict"] != "not testable" else ""
-        out.append(f"{label_of(r['pair'])} {r['objective']}: {r['verdict']}{p}")
+        p = f" (p {r.perm_p:.2g})" if r.perm_p is not None and r.verdict != "not testable" else ""
+        out.append(f"{label_of(r.pair)} {r.objective}: {r.verdict}{p}")
     return "; ".join(out) or "n/a"
 
 
 def _view(rel: str, pair: str, objectives: tuple[str, ...]) -> str:
     """The paper's one-network view: the chosen networks' mean per-episode difference (CS minus the other)."""
-    pv = _stats(rel)["paper_view"]["pairs"].get(pair, {})
+    pv = _stats(rel).paper_view["pairs"].get(pair, {})
     return ", ".join(f"{pv[o]['mean_diff']:+.1f} {o}" for o in objectives if o in pv)
 
 
@@ -278,12 +280,12 @@ def _rule_generations(folder: str) -> str:
     by: dict[str, list[int]] = {}
     n: dict[str, int] = {}
     for f in sorted((RESULTS / folder).glob("*_seed*/summary.json")):
-        s = json.loads(f.read_text())
-        if "generations" not in s:
+        s = RunSummary.read(f)
+        if s.is_baseline:
             continue
-        n[s["arch"]] = n.get(s["arch"], 0) + 1
-        if s["rule_met"]:
-            by.setdefault(s["arch"], []).append(int(s["rule_met_at"]))
+        n[s.arch] = n.get(s.arch, 0) + 1
+        if s.rule_met:
+            by.setdefault(s.arch, []).append(int(s.rule_met_at))
     return ", ".join(
         f"{a.upper()} {statistics.median(by[a]):g} ({len(by[a])} of {n[a]})"
         if a in by
@@ -295,18 +297,18 @@ def _rule_generations(folder: str) -> str:
 
 def _seed_test(rel: str, analysis_key: str, pair: str, objective: str) -> str:
     st = _stats(rel)
-    tests = st[analysis_key]["seed_tests"] if analysis_key != "groups" else st["seed_tests"]
-    e = tests[pair][objective]
-    return f"{e['mean_diff']:+.2f} (uncorrected p {e['perm_p']:.2g})"
+    analysis = st.secondary if analysis_key == "all_runs" else st.primary
+    e = analysis.seed_tests[pair][objective]
+    return f"{e.mean_diff:+.2f} (uncorrected p {e.perm_p:.2g})"
 
 
 def _actions(rel: str) -> str:
-    acts = _stats(rel)["behaviour"]["actions"]
+    acts = _stats(rel).behaviour["actions"]
     return ", ".join(f"{a.upper()} {acts[a].get('flap', 0)}" for a in ("cs", "c", "s") if a in acts)
 
 
 def _msd(rel: str) -> str:
-    rows = {(r[0], r[1]): r[2] for r in _stats(rel)["behaviour"]["rows"]}
+    rows = {(r[0], r[1]): r[2] for r in _stats(rel).behaviour["rows"]}
     pcs = [("cs", "Context-PC1", "c"), ("cs", "Context-PC2", "c"), ("cs", "Skill-PC1", "s"), ("cs", "Skill-PC2", "s")]
     return "; ".join(
         f"{pc}: CS {rows[(a, pc)]:.3f} vs {b.upper()} {rows[(b, pc)]:.3f}" for a, pc, b in pcs if (b, pc) in rows

@@ -71,8 +71,9 @@ def studied() -> list[str]:
 
 def domain_of(folder: str) -> str:
     """The domain the runs in results/FOLDER were trained on (a folder may hold a variant, e.g. drive_long)."""
-    first = sorted((RESULTS / folder).glob("*_seed*/summary.json"))[0]
-    return json.loads(first.read_text())["domain"]
+    from cskill.summary import RunSummary
+
+    return RunSummary.read(sorted((RESULTS / folder).glob("*_seed*/summary.json"))[0]).domain
 
 
 def game_of(folder: str) -> list[str]:

@@ -64,13 +64,13 @@ def rescore(run: Path, workers: int = 1) -> dict:
     domain = Domain(trusted_domain(net.domain, source=str(run)))  # the installed domain, the run's env kwargs
     pop = np.load(final / "population.npz")
     X, recorded = pop["X"], pop["scores"]
-    tasks = validation_tasks(domain, net.seed, int(cfg.get("validation_episodes", 100)), Sampling(summary["sampling"]))
+    tasks = validation_tasks(domain, net.seed, int(cfg.get("validation_episodes", 100)), Sampling(summary.sampling))
     evaluator = make_evaluator(domain, workers)
     try:
         fresh = domain.scores(evaluator.evaluate(net.arch, X, tasks), len(X))
     finally:
         evaluator.close()
-    row, copies = final_row(X, recorded, net.genome, [summary["final"][ob.name] for ob in domain.objectives])
+    row, copies = final_row(X, recorded, net.genome, [summary.final[ob.name] for ob in domain.objectives])
     where = run.resolve()
     where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # results/... in a checkout
     out = {
@@ -99,7 +99,7 @@ def rescore(run: Path, workers: int = 1) -> dict:
             "final": {
                 "recorded": float(recorded[row, j]),
                 "fresh": float(fresh[row, j]),
-                "validation": float(summary["validation"]["scores"][ob.name]["mean"]),
+                "validation": summary.validation_mean(ob.name),
             },
         }
     out["meet_rule"] = {

@@ -12,26 +12,27 @@ rule on validation, else the safest. Every architecture gets the same grid, seed
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
+sys.path.insert(0, str(ROOT))  # the checkout's cskill, run as a script
+from cskill.summary import RunSummary  # noqa: E402
 
 
-def runs(domain: str, results: Path = RESULTS) -> dict[str, dict[str, dict]]:
+def runs(domain: str, results: Path = RESULTS) -> dict[str, dict[str, RunSummary]]:
     """{architecture group: {setting: its run's summary}} of the domain's tuning folders."""
-    out: dict[str, dict[str, dict]] = {}
+    out: dict[str, dict[str, RunSummary]] = {}
     for folder in sorted(results.glob(f"{domain}_tune_*")):
         setting = folder.name.split("_tune_", 1)[1]
         for path in sorted(folder.glob("*_seed*/summary.json")):
-            s = json.loads(path.read_text())
-            out.setdefault(s["arch"], {})[setting] = s
+            s = RunSummary.read(path)
+            out.setdefault(s.arch, {})[setting] = s
     return out
 
 
-def choose(domain_name: str, found: dict[str, dict[str, dict]]) -> dict[str, str]:
+def choose(domain_name: str, found: dict[str, dict[str, RunSummary]]) -> dict[str, str]:
     """Per architecture, the setting the domain's selection rule picks on the validation means."""
     import numpy as np
 
@@ -42,24 +43,21 @@ def choose(domain_name: str, found: dict[str, dict[str, dict]]) -> dict[str, str
     chosen = {}
     for arch, by_setting in found.items():
         settings = sorted(by_setting)
-        scores = np.array(
-            [[by_setting[k]["validation"]["scores"][o]["mean"] for o in domain.obj_names] for k in settings]
-        )
+        scores = np.array([[by_setting[k].validation_mean(o) for o in domain.obj_names] for k in settings])
         chosen[arch] = settings[domain.select_final(scores)]
     return chosen
 
 
-def table(domain_name: str, found: dict[str, dict[str, dict]], chosen: dict[str, str]) -> list[str]:
+def table(domain_name: str, found: dict[str, dict[str, RunSummary]], chosen: dict[str, str]) -> list[str]:
     names = None
     out = []
     for arch in sorted(found):
         for setting, s in sorted(found[arch].items()):
-            val = s["validation"]["scores"]
-            names = names or list(val)[:2]
-            rule = f"met at {s['rule_met_at']:,}" if s["rule_met"] else f"not met in {s['timesteps']:,}"
+            names = names or list(s.validation["scores"])[:2]
+            rule = f"met at {s.rule_met_at:,}" if s.rule_met else f"not met in {s.trained:,}"
             out.append(
                 f"| {arch} | {setting} | {rule} | "
-                + " | ".join(f"{val[n]['mean']:.2f}" for n in names)
+                + " | ".join(f"{s.validation_mean(n):.2f}" for n in names)
                 + f" | {'**chosen**' if chosen[arch] == setting else ''} |"
             )
     head = ["| group | setting | rule (env steps) | " + " | ".join(f"validation {n}" for n in names or []) + " | |"]
@@ -80,5 +78,4 @@ def main(argv: list[str] | None = None) -> dict[str, str]:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT))
     main()

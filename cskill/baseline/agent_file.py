@@ -9,7 +9,7 @@ rebuilt from the spaces and its kwargs; nothing in the file runs code when loade
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,7 @@ from cskill.checkpoint import write_atomic
 from cskill.config import Algo, AlgoConfig, DomainConfig, available, plain, typed
 from cskill.domain import Domain
 from cskill.limits import agent_size_errors
+from cskill.summary import RunSummary
 from cskill.trust import closed_name, run_groups, trusted_domain, typed_from_file
 
 FORMAT = "cskill-agent/1"
@@ -61,7 +62,7 @@ class Agent:
     state_dict: dict[str, torch.Tensor]
     domain: DomainConfig
     timesteps: int = 0
-    summary: dict[str, Any] = field(default_factory=dict)
+    summary: RunSummary | None = None
     ablation: str = ""  # as a Network's: the study's name for the protocol its run ablates
 
     @property
@@ -95,7 +96,7 @@ def save_agent(path: Path, policy, algo: AlgoConfig, domain: DomainConfig, seed:
     write_atomic(Path(path), buf.getvalue(), what="agent file")
 
 
-def read_agent(path: Path, run: str | None = None, summary: dict | None = None) -> Agent:
+def read_agent(path: Path, run: str | None = None, summary: RunSummary | None = None) -> Agent:
     """Read an agent file (never running code from it); :class:`AgentFileError` names a bad one."""
     path = Path(path)
     try:
@@ -119,7 +120,7 @@ def read_agent(path: Path, run: str | None = None, summary: dict | None = None) 
             dict(blob["state_dict"]),
             typed_from_file(DomainConfig, blob["domain"], str(path)),
             int(blob.get("timesteps", 0)),
-            dict(summary or {}),
+            summary,
         )
     except Exception as err:
         raise AgentFileError(f"{path} is not a readable cskill agent ({type(err).__name__}: {err})") from None

@@ -14,14 +14,12 @@ from __future__ import annotations
 
 import json
 import re
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
-from tqdm import tqdm
 
 from cskill import checkpoint, streams
 from cskill.baseline import agents
@@ -32,7 +30,8 @@ from cskill.config import BaselineConfig, Sampling, free_on_resume, plain
 from cskill.dashboard import Dashboard
 from cskill.domain import Domain
 from cskill.evaluation import LocalEvaluator
-from cskill.run import RunLock, code_version, flatten, interruptible, validate, write_config, write_curve
+from cskill.run import Progress, RunSkeleton, code_version, flatten, validate
+from cskill.summary import BASELINE, RunSummary
 
 STATE = "state.json"
 MODEL_NAME = re.compile(r"model_[0-9]{1,15}\.zip")  # the only files a checkpoint's state may name
@@ -44,10 +43,12 @@ def is_free(key: str) -> bool:
     return free_on_resume(BaselineConfig, "baseline", key)
 
 
-class BaselineTrainer:
-    """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``."""
+class BaselineTrainer(RunSkeleton):
+    """``BaselineTrainer(cfg, run_dir).run()``: trains, or resumes from ``run_dir/checkpoint/``
+    (:class:`cskill.run.RunSkeleton`)."""
 
-    resume_hint = "run the same command again to resume"  # a sweep's command line sets its own
+    unit = "env step"
+    temp_folders = (".", "final", "checkpoint")
 
     def __init__(
         self,
@@ -63,17 +64,10 @@ class BaselineTrainer:
         self.plain = plain(cfg)
         self.domain = Domain(cfg.domain)
         self.algo = cfg.algo
+        self.seed = cfg.seed
         self.ckpt = self.run_dir / "checkpoint"
         self.rollout = cfg.algo.n_steps * cfg.n_envs
         self.label = f"{self.domain.name}/{self.algo.name}/seed{cfg.seed}"
-
-    def run(self) -> dict[str, Any]:
-        """Train to the budget or the stopping rule; save and return the final summary."""
-        state = self._read_checkpoint()
-        self.domain.check_env(self.cfg.seed)  # the env plays as its domain says, before a write
-        with RunLock(self.run_dir):
-            write_config(self.run_dir, self.plain, self.hydra_files)
-            return self._run(state)
 
     # ------------------------------------------------------------ checkpoint
     def _read_checkpoint(self) -> dict[str, Any] | None:
@@ -108,7 +102,7 @@ class BaselineTrainer:
         checkpoint.check_compatible(flatten(state["config"]), flatten(self.plain), is_free)
         return state
 
-    def _save(self, model, state: dict[str, Any]) -> None:
+    def _write_checkpoint(self, model, state: dict[str, Any]) -> None:
         """SB3's model under a name of its own, then the state naming it (atomic): a kill between the two leaves
         the previous pair intact; the model the state no longer names is removed last."""
         self.ckpt.mkdir(parents=True, exist_ok=True)
@@ -147,12 +141,15 @@ class BaselineTrainer:
         model.set_logger(configure(str(self.run_dir / "tb"), ["tensorboard"]))
         return model
 
-    def _run(self, state: dict[str, Any] | None) -> dict[str, Any]:
+    def _resuming(self, state: dict[str, Any] | None) -> str | None:
+        return f"resuming at env step {state['timesteps']}" if state and state["timesteps"] else None
+
+    def _start(self, state: dict[str, Any] | None) -> None:
         import torch
 
         torch.set_num_threads(1)
         cfg = self.cfg
-        state = state or {
+        self.state = state or {
             "config": self.plain,
             "timesteps": 0,
             "checks": [],
@@ -160,12 +157,6 @@ class BaselineTrainer:
             "train_seconds": 0.0,
             "done": False,
         }
-        print(
-            f"run directory: {self.run_dir}  ({self.label}, "
-            f"{'resuming at env step ' + str(state['timesteps']) if state['timesteps'] else 'new run'}; "
-            f"{self.resume_hint})",
-            flush=True,
-        )
         if self.applied:
             print(
                 "the domain's own settings replace the algo's defaults: "
@@ -173,54 +164,61 @@ class BaselineTrainer:
                 + " (set algo.KEY=... to change one)",
                 flush=True,
             )
-        model = self._model(state if state["timesteps"] else None)
-        board = Dashboard(self.run_dir / "tb", purge_step=state["timesteps"] or None)
-        if not state["timesteps"]:
-            board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
-        evaluator = LocalEvaluator(self.domain)
-        every = -(-cfg.check_every // self.rollout) * self.rollout
-        next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
-        bar = _Progress(cfg, state["timesteps"], self.label)
-        logger = _objective_logger(self.domain)
+        self.model = self._model(self.state if self.state["timesteps"] else None)
+        self.board = Dashboard(self.run_dir / "tb", purge_step=self.state["timesteps"] or None)
+        if not self.state["timesteps"]:
+            self.board.text("config", "```\n" + yaml.safe_dump(self.plain, sort_keys=False) + "\n```")
+        self.evaluator = LocalEvaluator(self.domain)
+        self.every = -(-cfg.check_every // self.rollout) * self.rollout
+        self.next_ckpt = (self.state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+        self.logger = _objective_logger(self.domain)
+
+    def _progress(self) -> Progress:
+        return Progress(self.label, self.cfg.total_timesteps, self.state["timesteps"], self.unit, self.cfg.progress)
+
+    def _done(self) -> bool:
+        return self.state["done"] or self.state["timesteps"] >= self.cfg.total_timesteps
+
+    def _round(self) -> tuple[int, dict[str, float]]:
+        cfg, state, model = self.cfg, self.state, self.model
+        t0 = time.perf_counter()
+        model.learn(
+            min(self.every, cfg.total_timesteps - state["timesteps"]), callback=self.logger, reset_num_timesteps=False
+        )
+        state["train_seconds"] += time.perf_counter() - t0
+        state["timesteps"] = int(model.num_timesteps)
+        state["reward_scale"] = agents.reward_scale(model.get_env())
+        state["n_updates"] = int(getattr(model, "_n_updates", 0))
+        check = self._check(model, self.evaluator, len(state["checks"]))
+        check.update(self.logger.pop())
+        state["checks"].append(check)
+        self.board.scalars({f"eval/{k}": v for k, v in check.items() if k.startswith("check_")}, check["timesteps"])
+        if check["meets_stop"] and state["rule_met_at"] is None:
+            state["rule_met_at"] = check["timesteps"]
+        state["done"] = state["rule_met_at"] is not None and cfg.stop_early
+        return check["timesteps"], {k[6:]: v for k, v in check.items() if k.startswith("check_")}
+
+    def _report(self, progress: Progress, position: int, scores: dict[str, float]) -> None:
+        progress.update(position, scores, prefix="check ")
+
+    def _save_due(self) -> bool:
+        return self.state["timesteps"] >= self.next_ckpt or self._done()
+
+    def _save(self) -> None:
+        self._write_checkpoint(self.model, self.state)
+        self.next_ckpt = (self.state["timesteps"] // self.cfg.checkpoint_every + 1) * self.cfg.checkpoint_every
+
+    def _keep(self, err: BaseException) -> str:
+        return (
+            f"interrupted: the last checkpoint ({self.ckpt}) holds env step {_saved_steps(self.ckpt)}; "
+            + self.resume_hint
+        )
+
+    def _close(self, interrupted: bool) -> None:
         try:
-            with interruptible() as stop:  # SIGTERM stops as Ctrl-C does, wherever it lands
-                while not state["done"] and state["timesteps"] < cfg.total_timesteps:
-                    stop.check()  # a signal whose exception Python had to drop
-                    t0 = time.perf_counter()
-                    model.learn(
-                        min(every, cfg.total_timesteps - state["timesteps"]), callback=logger, reset_num_timesteps=False
-                    )
-                    state["train_seconds"] += time.perf_counter() - t0
-                    state["timesteps"] = int(model.num_timesteps)
-                    state["reward_scale"] = agents.reward_scale(model.get_env())
-                    state["n_updates"] = int(getattr(model, "_n_updates", 0))
-                    check = self._check(model, evaluator, len(state["checks"]))
-                    check.update(logger.pop())
-                    state["checks"].append(check)
-                    board.scalars(
-                        {f"eval/{k}": v for k, v in check.items() if k.startswith("check_")}, check["timesteps"]
-                    )
-                    if check["meets_stop"] and state["rule_met_at"] is None:
-                        state["rule_met_at"] = check["timesteps"]
-                    state["done"] = state["rule_met_at"] is not None and cfg.stop_early
-                    if state["timesteps"] >= next_ckpt or state["done"] or state["timesteps"] >= cfg.total_timesteps:
-                        self._save(model, state)
-                        next_ckpt = (state["timesteps"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
-                    bar.update(check)
-        except KeyboardInterrupt:
-            print(
-                f"\ninterrupted: the last checkpoint ({self.ckpt}) holds env step "
-                f"{_saved_steps(self.ckpt)}; {self.resume_hint}",
-                file=sys.stderr,
-            )
-            raise
+            self.board.close()
         finally:
-            bar.close()
-        try:
-            return self._finish(model, state, evaluator, board)
-        finally:
-            board.close()
-            model.get_env().close()
+            self.model.get_env().close()
 
     def _check(self, model, evaluator: LocalEvaluator, k: int) -> dict[str, Any]:
         """The current deterministic policy on one fresh generation's training tasks."""
@@ -245,8 +243,8 @@ class BaselineTrainer:
             {k: v.detach().clone() for k, v in model.policy.state_dict().items()},
         )
 
-    def _finish(self, model, state: dict, evaluator: LocalEvaluator, board: Dashboard) -> dict[str, Any]:
-        cfg, d = self.cfg, self.domain
+    def _finish(self) -> tuple[RunSummary, list[dict]]:
+        cfg, d, model, state, evaluator = self.cfg, self.domain, self.model, self.state, self.evaluator
         final = self.run_dir / "final"
         final.mkdir(exist_ok=True)
         save_agent(final / FILE, model.policy, self.algo, cfg.domain, cfg.seed, state["timesteps"])
@@ -260,43 +258,39 @@ class BaselineTrainer:
             Sampling.per_episode,
         )
         checks = state["checks"]
-        summary = {
-            "domain": d.name,
-            "arch": self.algo.name,
-            "algo": self.algo.kind.value,
-            "seed": cfg.seed,
-            "protocol": "baseline",
-            "timesteps": state["timesteps"],
-            "rule_met": state["rule_met_at"] is not None,
-            "rule_met_at": state["rule_met_at"],
-            "rule_met_at_unit": "env steps",
-            "stopped_by_rule": state["done"],
-            "final": {k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
-            "final_scores_are": "the last rule check: one fresh generation's training tasks",
-            "validation": validation,
-            "wall_time_s": float(state["train_seconds"]),
-            "check_seconds": float(sum(c["seconds"] for c in checks)),
-            "env_steps": int(state["timesteps"]),
-            "eval_env_steps": int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
-            "n_params": int(sum(v.numel() for v in model.policy.state_dict().values())),
-            "algo_config": plain(self.algo),
-            "code": code_version(),
-        }
-        (final / "summary.json").write_text(json.dumps(summary, indent=2))
-        write_curve(final / "curve.csv", checks)
-        board.hparams(
+        summary = RunSummary(
+            kind=BASELINE,
+            domain=d.name,
+            arch=self.algo.name,
+            algo=self.algo.kind.value,
+            seed=cfg.seed,
+            protocol="baseline",
+            timesteps=state["timesteps"],
+            rule_met=state["rule_met_at"] is not None,
+            rule_met_at=state["rule_met_at"],
+            stopped_by_rule=state["done"],
+            stop_early=bool(cfg.stop_early),
+            final={k[6:]: v for k, v in checks[-1].items() if k.startswith("check_")} if checks else {},
+            final_scores_are="the last rule check: one fresh generation's training tasks",
+            validation=validation,
+            wall_time_s=float(state["train_seconds"]),
+            check_seconds=float(sum(c["seconds"] for c in checks)),
+            env_steps=int(state["timesteps"]),
+            eval_env_steps=int(sum(c["env_steps"] for c in checks) + validation["env_steps"]),
+            n_params=int(sum(v.numel() for v in model.policy.state_dict().values())),
+            algo_config=plain(self.algo),
+            code=code_version(),
+        )
+        self.board.hparams(
             {"domain": d.name, "arch": self.algo.name, "seed": cfg.seed, "protocol": "baseline"},
             {f"validation/{k}": v["mean"] for k, v in validation["scores"].items()},
         )
-        print(
-            f"final agent: {final / FILE}  (stopping rule "
-            f"{'met at env step ' + str(state['rule_met_at']) if summary['rule_met'] else 'not met'})"
-        )
+        print(f"final agent: {final / FILE}  (stopping rule {summary.rule})")
         print(
             f"validation on {validation['episodes']} fresh episodes: "
             + ", ".join(f"{k} {v['mean']:.3f}" for k, v in validation["scores"].items())
         )
-        return summary
+        return summary, checks
 
 
 def _saved_steps(ckpt: Path) -> int:
@@ -342,33 +336,3 @@ def _value(ep: dict, source: str) -> float:
     if source == "length":
         return float(ep["length"])
     return float(ep["final_info"][source[5:]])
-
-
-class _Progress:
-    """A bar over env steps on a terminal; a plain line per rule check otherwise."""
-
-    def __init__(self, cfg: BaselineConfig, start: int, label: str):
-        self.label, self.total, self.last = label, cfg.total_timesteps, start
-        self.bar = (
-            tqdm(total=self.total, initial=start, desc=label, unit="step", unit_scale=True, dynamic_ncols=True)
-            if cfg.progress and sys.stderr.isatty()
-            else None
-        )
-        self.lines = cfg.progress and self.bar is None
-
-    def update(self, check: dict) -> None:
-        scores = {k[6:]: round(v, 3) for k, v in check.items() if k.startswith("check_")}  # the objectives
-        if self.bar is not None:
-            self.bar.set_postfix(scores)
-            self.bar.update(check["timesteps"] - self.last)
-        elif self.lines:
-            print(
-                f"{self.label} env step {check['timesteps']}/{self.total}: check "
-                + ", ".join(f"{k} {v}" for k, v in scores.items()),
-                flush=True,
-            )
-        self.last = check["timesteps"]
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()

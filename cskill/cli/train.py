@@ -58,15 +58,15 @@ def main(cfg: DictConfig) -> dict:
         _fail(str(err), run_dir)
     except KeyboardInterrupt:
         sys.exit(130)
-    rule = f"met at generation {summary['rule_met_at']}" if summary["rule_met"] else "not met"
-    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary['final']}  (stopping rule {rule})")
+    rule = summary.rule if summary.rule_met else "not met"
+    print(f"final network: {run_dir / 'final' / 'network.pt'}  scores {summary.final}  (stopping rule {rule})")
     print(f"  {selection_note(str(getattr(cfg.domain.selection, 'value', cfg.domain.selection)))}")
-    asked, got = cfg.validation_episodes, summary["validation"]["episodes"]
+    asked, got = cfg.validation_episodes, summary.validation["episodes"]
     print(
         f"validation on {got} fresh episodes"
         + (f" ({asked} asked, rounded up to whole task sets)" if got != asked else "")
         + ": "
-        + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary["validation"]["scores"].items())
+        + ", ".join(f"{k} {v['mean']:.3f}" for k, v in summary.validation["scores"].items())
     )
     print(f"TensorBoard:   tensorboard --logdir {run_dir}   (then open http://localhost:6006)")
     return summary

@@ -58,7 +58,7 @@ def run(
         "episodes_per_network": tasks.n_episodes,
         "networks": [n.label for n in nets],
         "groups_of_networks": [group(n) for n in nets],
-        "protocols": sorted({n.summary.get("protocol", "unknown") for n in nets}),
+        "protocols": sorted({n.summary.protocol if n.summary else "unknown" for n in nets}),
         "evaluation_seconds": eval_seconds,
     }
     st["groups"] = seed_summary(table, nets, domain, cfg.seed, cfg.bootstrap)

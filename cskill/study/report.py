@@ -192,21 +192,20 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
         + " | parameters | training env steps | training wall time | run |",
         "|---|---|---|" + "---|" * len(names) + "---|---|---|---|",
     ]
-    from cskill.study.runs import group, is_agent, training_cost
+    from cskill.study.runs import group, is_agent
 
     for n in nets:
         s = n.summary
-        at = s.get("rule_met_at")
-        unit = s.get("rule_met_at_unit")  # baselines: env steps; evolved runs: a generation
-        met = "not met" if at is None else f"{at} {unit}" if unit else str(at)
-        if s.get("stop_early") is False and not is_agent(n):  # a fixed budget: the rule decided nothing
-            met = f"rule off ({'not met' if at is None else f'met at {at}'}; {s.get('generations', '?')} generations)"
-        val = s.get("validation", {}).get("scores", {})
-        cells = [_f(val[k]["mean"]) if k in val else "n/a" for k in names]
-        cost = training_cost(s)
+        at = None if s is None else s.rule_met_at
+        met = "not met" if at is None else f"{at} env steps" if s.is_baseline else str(at)  # a generation's index
+        if s is not None and s.stop_early is False and not is_agent(n):  # a fixed budget: the rule decided nothing
+            met = f"rule off ({'not met' if at is None else f'met at {at}'}; {s.generations} generations)"
+        val = [None if s is None else s.validation_mean(k) for k in names]
+        cells = ["n/a" if v is None else _f(v) for v in val]
+        cost = None if s is None else s.training_cost()
         steps = f"{cost[0]:,}" if cost else "n/a"
         wall = f"{cost[1] / 60:.0f} min" if cost else "n/a"
-        params = f"{s['n_params']:,}" if "n_params" in s else "n/a"
+        params = f"{s.n_params:,}" if s is not None and s.n_params is not None else "n/a"
         out.append(
             f"| {n.label} | {group(n)} | {met} | " + " | ".join(cells) + f" | {params} | {steps} | {wall} | `{n.run}` |"
         )

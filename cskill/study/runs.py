@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import glob
-import json
-import math
 import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
 
 from cskill.network_file import Network, read_final, run_files
+from cskill.summary import RunSummary
 
 UNFINISHED = "-unfinished"  # suffix of the group of networks whose run did not meet the stopping rule it applied
 
@@ -39,58 +39,9 @@ def find_runs(patterns: Sequence[str | Path]) -> list[str]:
     return out
 
 
-# the fields of a run's summary.json a study reads, and the types each must have (a received file is data)
-_INT = (int,)
-SUMMARY_TYPES: dict[str, tuple[type, ...]] = {
-    "domain": (str,),
-    "arch": (str,),
-    "seed": _INT,
-    "rule_met": (bool,),
-    "rule_met_at": (int, type(None)),
-    "stopped_by_rule": (bool,),
-    "stop_early": (bool,),
-    "generations": _INT,
-    "timesteps": _INT,
-    "env_steps": _INT,
-    "eval_env_steps": _INT,
-    "wall_time_s": (int, float),
-    "check_seconds": (int, float),
-    "final": (dict,),
-    "validation": (dict,),
-    "rule_recheck": (dict, type(None)),
-}
-
-
-def read_summary(path: Path) -> dict:
-    """A run's summary.json, every field a study reads type-checked; a one-line ValueError names the file and
-    the field (a list, a directory, a 100,000-deep nesting or ``"rule_met": "false"`` is refused)."""
-    path = Path(path)
-    if not path.exists():
-        return {}
-    if not path.is_file():
-        raise ValueError(f"{path} is not a file")
-    try:
-        data = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError, RecursionError) as err:
-        raise ValueError(f"{path} is not a readable run summary ({type(err).__name__})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} is not a run summary: a JSON object is expected, not a {type(data).__name__}")
-    for key, kinds in SUMMARY_TYPES.items():
-        if key not in data:
-            continue
-        v = data[key]
-        ok = isinstance(v, kinds) and not (isinstance(v, bool) and bool not in kinds)
-        if ok and isinstance(v, float) and not math.isfinite(v):
-            ok = False
-        if not ok:
-            want = " or ".join("null" if k is type(None) else k.__name__ for k in kinds)
-            raise ValueError(f"{path}: {key}={json.dumps(v)[:60]} must be {want}")
-    return data
-
-
 def rule_met(net: Network) -> bool:
     """Did the network's run meet its stopping rule (from its final/summary.json)?"""
-    return bool(net.summary.get("rule_met", False))
+    return net.summary is not None and net.summary.rule_met
 
 
 def is_agent(net) -> bool:
@@ -103,23 +54,8 @@ def finished(net) -> bool:
     when it has run its budget; a baseline run when it has trained to its end (its budget, or the rule): what
     it learned in that budget is its result either way."""
     if is_agent(net):
-        return bool(net.summary)
-    return rule_met(net) or net.summary.get("stop_early") is False
-
-
-def training_cost(summary: dict) -> tuple[int, float] | None:
-    """(env steps, wall seconds) a run spent to be trained and stopped, from its summary.json, or None when it
-    records neither. An evolved run: all individuals of all generations (its stopping rule reads those
-    episodes). A baseline: its SB3 steps plus its rule checks' (``eval_env_steps`` less the validation's,
-    ``check_seconds``), which are extra episodes it played only to decide when to stop. Validation is
-    counted for neither."""
-    if "env_steps" not in summary or "wall_time_s" not in summary:
-        return None
-    steps, seconds = int(summary["env_steps"]), float(summary["wall_time_s"])
-    if "eval_env_steps" in summary:  # a baseline
-        steps += int(summary["eval_env_steps"]) - int(summary.get("validation", {}).get("env_steps", 0))
-        seconds += float(summary.get("check_seconds", 0.0))
-    return steps, seconds
+        return net.summary is not None
+    return rule_met(net) or (net.summary is not None and net.summary.stop_early is False)
 
 
 def family(net) -> str:
@@ -175,9 +111,9 @@ def load_networks(patterns: Sequence[str | Path], include_unfinished: bool = Fal
     unless asked for."""
     nets = []
     for run in find_runs(patterns):
-        summary = read_summary(run_files(run)[1])
-        if summary and "stop_early" not in summary:  # older summaries: their run's config.yaml says it
-            summary["stop_early"] = _stop_early(Path(run))
+        summary = RunSummary.read(run_files(run)[1])
+        if summary is not None and summary.stop_early is None:  # a summary without it: the run's config.yaml's
+            summary = dataclasses.replace(summary, stop_early=_stop_early(Path(run)))
         nets.append(read_final(run, summary))
     seen: dict[tuple[str, int], str] = {}
     for n in nets:

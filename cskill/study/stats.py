@@ -470,12 +470,10 @@ def validation_choice(nets: list[Network], domain: Domain, by_arch: bool = False
     for g, idx in groups_of(nets, by_arch).items():
         if g.endswith(UNFINISHED):
             continue
-        have = [i for i in idx if "validation" in nets[i].summary]
+        have = [i for i in idx if nets[i].summary is not None and nets[i].summary.validation is not None]
         if not have:
             continue
-        scores = np.array(
-            [[nets[i].summary["validation"]["scores"][name]["mean"] for name in domain.obj_names] for i in have]
-        )
+        scores = np.array([[nets[i].summary.validation_mean(name) for name in domain.obj_names] for i in have])
         chosen[g] = have[domain.select_final(scores)]
     return chosen
 

@@ -1,0 +1,62 @@
+"""A study's stats.json read as typed records (cskill.study.results), against the file itself."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cskill.study.results import StudyResults
+
+ROOT = Path(__file__).resolve().parent.parent
+STUDIES = sorted((ROOT / "results").glob("**/study*/**/stats.json"))
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=lambda p: str(p.relative_to(ROOT / "results")))
+def test_every_committed_study_reads_as_the_file_says(path):
+    raw, st = json.loads(path.read_text()), StudyResults.read(path.parent)
+    assert st.domain == raw["domain"] and set(st.primary.groups) == set(raw["groups"])
+    for g, per in raw["groups"].items():
+        for ob, s in per.items():
+            got = st.primary.groups[g][ob]
+            assert (got.mean, got.per_seed, got.seeds) == (s["mean"], s["per_seed"], len(s["per_seed"]))
+    for pair, per in raw.get("seed_tests", {}).items():
+        for ob, t in per.items():
+            got = st.primary.seed_tests[pair][ob]
+            assert (got.mean_diff, got.perm_p, got.ci95) == (t.get("mean_diff"), t.get("perm_p"), t.get("ci95"))
+    assert (st.secondary is None) == ("groups" not in raw.get("all_runs", {}))
+    assert st.all_runs is (st.secondary or st.primary)
+    for name, c in raw.get("claim", {}).items():
+        rows = st.claim[name].rows
+        assert st.claim[name].tests == c.get("tests") and len(rows) == len(c["rows"])
+        for r, want in zip(rows, c["rows"]):
+            assert (r.pair, r.objective, r.verdict, r.perm_p, r.holm_p) == (
+                want["pair"],
+                want["objective"],
+                want["verdict"],
+                want.get("perm_p"),
+                want.get("holm_p"),
+            )
+            assert r.testable == (want["verdict"] != "not testable" and "mean_diff" in want)
+
+
+def test_a_bound_and_a_detectable_difference_print_as_the_report_prints_them():
+    from cskill.study.families import bound_text
+    from cskill.study.results import ClaimRow
+
+    row = {"pair": "cs-c", "objective": "hits", "sense": "min", "verdict": "not reproduced", "seeds": [5, 5]}
+    for extra in ({}, {"advantage_bound95": 80.46, "bound_share": 0.5}, {"advantage_bound95": 3.0}):
+        assert ClaimRow(**row, **extra).bound_text == bound_text({**row, **extra})
+    assert ClaimRow(**row, detectable_80=1.234).detectable_text == "1.23"
+    assert ClaimRow(**row, pooled_sd=2.0).detectable_text.startswith("none (no p below 0.05")
+    assert ClaimRow(**row).detectable_text == "n/a"
+
+
+def test_a_file_that_is_not_a_studys_results_is_named(tmp_path):
+    (tmp_path / "stats.json").write_text(json.dumps({"domain": "fb"}))
+    with pytest.raises(ValueError, match=f"{tmp_path / 'stats.json'} is not a study's results"):
+        StudyResults.read(tmp_path)
+    (tmp_path / "stats.json").write_text("[")
+    with pytest.raises(ValueError, match="is not a readable study result"):
+        StudyResults.read(tmp_path)
