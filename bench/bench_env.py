@@ -227,7 +227,7 @@ def bench_classic(population: int = 96, loop_population: int = 8) -> list[dict[s
         genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", domain.n_obs, domain.n_act)))
         genomes = genomes.astype(np.float32)
         tasks = domain.training_tasks(np.random.default_rng(0))
-        engine.rollout(domain, "cs", genomes[:2], tasks)  # load the compiled kernels
+        engine.rollout(domain, engine.Genomes("cs", genomes[:2]), tasks)  # load the compiled kernels
         batched, steps = _best(domain, genomes, tasks)
         generic = Domain(load_domain(name))
         env_id = generic.env_id
@@ -252,6 +252,6 @@ def _best(domain, genomes, tasks) -> tuple[float, int]:
     times = []
     for _ in range(3):
         start = time.perf_counter()
-        table = engine.rollout(domain, "cs", genomes, tasks)
+        table = engine.rollout(domain, engine.Genomes("cs", genomes), tasks)
         times.append(time.perf_counter() - start)
     return min(times), int(table["length"].sum())

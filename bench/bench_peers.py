@@ -89,7 +89,7 @@ def ours(domain_name: str) -> dict:
 
     from cskill.config import load_domain
     from cskill.domain import Domain
-    from cskill.evaluation import make_evaluator
+    from cskill.evaluation import Genomes, make_evaluator
 
     torch.set_num_threads(1)
     d = Domain(load_domain(domain_name))
@@ -97,9 +97,9 @@ def ours(domain_name: str) -> dict:
     ev = make_evaluator(d, 0)
     try:
         start = time.perf_counter()
-        ev.evaluate("cs", pop, tasks)  # workers up, kernels loaded
+        ev.evaluate(Genomes("cs", pop), tasks)  # workers up, kernels loaded
         warm = time.perf_counter() - start
-        best, table = _best(lambda: ev.evaluate("cs", pop, tasks))
+        best, table = _best(lambda: ev.evaluate(Genomes("cs", pop), tasks))
     finally:
         ev.close()
     return {"seconds": best, "warmup": warm, "steps": int(table["length"].sum()), "episodes": len(table["length"])}

@@ -26,7 +26,7 @@ import envs  # noqa: F401
 from bench.bench_env import TimedWorld
 from cskill.config import EvaluatorConfig, load_domain
 from cskill.domain import Domain
-from cskill.evaluation import engine, make_evaluator
+from cskill.evaluation import Genomes, engine, make_evaluator
 from cskill.fused import FusedPopulationNet
 from cskill.networks import count_params, genome_to_module
 
@@ -66,7 +66,7 @@ def _generation(evaluator, genomes, tasks, repeat: int = 1) -> tuple[float, int]
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
-        table = evaluator.evaluate("cs", genomes, tasks)
+        table = evaluator.evaluate(Genomes("cs", genomes), tasks)
         best = min(best, time.perf_counter() - start)
     return best, int(table["length"].sum())
 
@@ -76,7 +76,7 @@ def _share(domain: Domain, genomes: np.ndarray, tasks, backend: str, repeat: int
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
-        engine.rollout(domain, "cs", genomes, tasks, backend=backend, compiled=compiled)
+        engine.rollout(domain, engine.Genomes("cs", genomes), tasks, backend=backend, compiled=compiled)
         best = min(best, time.perf_counter() - start)
     return best
 
@@ -123,7 +123,7 @@ def _ray_generation(domain: Domain, genomes: np.ndarray, tasks, actors: int) -> 
         return None
     ev = RayEvaluator(domain, num_actors=actors)
     try:
-        ev.evaluate("cs", genomes, tasks)  # actors up, kernels loaded
+        ev.evaluate(Genomes("cs", genomes), tasks)  # actors up, kernels loaded
         return _generation(ev, genomes, tasks, repeat=3)
     finally:
         ev.close()
@@ -157,7 +157,7 @@ def bench_flappy_ball(naive_sample: int = 6) -> None:
     rows = {}
     for on in (True, False):  # the compiled rollout loop (the default), then step by step: the same numbers
         evaluator = make_evaluator(domain, 0, EvaluatorConfig(compiled_loop=on))
-        evaluator.evaluate("cs", genomes[:96], tasks)  # every worker up, its compiled kernels and loop loaded
+        evaluator.evaluate(Genomes("cs", genomes[:96]), tasks)  # every worker up, its compiled kernels and loop loaded
         for name, P in (("paper (96 offspring)", 96), ("fair (192: parents replayed)", 192)):
             rows[name + ("" if on else ", step by step")] = _generation(evaluator, genomes[:P], tasks, repeat=3)
         evaluator.close()
@@ -255,11 +255,11 @@ def bench_lunar_lander(population: int = 48) -> None:
     domain = Domain(load_domain("ll"))
     genomes = np.random.default_rng(0).normal(size=(population, count_params("cs", 8, 4))).astype(np.float32)
     tasks = domain.training_tasks(np.random.default_rng(0))
-    engine.rollout(domain, "cs", genomes[:2], tasks)  # load the compiled kernels
+    engine.rollout(domain, engine.Genomes("cs", genomes[:2]), tasks)  # load the compiled kernels
     plain = []
     for _ in range(3):  # the fastest of 3
         start = time.perf_counter()
-        table = engine.rollout(domain, "cs", genomes, tasks)
+        table = engine.rollout(domain, engine.Genomes("cs", genomes), tasks)
         plain.append(time.perf_counter() - start)
     plain = min(plain)
     LunarLanderVectorEnv._reset_one, LunarLanderEnv._start, FusedPopulationNet.act = (
@@ -272,7 +272,7 @@ def bench_lunar_lander(population: int = 48) -> None:
         for _ in range(3):  # the parts of the fastest of 3 timed runs
             clock[0] = resets[0] = net_clock[0] = 0.0
             start = time.perf_counter()
-            engine.rollout(domain, "cs", genomes, tasks)
+            engine.rollout(domain, engine.Genomes("cs", genomes), tasks)
             runs.append((time.perf_counter() - start, clock[0], resets[0], net_clock[0]))
         timed, clock[0], resets[0], net_clock[0] = min(runs)
     finally:
@@ -303,7 +303,7 @@ def bench_lunar_lander(population: int = 48) -> None:
     try:
         for _ in range(3):
             start = time.perf_counter()
-            engine.rollout(domain, "cs", genomes, tasks)
+            engine.rollout(domain, engine.Genomes("cs", genomes), tasks)
             swig.append(time.perf_counter() - start)
     finally:
         body_memory.available = known
@@ -357,11 +357,11 @@ def bench_trainer(runs: int = 3, evaluations: int = 10) -> None:
     print(f"Flappy Ball, paper protocol, 96 offspring x 4 tasks x 5 episodes, {os.cpu_count()} workers:")
     for r in range(runs):
         evaluator = make_evaluator(domain, 0, EvaluatorConfig())
-        evaluator.evaluate("cs", genomes, tasks)  # workers up, kernels loaded
+        evaluator.evaluate(Genomes("cs", genomes), tasks)  # workers up, kernels loaded
         times = []
         for _ in range(evaluations):
             start = time.perf_counter()
-            table = evaluator.evaluate("cs", genomes, tasks)
+            table = evaluator.evaluate(Genomes("cs", genomes), tasks)
             times.append(time.perf_counter() - start)
         evaluator.close()
         alone, n = float(np.median(times)), int(table["length"].sum())

@@ -38,7 +38,7 @@ from pymoo.problems.static import StaticProblem
 from cskill import streams
 from cskill.config import EvolutionConfig, Protocol, Sampling
 from cskill.domain import Domain
-from cskill.evaluation import Evaluator, Table
+from cskill.evaluation import Evaluator, Genomes, Table
 from cskill.operators import SBX
 
 ROLE_PARENT, ROLE_OFFSPRING = 0, 1
@@ -118,7 +118,7 @@ class Evolution:
         """Ask, evaluate (the offspring; with ``fair`` the parents too), tell."""
         off, parents, X = self._ask(protocol)
         tasks = domain.training_tasks(streams.rng(streams.generation(self.seed, self.generation)), sampling)
-        table = evaluator.evaluate(arch, X, tasks)
+        table = evaluator.evaluate(Genomes(arch, X), tasks)
         evaluated = domain.scores(table, len(X))
         F = domain.to_min(evaluated)
         n_par = len(X) - len(off)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import torch
@@ -22,6 +22,9 @@ from cskill.config import DomainConfig, available, plain
 from cskill.networks import ContextSkillNet, count_params, genome_to_module
 from cskill.summary import RunSummary
 from cskill.trust import closed_name, typed_from_file
+
+if TYPE_CHECKING:
+    from cskill.evaluation.engine import Genomes, PlayerSpec
 
 FORMAT = "cskill-network/2"
 
@@ -33,7 +36,7 @@ class NetworkFileError(ValueError):
 class TrainedPolicy(Protocol):
     """What a study, an evaluation or a recording needs of a trained policy, evolved or a baseline: its run, its
     group (``arch``: an architecture, or a baseline's algo name), seed, domain, run summary, a label, its kind,
-    and what the rollout engine plays (:meth:`playable`). :func:`read_final` reads either from a run."""
+    and what the rollout engine plays (:meth:`players`). :func:`read_final` reads either from a run."""
 
     run: str
     arch: str
@@ -49,7 +52,7 @@ class TrainedPolicy(Protocol):
     @property
     def label(self) -> str: ...
 
-    def playable(self) -> tuple[Any, np.ndarray]: ...
+    def players(self) -> PlayerSpec: ...
 
 
 @dataclass
@@ -83,9 +86,11 @@ class Network:
         """The network as a plain ``nn.Module``."""
         return genome_to_module(self.genome, self.arch, self.n_obs, self.n_act)
 
-    def playable(self) -> tuple[str, np.ndarray]:
-        """(architecture, genomes (1, n)): what the rollout engine plays."""
-        return self.arch, self.genome[None]
+    def players(self) -> Genomes:
+        """What the rollout engine plays: this network, as one individual of its architecture."""
+        from cskill.evaluation.engine import Genomes
+
+        return Genomes(self.arch, self.genome[None])
 
 
 def save_network(
@@ -219,22 +224,12 @@ def policy_from_run(path: str | Path):
     p = Path(path)
     net = read_final(p) if p.is_dir() else read_network(p)
     domain = Domain(trusted_domain(net.domain, source=str(p)))
-    if net.kind == "baseline":  # a baseline agent: its player on one slot
-        player = net.spec().player(domain, 1, 1)
-
-        def play(obs, first: bool):
-            if first:
-                player.reset(None)
-            with torch.no_grad():
-                return player.act(np.asarray(obs, dtype=np.float32)[None])[0]
-
-        return domain.env_id, dict(domain.cfg.env_kwargs), play
-    module = net.module()
+    player = net.players().player(domain, 1)  # one slot: an evolved network or a trained agent alike
 
     def policy(obs, first: bool):
         if first:
-            module.reset_memory()
+            player.reset(None)
         with torch.no_grad():
-            return domain.map_actions(module.act(obs)[None])[0]
+            return player.act(np.asarray(obs, dtype=np.float32)[None])[0]
 
     return domain.env_id, dict(domain.cfg.env_kwargs), policy

@@ -19,7 +19,7 @@ import numpy as np
 from cskill import streams
 from cskill.config import Sampling
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation import Evaluator
+from cskill.evaluation import Evaluator, PlayerSpec
 from cskill.summary import RunSummary
 
 
@@ -192,12 +192,12 @@ def validation_tasks(d: Domain, seed: int, episodes: int, sampling: Sampling) ->
 
 
 def validate(
-    d: Domain, evaluator: Evaluator, arch, genomes: np.ndarray, seed: int, episodes: int, sampling: Sampling
+    d: Domain, evaluator: Evaluator, players: PlayerSpec, seed: int, episodes: int, sampling: Sampling
 ) -> dict[str, Any]:
-    """A final network (``arch`` and one genome, or a player spec) on fresh training-range episodes drawn as in
+    """A final network or agent (``players``: one individual) on fresh training-range episodes drawn as in
     training (new seeds, the validation stream of the run's seed)."""
     tasks = validation_tasks(d, seed, episodes, sampling)
-    table = evaluator.evaluate(arch, genomes, tasks)
+    table = evaluator.evaluate(players, tasks)
     means = d.scores(table, 1)[0]
     cols = {name: table[f"f{j}"] for j, name in enumerate(d.obj_names)}
     cols.update({m: table[m] for m in d.metric_names})

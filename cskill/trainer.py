@@ -16,7 +16,7 @@ from cskill.checks import check_train, resolve_train
 from cskill.config import ConfigError, EvaluatorKind, TrainConfig, free_on_resume, plain
 from cskill.dashboard import Dashboard, pareto_figure
 from cskill.domain import Domain
-from cskill.evaluation import Evaluator, EvaluatorError, make_evaluator
+from cskill.evaluation import Evaluator, EvaluatorError, Genomes, make_evaluator
 from cskill.evolution import Evolution, Generation, ReplayError
 from cskill.limits import evolution_size_errors
 from cskill.metrics import generation_stats
@@ -300,7 +300,7 @@ class Trainer(RunSkeleton):
         sets = []
         for k in range(RECHECK_SETS):
             tasks = d.training_tasks(streams.rng(streams.recheck(cfg.seed, k)), cfg.tasks.sampling)
-            means = d.scores(evaluator.evaluate(self.arch, self.stop_genome[None], tasks), 1)[0]
+            means = d.scores(evaluator.evaluate(Genomes(self.arch, self.stop_genome[None]), tasks), 1)[0]
             sets.append(
                 {"scores": dict(zip(d.obj_names, map(float, means))), "meets_stop": bool(d.meets_stop(means[None])[0])}
             )
@@ -317,8 +317,7 @@ class Trainer(RunSkeleton):
         return validate(
             self.domain,
             evaluator,
-            self.arch,
-            genome[None],
+            Genomes(self.arch, genome[None]),
             self.cfg.seed,
             self.cfg.validation_episodes,
             self.cfg.tasks.sampling,

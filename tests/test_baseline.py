@@ -94,7 +94,7 @@ def test_engine_plays_an_agent_as_sb3_does(domain_name, algo_name):
     tasks = domain.training_tasks(np.random.default_rng(7))
     tasks = TaskSet(tasks.names, tasks.params[:2, :3], tasks.seeds[:2, :3])  # 2 tasks x 3 episodes
     spec = AgentSpec("x", plain(algo), model.policy.state_dict())
-    table = rollout(domain, spec, np.zeros((1, 0), np.float32), tasks)
+    table = rollout(domain, spec, tasks)
     ref = _sb3_reference(domain, algo, model.policy, tasks)
     assert len(ref) == len(table["f0"]) == 6
     assert_same_episodes(table, ref, domain_name)
@@ -371,7 +371,7 @@ def test_a_baseline_enters_a_study_next_to_an_evolved_run_on_identical_episodes(
     assert checks.size >= 1 and nets[1].summary.validation["env_steps"] > 0
     assert f"| {steps:,} |" in report.split("| recurrent_ppo/seed0 |")[1].splitlines()[0]
     # the agent's test scores are what the engine gives when it plays the agent alone
-    alone = rollout(domain, nets[1].spec(), np.zeros((1, 0), np.float32), tasks)
+    alone = rollout(domain, nets[1].spec(), tasks)
     np.testing.assert_array_equal(table["f0"][b], alone["f0"])
     # the agent's episodes are kept like a network's: a second study reads both back, plays nothing
     assert len(list((tmp_path / "episodes").glob("fb_*.npz"))) == 2

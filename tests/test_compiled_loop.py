@@ -9,6 +9,7 @@ import pytest
 
 from cskill.config import load_domain
 from cskill.domain import Domain, TaskSet
+from cskill.evaluation import Genomes
 from cskill.evaluation.engine import GenomePlayer, rollout
 from cskill.networks import count_params
 
@@ -25,8 +26,8 @@ def test_the_compiled_loop_gives_the_step_by_step_tables(rules):
     for arch in ("cs", "c", "s"):
         genomes = np.random.default_rng(1).normal(0, 0.5, (6, count_params(arch, domain.n_obs, domain.n_act)))
         for ts in (tasks, uneven):
-            fast = rollout(domain, arch, genomes.astype(np.float32), ts, compiled=True)
-            slow = rollout(domain, arch, genomes.astype(np.float32), ts, compiled=False)
+            fast = rollout(domain, Genomes(arch, genomes.astype(np.float32)), ts, compiled=True)
+            slow = rollout(domain, Genomes(arch, genomes.astype(np.float32)), ts, compiled=False)
             assert fast.keys() == slow.keys()
             for k in fast:
                 np.testing.assert_array_equal(fast[k], slow[k], err_msg=f"{arch} {rules}: column {k}")
@@ -45,7 +46,7 @@ def test_a_nan_network_in_the_compiled_loop_is_the_engines_clear_error(fb_domain
     genomes = np.full((2, count_params("cs", fb_domain.n_obs, fb_domain.n_act)), np.nan, np.float32)
     tasks = fb_domain.training_tasks(np.random.default_rng(0))
     with pytest.raises(FloatingPointError, match="output NaN"):
-        rollout(fb_domain, "cs", genomes, tasks, compiled=True)
+        rollout(fb_domain, Genomes("cs", genomes), tasks, compiled=True)
 
 
 def test_the_compiled_loop_is_the_default_and_a_setting_of_the_evaluator(fb_domain, tmp_path):

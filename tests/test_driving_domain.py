@@ -9,7 +9,7 @@ import torch
 import envs  # noqa: F401
 from cskill.config import MemoryReset, Sampling, Selection, load_domain
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation import rollout
+from cskill.evaluation import Genomes, rollout
 from cskill.networks import count_params
 from cskill.summary import RunSummary
 from tests.helpers import plain_episodes
@@ -49,7 +49,7 @@ def test_engine_equals_plain_loop_and_sums_the_two_tracks(drive, memory):
     )
     torch.manual_seed(0)
     g = (0.5 * torch.randn(2, count_params("c", 5, 2))).numpy()
-    table = rollout(dom, "c", g, tasks)
+    table = rollout(dom, Genomes("c", g), tasks)
     told_apart = False
     for p in range(2):
         ref = _plain(dom, g[p], "c", tasks, memory is MemoryReset.episode)

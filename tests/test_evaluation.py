@@ -6,7 +6,7 @@ import torch
 
 import envs  # noqa: F401
 from cskill.domain import TaskSet
-from cskill.evaluation import LocalEvaluator, ProcessEvaluator, mean_scores, plan, rollout
+from cskill.evaluation import Genomes, LocalEvaluator, ProcessEvaluator, mean_scores, plan, rollout
 from cskill.networks import count_params
 from tests.helpers import plain_episodes
 
@@ -29,7 +29,7 @@ def test_engine_equals_plain_loop_and_carries_memory_within_a_task(arch, fb_doma
     torch.manual_seed(0)
     g = torch.randn(3, count_params(arch, 6, 2)).numpy()
     tasks = small_tasks(fb_domain)
-    table = rollout(fb_domain, arch, g, tasks)
+    table = rollout(fb_domain, Genomes(arch, g), tasks)
     assert len(table["f0"]) == 3 * 2 * 2
     for p in range(3):
         rows = plain_loop(fb_domain, g[p], arch, tasks)
@@ -47,7 +47,7 @@ def test_engine_equals_plain_loop_and_carries_memory_within_a_task(arch, fb_doma
 def test_table_columns_and_means(fb_domain):
     g = np.random.default_rng(1).normal(size=(4, count_params("s", 6, 2))).astype(np.float32)
     tasks = small_tasks(fb_domain)
-    table = rollout(fb_domain, "s", g, tasks)
+    table = rollout(fb_domain, Genomes("s", g), tasks)
     assert set(table) >= {
         "individual",
         "task",
@@ -71,7 +71,7 @@ def test_table_columns_and_means(fb_domain):
 
 def test_every_individual_meets_the_same_episodes(fb_domain):
     g = np.zeros((3, count_params("s", 6, 2)), dtype=np.float32)  # three identical nets
-    table = rollout(fb_domain, "s", g, small_tasks(fb_domain))
+    table = rollout(fb_domain, Genomes("s", g), small_tasks(fb_domain))
     by_ind = [table["f0"][table["individual"] == p] for p in range(3)]
     assert all(np.array_equal(by_ind[0], b) for b in by_ind[1:])
 
@@ -79,10 +79,10 @@ def test_every_individual_meets_the_same_episodes(fb_domain):
 def test_process_evaluator_equals_local(fb_domain):
     g = np.random.default_rng(2).normal(size=(5, count_params("cs", 6, 2))).astype(np.float32)
     tasks = small_tasks(fb_domain, episodes=1)
-    local = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
+    local = LocalEvaluator(fb_domain).evaluate(Genomes("cs", g), tasks)
     pool = ProcessEvaluator(fb_domain, 2)
     try:
-        remote = pool.evaluate("cs", g, tasks)
+        remote = pool.evaluate(Genomes("cs", g), tasks)
     finally:
         pool.close()
     assert set(local) == set(remote)
@@ -95,12 +95,12 @@ def test_restarted_workers_give_the_same_tables(ll_domain):
     and the tables are the in-process evaluator's, evaluation after evaluation."""
     g = np.random.default_rng(3).normal(size=(4, count_params("cs", 8, 4))).astype(np.float32)
     tasks = [small_tasks(ll_domain, episodes=1, seed=s) for s in (0, 1)]
-    local = [LocalEvaluator(ll_domain).evaluate("cs", g, t) for t in tasks]
+    local = [LocalEvaluator(ll_domain).evaluate(Genomes("cs", g), t) for t in tasks]
     pool = ProcessEvaluator(ll_domain, 2, recycle_after=1)
     pids = []
     try:
         for t, want in zip(tasks, local):
-            got = pool.evaluate("cs", g, t)
+            got = pool.evaluate(Genomes("cs", g), t)
             pids.append(pool.worker_pids())
             assert set(got) == set(want)
             for k in want:
@@ -137,8 +137,7 @@ def test_the_in_process_evaluator_plays_on_one_thread_and_gives_the_callers_back
         seen: list[int] = []
         genomes = np.zeros((2, count_params("s", 6, 2)), np.float32)
         ev.evaluate(
-            "s",
-            genomes,
+            Genomes("s", genomes),
             fb_domain.fixed_tasks(fb_domain.nominal()[None], 1, 0),
             lambda n: seen.append(torch.get_num_threads()),
         )
@@ -162,7 +161,7 @@ def test_plan_covers_everything_once_in_a_multiple_of_the_workers():
 def test_nan_genome_is_refused_clearly(fb_domain):
     g = np.full((1, count_params("s", 6, 2)), np.nan, dtype=np.float32)
     with pytest.raises(FloatingPointError, match="NaN"):
-        rollout(fb_domain, "s", g, small_tasks(fb_domain, episodes=1))
+        rollout(fb_domain, Genomes("s", g), small_tasks(fb_domain, episodes=1))
 
 
 def test_action_mapping_per_space(fb_domain, ll_domain):

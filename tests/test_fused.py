@@ -6,7 +6,7 @@ import torch
 
 import envs  # noqa: F401
 from cskill.domain import TaskSet
-from cskill.evaluation import rollout
+from cskill.evaluation import Genomes, rollout
 from cskill.evaluation.engine import GenomePlayer
 from cskill.fused import FusedPopulationNet, tanh_array
 from cskill.networks import ARCHS, CONTEXT_SIZE, count_params, genome_to_module
@@ -95,8 +95,8 @@ def test_the_fused_engine_gives_the_torch_engine_table(arch, fb_domain, ll_domai
         tasks = domain.training_tasks(np.random.default_rng(3))
         tasks = TaskSet(tasks.names, tasks.params[:, :episodes], tasks.seeds[:, :episodes])
         g = np.random.default_rng(4).normal(0, 1, (6, count_params(arch, domain.n_obs, domain.n_act)))
-        fused = rollout(domain, arch, g.astype(np.float32), tasks)
-        ref = rollout(domain, arch, g.astype(np.float32), tasks, backend="torch")
+        fused = rollout(domain, Genomes(arch, g.astype(np.float32)), tasks)
+        ref = rollout(domain, Genomes(arch, g.astype(np.float32)), tasks, backend="torch")
         assert set(fused) == set(ref)
         for k in ref:
             np.testing.assert_array_equal(fused[k], ref[k], err_msg=f"{domain.name}: column {k}")

@@ -128,10 +128,10 @@ def test_importing_cskill_sets_no_process_wide_state():
         "import numpy as np\n"
         "from cskill.config import load_domain\n"
         "from cskill.domain import Domain\n"
-        "from cskill.evaluation import LocalEvaluator\n"
+        "from cskill.evaluation import Genomes, LocalEvaluator\n"
         "from cskill.networks import count_params\n"
         "d = Domain(load_domain('fb'))\n"
-        "LocalEvaluator(d).evaluate('s', np.zeros((1, count_params('s', 6, 2)), np.float32),"
+        "LocalEvaluator(d).evaluate(Genomes('s', np.zeros((1, count_params('s', 6, 2)), np.float32)),"
         " d.fixed_tasks(d.nominal()[None], 1, 0))\n"
         "print(matplotlib.get_backend(), torch.get_num_threads())\n"
     )

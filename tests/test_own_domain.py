@@ -15,6 +15,7 @@ from gymnasium.envs.registration import register
 import envs  # noqa: F401
 from cskill.config import DOMAIN_FILES_ENV, ConfigError, DomainConfig, MetricConfig, domain_file, load_domain, typed
 from cskill.domain import Domain
+from cskill.evaluation import Genomes
 from cskill.summary import RunSummary
 from envs.classic import CartPoleVectorEnv
 
@@ -196,7 +197,7 @@ def test_step_statistics_are_the_episodes_means_of_what_the_env_showed(tmp_path)
     domain = Domain(dataclasses.replace(cfg, objectives=objectives, metrics=metrics))
     tasks = domain.training_tasks(np.random.default_rng(1))
     genomes = np.random.default_rng(2).normal(0, 1, (3, _n_params(domain)))
-    table = rollout(domain, "cs", genomes, tasks)
+    table = rollout(domain, Genomes("cs", genomes), tasks)
     np.testing.assert_allclose(table["f0"], table["abs_x_info"], rtol=1e-6, atol=1e-7)
     assert (table["f0"] > 0).all()
 

@@ -18,6 +18,7 @@ from cskill.baseline.arch_policy import actor_genome  # noqa: E402
 from cskill.baseline.trainer import BaselineTrainer  # noqa: E402
 from cskill.config import ConfigError, load_algo, load_domain, plain  # noqa: E402
 from cskill.domain import Domain, TaskSet  # noqa: E402
+from cskill.evaluation import Genomes  # noqa: E402
 from cskill.evaluation.engine import rollout  # noqa: E402
 from cskill.networks import ContextSkillNet, count_params, genome_to_module, layout  # noqa: E402
 from tests.test_baseline import _cfg, _noisy_model, _sb3_reference, assert_same_episodes  # noqa: E402
@@ -45,8 +46,8 @@ def test_the_trained_actor_is_the_evolved_network_and_plays_as_sb3_does(domain_n
     assert genome.shape == (count_params(arch, domain.n_obs, domain.n_act),)
     tasks = _tasks(domain, 2, 2)  # memory kept across a task's episodes, zeroed at the second task's start
     ref = _sb3_reference(domain, algo, model.policy, tasks)
-    agent = rollout(domain, AgentSpec("x", plain(algo), model.policy.state_dict()), np.zeros((1, 0), np.float32), tasks)
-    evolved = rollout(domain, arch, genome[None], tasks)
+    agent = rollout(domain, AgentSpec("x", plain(algo), model.policy.state_dict()), tasks)
+    evolved = rollout(domain, Genomes(arch, genome[None]), tasks)
     assert len(ref) == len(agent["f0"]) == len(evolved["f0"]) == 4
     for table in (agent, evolved):
         assert_same_episodes(table, ref, domain_name)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cskill.domain import TaskSet
-from cskill.evaluation import EvaluatorError, LocalEvaluator
+from cskill.evaluation import EvaluatorError, Genomes, LocalEvaluator
 from cskill.networks import count_params
 
 ray = pytest.importorskip("ray")
@@ -52,7 +52,7 @@ def test_ray_table_is_byte_identical_to_the_in_process_one(cluster, fb_domain):
     ev = RayEvaluator(fb_domain, num_actors=2)
     try:
         assert len(ev.actors) == 2
-        _assert_same(ev.evaluate("cs", g, tasks), LocalEvaluator(fb_domain).evaluate("cs", g, tasks))
+        _assert_same(ev.evaluate(Genomes("cs", g), tasks), LocalEvaluator(fb_domain).evaluate(Genomes("cs", g), tasks))
     finally:
         ev.close()
 
@@ -61,12 +61,12 @@ def test_actors_replaced_every_recycle_after_evaluations_give_the_same_tables(cl
     from cskill.evaluation.ray_evaluator import RayEvaluator
 
     g, tasks = _work(fb_domain, P=8, episodes=1)
-    want = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
+    want = LocalEvaluator(fb_domain).evaluate(Genomes("cs", g), tasks)
     ev = RayEvaluator(fb_domain, num_actors=2, recycle_after=1)
     try:
         pids = []
         for _ in range(2):
-            _assert_same(ev.evaluate("cs", g, tasks), want)
+            _assert_same(ev.evaluate(Genomes("cs", g), tasks), want)
             pids.append(set(ray.get([a.pid.remote() for a in ev.actors])))
         assert ev.recycling.restarts == 1 and len(pids[1]) == 2 and not pids[0] & pids[1]  # new actors, new processes
     finally:
@@ -88,13 +88,13 @@ def test_a_killed_actor_is_replaced_and_the_result_unchanged(cluster, fb_domain)
         np.tile(small.params, (1, reps, 1)),
         np.concatenate([small.seeds + 1000 * r for r in range(reps)], axis=1),
     )
-    want = LocalEvaluator(fb_domain).evaluate("cs", g, tasks)
+    want = LocalEvaluator(fb_domain).evaluate(Genomes("cs", g), tasks)
     ev = RayEvaluator(fb_domain, num_actors=2)
     try:
         victim = ray.get(ev.actors[0].pid.remote())
         idle = _cpu_seconds(victim)
         out = {}
-        worker = threading.Thread(target=lambda: out.update(table=ev.evaluate("cs", g, tasks)))
+        worker = threading.Thread(target=lambda: out.update(table=ev.evaluate(Genomes("cs", g), tasks)))
         worker.start()
         deadline = time.monotonic() + 120
         while _cpu_seconds(victim) < idle + 0.3 and time.monotonic() < deadline:  # the victim is in its job

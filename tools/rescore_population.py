@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from cskill.config import Sampling  # noqa: E402
 from cskill.domain import Domain  # noqa: E402
-from cskill.evaluation import make_evaluator  # noqa: E402
+from cskill.evaluation import Genomes, make_evaluator  # noqa: E402
 from cskill.run import validation_tasks  # noqa: E402
 from cskill.study.runs import load_networks  # noqa: E402
 from cskill.trust import trusted_domain  # noqa: E402
@@ -67,7 +67,7 @@ def rescore(run: Path, workers: int = 1) -> dict:
     tasks = validation_tasks(domain, net.seed, int(cfg.get("validation_episodes", 100)), Sampling(summary.sampling))
     evaluator = make_evaluator(domain, workers)
     try:
-        fresh = domain.scores(evaluator.evaluate(net.arch, X, tasks), len(X))
+        fresh = domain.scores(evaluator.evaluate(Genomes(net.arch, X), tasks), len(X))
     finally:
         evaluator.close()
     row, copies = final_row(X, recorded, net.genome, [summary.final[ob.name] for ob in domain.objectives])

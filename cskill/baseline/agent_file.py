@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from cskill.checkpoint import write_atomic
@@ -33,17 +32,24 @@ class AgentFileError(ValueError):
 
 @dataclass
 class AgentSpec:
-    """A trained agent as a picklable player recipe for the rollout engine (see ``engine.PlayerSpec``)."""
+    """A trained agent as the rollout engine's :class:`~cskill.evaluation.engine.PlayerSpec`: one individual,
+    a picklable recipe (its algo's settings and its weights) that travels to worker processes."""
 
     label: str
     algo: dict[str, Any]
     state_dict: dict[str, torch.Tensor]
 
-    def player(self, domain: Domain, n_individuals: int, n_tasks: int):
+    def __len__(self) -> int:
+        return 1
+
+    def part(self, pop: slice) -> AgentSpec:
+        if range(2)[pop] != range(1):  # individuals 0:1, the only one
+            raise ValueError(f"an agent plays as one individual; individuals {pop.start}:{pop.stop} asked")
+        return self
+
+    def player(self, domain: Domain, n_tasks: int, backend: str = "fused"):
         from cskill.baseline.agents import AgentPlayer, rebuild_policy
 
-        if n_individuals != 1:
-            raise ValueError(f"an agent plays as one individual, got {n_individuals}")
         algo = typed(AlgoConfig, self.algo)
         return AgentPlayer(domain, algo, rebuild_policy(domain, algo, self.state_dict), n_tasks)
 
@@ -76,9 +82,9 @@ class Agent:
     def spec(self) -> AgentSpec:
         return AgentSpec(self.label, self.algo, self.state_dict)
 
-    def playable(self) -> tuple[AgentSpec, np.ndarray]:
-        """(player spec, genomes (1, 0)): what the rollout engine plays (one individual, no genome)."""
-        return self.spec(), np.zeros((1, 0), dtype=np.float32)
+    def players(self) -> AgentSpec:
+        """What the rollout engine plays: this agent, as one individual."""
+        return self.spec()
 
 
 def save_agent(path: Path, policy, algo: AlgoConfig, domain: DomainConfig, seed: int, timesteps: int) -> None:

@@ -225,7 +225,7 @@ class BaselineTrainer(RunSkeleton):
         d = self.domain
         tasks = d.training_tasks(streams.rng(streams.baseline_check(self.cfg.seed, k)), Sampling.per_episode)
         t0 = time.perf_counter()
-        table = evaluator.evaluate(self.spec(model), np.zeros((1, 0), np.float32), tasks)
+        table = evaluator.evaluate(self.spec(model), tasks)
         scores = d.scores(table, 1)
         out = {
             "timesteps": int(model.num_timesteps),
@@ -252,7 +252,6 @@ class BaselineTrainer(RunSkeleton):
             d,
             evaluator,
             self.spec(model),
-            np.zeros((1, 0), np.float32),
             cfg.seed,
             cfg.validation_episodes,
             Sampling.per_episode,

@@ -3,7 +3,7 @@
 import os
 
 from cskill.domain import Domain
-from cskill.evaluation.engine import Table, mean_scores, rollout
+from cskill.evaluation.engine import Genomes, PlayerSpec, Table, mean_scores, rollout
 from cskill.evaluation.evaluators import (
     RECYCLE_AFTER,
     Evaluator,
@@ -16,7 +16,9 @@ from cskill.evaluation.evaluators import (
 __all__ = [
     "Evaluator",
     "EvaluatorError",
+    "Genomes",
     "LocalEvaluator",
+    "PlayerSpec",
     "ProcessEvaluator",
     "Table",
     "make_evaluator",

@@ -53,12 +53,39 @@ class Player(Protocol):
 
 
 class PlayerSpec(Protocol):
-    """A picklable recipe for a :class:`Player` that is not a genome (e.g. a gradient-RL agent): it travels
-    to worker processes and Ray actors in place of an architecture name, with ``genomes`` of shape (1, 0)."""
+    """What the engine plays: ``len(spec)`` individuals, each on every task, as one picklable recipe that
+    travels to worker processes and Ray actors. :class:`Genomes` is evolution's (an architecture and its
+    parameter vectors); a trained agent is another (``cskill.baseline.agent_file.AgentSpec``, one individual).
+    ``part`` gives individuals ``pop`` (the evaluators cut a population into jobs); ``player`` builds the
+    :class:`Player` of those individuals for ``n_tasks`` tasks each."""
 
     label: str
 
-    def player(self, domain: Domain, n_individuals: int, n_tasks: int) -> Player: ...
+    def __len__(self) -> int: ...
+
+    def part(self, pop: slice) -> PlayerSpec: ...
+
+    def player(self, domain: Domain, n_tasks: int, backend: str = "fused") -> Player: ...
+
+
+class Genomes:
+    """Evolved networks of one architecture as a :class:`PlayerSpec`: one individual per row of ``genomes``
+    (float32, (individuals, parameters))."""
+
+    def __init__(self, arch: str, genomes: np.ndarray):
+        self.arch, self.genomes = arch, np.asarray(genomes, dtype=np.float32)
+        if self.genomes.ndim != 2:
+            raise ValueError(f"genomes of shape {self.genomes.shape}: one row per individual is expected")
+        self.label = arch
+
+    def __len__(self) -> int:
+        return len(self.genomes)
+
+    def part(self, pop: slice) -> Genomes:
+        return Genomes(self.arch, self.genomes[pop])
+
+    def player(self, domain: Domain, n_tasks: int, backend: str = "fused") -> GenomePlayer:
+        return GenomePlayer(domain, self.arch, self.genomes, n_tasks, backend)
 
 
 class TorchPopulationNet:
@@ -124,25 +151,23 @@ class GenomePlayer:
 
 def rollout(
     domain: Domain,
-    arch: str | PlayerSpec,
-    genomes: np.ndarray,
+    players: PlayerSpec,
     tasks: TaskSet,
     backend: str = "fused",
     compiled: bool = True,
 ) -> Table:
-    """Play every genome on every task; returns the per-episode table.
+    """Play every individual of ``players`` on every task; returns the per-episode table.
 
-    ``arch``: an architecture name (``genomes`` are its parameter vectors), or a
-    :class:`PlayerSpec` (``genomes`` (1, 0): one individual). ``backend``: how genomes are
-    played (:class:`GenomePlayer`). ``compiled``: where the player and the env both offer it
-    (the fused backend on an env with a compiled ``MultiBinary`` step), the steps between episode
-    ends run in one compiled loop with no Python per step: the same numbers (tested), several times
-    faster, after numba compiles the loop once per process (a few seconds; it cannot be cached, as it
+    ``players``: a :class:`PlayerSpec`, e.g. :class:`Genomes` (an architecture and its parameter vectors) or a
+    trained agent's spec. ``backend``: how genomes are played (:class:`GenomePlayer`). ``compiled``: where the
+    player and the env both offer it (the fused backend on an env with a compiled ``MultiBinary`` step), the
+    steps between episode ends run in one compiled loop with no Python per step: the same numbers (tested),
+    several times faster, after numba compiles the loop once per process (a few seconds; it cannot be cached, as it
     is compiled for the env's step function). The evaluators take it from ``EvaluatorConfig.compiled_loop``
     (default on); off plays step by step, the reference the compiled loop is tested against.
     Raises ``FloatingPointError`` if a network outputs NaN.
     """
-    P, T, E = len(genomes), tasks.n_tasks, tasks.seeds.shape[1]
+    P, T, E = len(players), tasks.n_tasks, tasks.seeds.shape[1]
     slots = P * T
     schedule = EpisodeSchedule(
         tasks.names,
@@ -153,7 +178,7 @@ def rollout(
     )
     start_key = "episode_start" if domain.cfg.memory_reset is MemoryReset.episode else "task_start"
     env = GroupEpisodesByTaskVector(make_vector_env(domain, slots), schedule, domain.step_stats)
-    player = GenomePlayer(domain, arch, genomes, T, backend) if isinstance(arch, str) else arch.player(domain, P, T)
+    player = players.player(domain, T, backend)
     sources = [o.source for o in domain.objectives] + [m.source for m in domain.cfg.metrics]
     columns = ["f0", "f1", *domain.metric_names]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("slot", "episode", "length", *columns)}

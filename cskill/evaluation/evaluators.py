@@ -1,7 +1,8 @@
 """Evaluators: where rollouts run (this process, worker processes), behind one interface.
 
-Training and the generalization study both call ``evaluator.evaluate(arch, genomes,
-tasks)``. Work is cut into jobs of contiguous individuals (one slice per worker, so
+Training and the generalization study both call ``evaluator.evaluate(players, tasks)``
+(``players``: an :class:`~cskill.evaluation.engine.PlayerSpec`, evolution's ``Genomes`` or a trained
+agent's spec). Work is cut into jobs of contiguous individuals (one slice per worker, so
 each pays the per-step overheads once) and, when there are many tasks, contiguous
 task slices (bounding the slots of one vector env); the job count is a multiple of
 the workers. Every job is the same function, :func:`play`.
@@ -18,7 +19,7 @@ import numpy as np
 import torch
 
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation.engine import Table, concat_tables, rollout, sort_table
+from cskill.evaluation.engine import PlayerSpec, Table, concat_tables, rollout, sort_table
 from envs import procs
 
 
@@ -34,7 +35,7 @@ Progress = Callable[[int], None] | None
 class Evaluator(Protocol):
     """What training and the study need from an evaluation engine (local, processes, or distributed)."""
 
-    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table: ...
+    def evaluate(self, players: PlayerSpec, tasks: TaskSet, progress: Progress = None) -> Table: ...
 
     def close(self, force: bool = False) -> None: ...
 
@@ -54,13 +55,11 @@ def plan(n_genomes: int, n_tasks: int, workers: int, max_slots: int = MAX_SLOTS)
     ]
 
 
-def play(
-    domain: Domain, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice], compiled: bool = True
-) -> Table:
-    """One job: a slice of the genomes on a slice of the tasks, indices made global (``compiled``: the engine's
+def play(domain: Domain, players: PlayerSpec, tasks: TaskSet, job: tuple[slice, slice], compiled: bool = True) -> Table:
+    """One job: a slice of the individuals on a slice of the tasks, indices made global (``compiled``: the engine's
     compiled rollout loop where the domain offers it, as ``EvaluatorConfig.compiled_loop``)."""
     pop, sub = job
-    part = rollout(domain, arch, genomes[pop], tasks.select(sub.start, sub.stop), compiled=compiled)
+    part = rollout(domain, players.part(pop), tasks.select(sub.start, sub.stop), compiled=compiled)
     part["individual"] = part["individual"] + pop.start
     part["task"] = part["task"] + sub.start
     return part
@@ -76,13 +75,13 @@ class LocalEvaluator:
     def __init__(self, domain: Domain, compiled: bool = True):
         self.domain, self.compiled = domain, compiled
 
-    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
+    def evaluate(self, players: PlayerSpec, tasks: TaskSet, progress: Progress = None) -> Table:
         parts = []
         threads = torch.get_num_threads()
         torch.set_num_threads(1)  # for this evaluation only: the caller's process keeps its own setting
         try:
-            for job in plan(len(genomes), tasks.n_tasks, 1):
-                parts.append(play(self.domain, arch, genomes, tasks, job, self.compiled))
+            for job in plan(len(players), tasks.n_tasks, 1):
+                parts.append(play(self.domain, players, tasks, job, self.compiled))
                 if progress:
                     progress((job[0].stop - job[0].start) * (job[1].stop - job[1].start))
         finally:
@@ -131,12 +130,12 @@ class ProcessEvaluator:
     def _start(self) -> ProcessPoolExecutor:
         return procs.pool(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)  # die with us
 
-    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
+    def evaluate(self, players: PlayerSpec, tasks: TaskSet, progress: Progress = None) -> Table:
         if self.recycling.due():
             self.pool.shutdown(wait=True)
             self.pool = self._start()
-        jobs = plan(len(genomes), tasks.n_tasks, self.workers)
-        futures = [self.pool.submit(play, self.domain, arch, genomes, tasks, job, self.compiled) for job in jobs]
+        jobs = plan(len(players), tasks.n_tasks, self.workers)
+        futures = [self.pool.submit(play, self.domain, players, tasks, job, self.compiled) for job in jobs]
         parts = []
         for job, fut in zip(jobs, futures):
             parts.append(fut.result())

@@ -15,10 +15,8 @@ see :class:`~cskill.evaluation.evaluators.ProcessEvaluator`).
 
 from __future__ import annotations
 
-import numpy as np
-
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation.engine import Table
+from cskill.evaluation.engine import PlayerSpec, Table
 from cskill.evaluation.evaluators import RECYCLE_AFTER, EvaluatorError, Progress, Recycling, gather, plan, play
 
 _RETRIES = 3  # replacements of dead actors per job before giving up
@@ -55,8 +53,8 @@ class _Actor:
 
         return os.getpid()
 
-    def play(self, arch: str, genomes: np.ndarray, tasks: TaskSet, job: tuple[slice, slice]) -> Table:
-        return play(self.domain, arch, genomes, tasks, job, self.compiled)
+    def play(self, players: PlayerSpec, tasks: TaskSet, job: tuple[slice, slice]) -> Table:
+        return play(self.domain, players, tasks, job, self.compiled)
 
 
 class RayEvaluator:
@@ -98,18 +96,18 @@ class RayEvaluator:
         self._cls = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_Actor)
         self.actors = [self._cls.remote(domain, compiled) for _ in range(n)]
 
-    def evaluate(self, arch: str, genomes: np.ndarray, tasks: TaskSet, progress: Progress = None) -> Table:
+    def evaluate(self, players: PlayerSpec, tasks: TaskSet, progress: Progress = None) -> Table:
         ray = self.ray
         if self.recycling.due():
             self._kill_actors()
             self.actors = [self._cls.remote(self.domain, self.compiled) for _ in range(len(self.actors))]
-        jobs = plan(len(genomes), tasks.n_tasks, len(self.actors))
+        jobs = plan(len(players), tasks.n_tasks, len(self.actors))
         try:
-            g_ref, t_ref = ray.put(genomes), ray.put(tasks)
+            g_ref, t_ref = ray.put(players), ray.put(tasks)
             pending = {}
             for i, job in enumerate(jobs):
                 actor = self.actors[i % len(self.actors)]
-                pending[actor.play.remote(arch, g_ref, t_ref, job)] = (i, 0, actor)
+                pending[actor.play.remote(g_ref, t_ref, job)] = (i, 0, actor)
             parts: dict[int, Table] = {}
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=_POLL_S)
@@ -126,7 +124,7 @@ class RayEvaluator:
                     if self.actors[slot] is actor:  # not yet replaced for another of its jobs
                         self.actors[slot] = self._cls.remote(self.domain, self.compiled)
                     new = self.actors[slot]
-                    pending[new.play.remote(arch, g_ref, t_ref, jobs[i])] = (i, tries + 1, new)
+                    pending[new.play.remote(g_ref, t_ref, jobs[i])] = (i, tries + 1, new)
                     continue
                 if progress:
                     pop, sub = jobs[i]

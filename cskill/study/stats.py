@@ -26,7 +26,7 @@ import numpy as np
 from scipy import stats
 
 from cskill.domain import Domain, TaskSet
-from cskill.evaluation import Evaluator, Table, mean_scores
+from cskill.evaluation import Evaluator, Genomes, Table, mean_scores
 from cskill.evaluation.engine import concat_tables, sort_table
 from cskill.evaluation.evaluators import MAX_SLOTS
 from cskill.network_file import Network
@@ -114,10 +114,10 @@ def evaluate_networks(
         for start in range(0, len(same), per_batch):
             idx = same[start : start + per_batch]
             genomes = np.stack([nets[i].genome for i in idx]).astype(np.float32)
-            played(idx, evaluator.evaluate(arch, genomes, tasks, progress))
+            played(idx, evaluator.evaluate(Genomes(arch, genomes), tasks, progress))
     for i, n in enumerate(nets):  # baseline agents: one player each, on the same episodes
         if is_agent(n) and i not in cached:
-            played(np.array([i]), evaluator.evaluate(*n.playable(), tasks, progress))
+            played(np.array([i]), evaluator.evaluate(n.players(), tasks, progress))
     return sort_table(concat_tables(parts), "network")
 
 
