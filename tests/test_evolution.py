@@ -36,7 +36,8 @@ class ToyEvaluator:
     def __init__(self, shift=False):
         self.shift, self.calls = shift, 0
 
-    def evaluate(self, arch, genomes, tasks, progress=None):
+    def evaluate(self, players, tasks, progress=None):
+        genomes = players.genomes
         F = objectives(genomes) + (3.0 * self.calls if self.shift else 0.0)
         self.calls += 1
         T = tasks.n_tasks

@@ -42,12 +42,12 @@ def test_every_committed_study_reads_as_the_file_says(path):
 
 
 def test_a_bound_and_a_detectable_difference_print_as_the_report_prints_them():
-    from cskill.study.families import bound_text
     from cskill.study.results import ClaimRow
 
     row = {"pair": "cs-c", "objective": "hits", "sense": "min", "verdict": "not reproduced", "seeds": [5, 5]}
-    for extra in ({}, {"advantage_bound95": 80.46, "bound_share": 0.5}, {"advantage_bound95": 3.0}):
-        assert ClaimRow(**row, **extra).bound_text == bound_text({**row, **extra})
+    assert ClaimRow(**row).bound_text == "n/a"
+    assert ClaimRow(**row, advantage_bound95=80.46, bound_share=0.5).bound_text == "80.5 (50 %)"
+    assert ClaimRow(**row, advantage_bound95=-3.0).bound_text == "-3"  # no share when the other's mean is 0
     assert ClaimRow(**row, detectable_80=1.234).detectable_text == "1.23"
     assert ClaimRow(**row, pooled_sd=2.0).detectable_text.startswith("none (no p below 0.05")
     assert ClaimRow(**row).detectable_text == "n/a"
@@ -60,3 +60,29 @@ def test_a_file_that_is_not_a_studys_results_is_named(tmp_path):
     (tmp_path / "stats.json").write_text("[")
     with pytest.raises(ValueError, match="is not a readable study result"):
         StudyResults.read(tmp_path)
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=lambda p: str(p.relative_to(ROOT / "results")))
+def test_the_report_renders_from_the_typed_results_as_committed(path):
+    """Every section of a committed report.md is what the renderers write from its stats.json read as typed
+    records. The claim table is left out where a row's power is infinite: the file stores that as null."""
+    from cskill.config import load_domain
+    from cskill.domain import Domain
+    from cskill.study import report
+
+    st, text = StudyResults.read(path), path.with_name("report.md").read_text()
+    domain = Domain(load_domain(st.domain))
+    sections = [
+        report._groups(st.primary, domain),
+        report._seed_tests(st.primary),
+        report._all_runs(st, domain),
+        report._paper_view(st.primary),
+        report._episodes(st),
+        report._distance(st.by_distance, domain),
+        report._references(st.references, domain),
+    ]
+    if all(r.detectable_80 is not None or r.pooled_sd is None for c in st.claim.values() for r in c.rows):
+        sections.append(report.claim_lines(st))
+    for lines in sections:
+        assert "\n".join(lines) in text
+    assert sum(len(s) for s in sections) > 20

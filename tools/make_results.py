@@ -168,7 +168,6 @@ def main(argv=None) -> None:
         write_forest()
 
 
-CLAIM_HEADING = "## The paper's claim"
 FOREST = RESULTS / "forest.png"
 
 
@@ -187,7 +186,8 @@ def refresh_claims(folder: str) -> list[Path]:
     from cskill.config import load_domain
     from cskill.domain import Domain
     from cskill.study.pipeline import dump_json
-    from cskill.study.report import claim_lines
+    from cskill.study.report import CLAIM_HEADING, claim_lines
+    from cskill.study.results import StudyResults
     from cskill.study.stats import claim
 
     domain = Domain(load_domain(domain_of(folder)))
@@ -201,7 +201,7 @@ def refresh_claims(folder: str) -> list[Path]:
             text = md.read_text()
             start = text.index(CLAIM_HEADING)
             end = text.find("\n## ", start + len(CLAIM_HEADING))
-            section = "\n".join(claim_lines(st)).strip("\n")
+            section = "\n".join(claim_lines(StudyResults.from_dict(st, path))).strip("\n")
             md.write_text(text[:start] + section + ("\n" + text[end:] if end >= 0 else "\n"))
         done.append(path)
     return done

@@ -62,12 +62,3 @@ def advantage_bound(first: dict, second: dict, sense: str) -> dict:
         bound = float(adv + sps.t.ppf(0.95, df) * se)
     base = float(abs(y.mean()))
     return {"advantage": float(adv), "advantage_bound95": bound, "bound_share": bound / base if base > 0 else None}
-
-
-def bound_text(row: dict) -> str:
-    """A claim row's largest compatible advantage of CS and its share of the other's mean (``80.5 (50 %)``),
-    or ``n/a``: how the report and the results tables print it."""
-    if row.get("advantage_bound95") is None:
-        return "n/a"
-    share = row.get("bound_share")
-    return f"{row['advantage_bound95']:.3g}" + (f" ({100 * share:.0f} %)" if share is not None else "")

@@ -21,6 +21,7 @@ from cskill.evaluation import Evaluator, Table
 from cskill.network_file import Network
 from cskill.study import behaviour, report
 from cskill.study import figures as plots
+from cskill.study.results import StudyResults
 from cskill.study.runs import family, group, is_agent
 from cskill.study.stats import (
     by_distance,
@@ -98,7 +99,11 @@ def run(
     beh = _behaviour(nets, domain, cfg, out, figures)
     st["behaviour"] = None if beh is None else {"chosen": beh["chosen"], "rows": beh["rows"], "actions": beh["actions"]}
     st["total_seconds"] = time.perf_counter() - start
-    write_text_atomic(out / "report.md", report.markdown(domain, nets, st, beh, figures), what="study report")
+    write_text_atomic(
+        out / "report.md",
+        report.markdown(domain, nets, StudyResults.from_dict(st, out / "stats.json"), beh, figures),
+        what="study report",
+    )
     dump_json(out / "stats.json", st)
     _tensorboard(out, figures)
     (out / MARKER).unlink()

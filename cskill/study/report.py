@@ -6,16 +6,15 @@ import numpy as np
 
 from cskill.domain import Domain
 from cskill.network_file import Network
-from cskill.study.families import bound_text
 from cskill.study.figures import PairSet, arch_order, points_label  # noqa: F401
+from cskill.study.results import Analysis, StudyResults
 from cskill.study.runs import UNFINISHED
 from cskill.study.stats import columns
 
-# (pair name, [(network a, network b), ...], what the pairs are)
+CLAIM_HEADING = "## The paper's claim: CS better than C and than S, per objective"
 
 
-def _references(st: dict, domain: Domain) -> list[str]:
-    ref = st.get("references")
+def _references(ref: dict, domain: Domain) -> list[str]:
     if not ref:
         return []
     names = domain.obj_names
@@ -87,10 +86,9 @@ def _references(st: dict, domain: Domain) -> list[str]:
     return out
 
 
-def _distance(st: dict, domain: Domain) -> list[str]:
+def _distance(bd: dict, domain: Domain) -> list[str]:
     from cskill.study.stats import SHELLS
 
-    bd = st.get("by_distance")
     if not bd:
         return []
     shells = [k for k in SHELLS if bd["points"][k]]
@@ -146,25 +144,33 @@ def _p(x: float) -> str:
     return "n/a" if x is None or np.isnan(x) else f"{x:.3g}"
 
 
-def markdown(domain: Domain, nets: list[Network], st: dict, behaviour: dict | None, figures: list[str]) -> str:
-    """The study's summary page from its stats (see :func:`cskill.study.pipeline.run`)."""
+def _num(x: float | None, fmt: str = ".3f") -> str:
+    """A number as the tables print it, or n/a when the study did not compute it."""
+    return "n/a" if x is None else format(x, fmt)
+
+
+def markdown(
+    domain: Domain, nets: list[Network], results: StudyResults, behaviour: dict | None, figures: list[str]
+) -> str:
+    """The study's summary page from its results (see :func:`cskill.study.pipeline.run`)."""
+    st = results
     lines = [
         f"# Generalization study: {domain.name}",
         "",
-        f"{len(nets)} networks x {st['episodes_per_network']} paired test episodes (all parameters varied at "
-        f"once over the generalization ranges); {st['total_seconds']:.0f} s. Training protocol of the runs: "
-        f"{', '.join(st['protocols']) or 'unknown'}.",
+        f"{len(nets)} networks x {st.episodes_per_network} paired test episodes (all parameters varied at "
+        f"once over the generalization ranges); {st.total_seconds:.0f} s. Training protocol of the runs: "
+        f"{', '.join(st.protocols) or 'unknown'}.",
         "",
     ]
     lines += (
         _networks(nets, domain)
         + claim_lines(st)
-        + _groups(st, domain)
-        + _seed_tests(st)
+        + _groups(st.primary, domain)
+        + _seed_tests(st.primary)
         + _all_runs(st, domain)
-        + _paper_view(st)
+        + _paper_view(st.primary)
     )
-    lines += _episodes(st) + _distance(st, domain) + _references(st, domain)
+    lines += _episodes(st) + _distance(st.by_distance, domain) + _references(st.references, domain)
     if behaviour:
         lines += [
             "",
@@ -220,13 +226,14 @@ def _networks(nets: list[Network], domain: Domain) -> list[str]:
     return out
 
 
-def claim_lines(st: dict) -> list[str]:
-    """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`)."""
-    if not st.get("claim"):
+def claim_lines(results: StudyResults) -> list[str]:
+    """The paper's claim per analysis, pair and objective (:func:`cskill.study.stats.claim`): the report's
+    section under :data:`CLAIM_HEADING`."""
+    if not results.claim:
         return []
     out = [
         "",
-        "## The paper's claim: CS better than C and than S, per objective",
+        CLAIM_HEADING,
         "",
         "Read off the seed-level tests of this report (the unit is the training seed): **holds** when CS is "
         "better with exact permutation p < 0.05, **reversed** when it is worse with p < 0.05, **not "
@@ -244,32 +251,31 @@ def claim_lines(st: dict) -> list[str]:
         "it. The p used is the doubled one-sided one; the |T| >= |t| one is given beside it (they differ only "
         "for unequal groups).",
     ]
-    for name, c in st["claim"].items():
+    for name, c in results.claim.items():
         out += [
             "",
-            f"`{name}`: {c['what']}; a family of {c['tests']} test{'' if c['tests'] == 1 else 's'}"
-            f"{' (' + c['family'] + ')' if c.get('family') else ''}.",
+            f"`{name}`: {c.what}; a family of {c.tests} test{'' if c.tests == 1 else 's'}"
+            f"{' (' + c.family + ')' if c.family else ''}.",
             "",
             "| pair | objective | verdict | seeds | mean diff [95 % interval] | uncorrected permutation p "
             "(\\|T\\| p) | Holm p | BH q | CS's advantage: largest compatible (share of the other's mean) | "
             "detectable at 80 % power | Hedges' g | P(CS seed better) |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for r in c["rows"]:
-            ci = r.get("ci95", [float("nan")] * 2)
-            diff = f"{r['mean_diff']:.3f} [{_f(ci[0])}, {_f(ci[1])}]" if "mean_diff" in r else "n/a"
+        for r in c.rows:
+            ci = r.ci95 or [None, None]
+            diff = f"{r.mean_diff:.3f} [{_f(ci[0])}, {_f(ci[1])}]" if r.mean_diff is not None else "n/a"
             out.append(
-                f"| {r['pair']} | {r['objective']} ({r['sense']}) | **{r['verdict']}** | "
-                f"{r['seeds'][0]} vs {r['seeds'][1]} | {diff} | {_p(r.get('perm_p', float('nan')))}"
-                f"{' (' + _p(r['perm_p_abs']) + ')' if 'perm_p_abs' in r else ''} | "
-                f"{_p(r['holm_p']) if 'holm_p' in r else 'n/a'} | {_p(r['bh_q']) if 'bh_q' in r else 'n/a'} | "
-                f"{bound_text(r)} | "
-                f"{_f(r.get('detectable_80'))} | {_f(r.get('hedges_g'))} | {_f(r.get('prob_first_better'))} |"
+                f"| {r.pair} | {r.objective} ({r.sense}) | **{r.verdict}** | "
+                f"{r.seeds[0]} vs {r.seeds[1]} | {diff} | {_p(r.perm_p)}"
+                f"{' (' + _p(r.perm_p_abs) + ')' if r.perm_p_abs is not None else ''} | "
+                f"{_p(r.holm_p)} | {_p(r.bh_q)} | {r.bound_text} | "
+                f"{_f(r.detectable_80)} | {_f(r.hedges_g)} | {_f(r.prob_first_better)} |"
             )
     return out
 
 
-def _groups(st: dict, domain: Domain) -> list[str]:
+def _groups(analysis: Analysis, domain: Domain) -> list[str]:
     cols = [name for _, name in columns(domain)]
     senses = {ob.name: ob.sense.value for ob in domain.objectives}
     out = [
@@ -280,19 +286,20 @@ def _groups(st: dict, domain: Domain) -> list[str]:
         "| group | seeds | " + " | ".join(f"{c} ({senses.get(c, 'metric')})" for c in cols) + " |",
         "|---|---|" + "---|" * len(cols),
     ]
-    for g, s in st["groups"].items():
+    for g, s in analysis.groups.items():
         cells = []
         for c in cols:
             e = s[c]
-            ci = "" if np.isnan(e["ci95"][0]) else f" [{e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}]"
-            cells.append(f"{e['mean']:.3f} +- {e['std']:.3f}{ci}; median {e['median_of_medians']:.2f}")
-        out.append(f"| {g} | {len(s[cols[0]]['per_seed'])} | " + " | ".join(cells) + " |")
+            lo, hi = e.ci95 or (None, None)
+            ci = "" if lo is None or np.isnan(lo) else f" [{lo:.2f}, {hi:.2f}]"
+            cells.append(f"{e.mean:.3f} +- {_num(e.std)}{ci}; median {_num(e.median_of_medians, '.2f')}")
+        out.append(f"| {g} | {s[cols[0]].seeds} | " + " | ".join(cells) + " |")
     return out
 
 
-def _why_no_pair(st: dict, what: str) -> str:
+def _why_no_pair(analysis: Analysis, what: str) -> str:
     """Why a section that compares two architectures has nothing to show, from the groups the study has."""
-    groups = list(st.get("groups", {}))
+    groups = list(analysis.groups)
     met = [g for g in groups if not g.endswith(UNFINISHED)]
     missed = [g for g in groups if g.endswith(UNFINISHED)]
     if not missed:
@@ -308,10 +315,10 @@ def _why_no_pair(st: dict, what: str) -> str:
     )
 
 
-def _seed_tests(st: dict) -> list[str]:
+def _seed_tests(analysis: Analysis) -> list[str]:
     out = ["", "## Seed-level comparisons (the unit is the training seed)", ""]
-    if not st["seed_tests"]:
-        return out + [_why_no_pair(st, "a comparison")]
+    if not analysis.seed_tests:
+        return out + [_why_no_pair(analysis, "a comparison")]
     out += [
         "Per-seed means of the first group against the second: difference of means with a 95 % bootstrap "
         "interval, exact permutation test on the difference of means, Mann-Whitney U; effect sizes: Hedges' "
@@ -321,22 +328,22 @@ def _seed_tests(st: dict) -> list[str]:
         "P(first seed better) | first better |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for pair, entry in st["seed_tests"].items():
+    for pair, entry in analysis.seed_tests.items():
         for name, e in entry.items():
-            ci = f"[{_f(e['ci95'][0])}, {_f(e['ci95'][1])}]"
+            lo, hi = e.interval
             out.append(
-                f"| {pair} | {name} | {e['mean_diff']:.3f} | {ci} | {_p(e['perm_p'])} | "
-                f"{_f(e['mw_U'])} ({_p(e['mw_p'])}) | {_f(e.get('hedges_g'))} | "
-                f"{_f(e.get('prob_first_better'))} | {'yes' if e['first_better'] else 'no'} |"
+                f"| {pair} | {name} | {_num(e.mean_diff)} | [{_f(lo)}, {_f(hi)}] | {_p(e.perm_p)} | "
+                f"{_f(e.mw_U)} ({_p(e.mw_p)}) | {_f(e.hedges_g)} | "
+                f"{_f(e.prob_first_better)} | {'yes' if e.first_better else 'no'} |"
             )
     return out
 
 
-def _all_runs(st: dict, domain: Domain) -> list[str]:
+def _all_runs(results: StudyResults, domain: Domain) -> list[str]:
     """The secondary analysis: every run of an architecture together, met rule or not."""
-    if "all_runs" not in st:
+    sub = results.secondary
+    if sub is None:
         return []
-    sub = {"groups": st["all_runs"]["groups"], "seed_tests": st["all_runs"]["seed_tests"]}
     head = [
         "",
         "## Secondary analysis: all runs of each architecture, whether or not they met the rule",
@@ -350,8 +357,8 @@ def _all_runs(st: dict, domain: Domain) -> list[str]:
     tests = _seed_tests(sub)[1:]
     tests[0] = "### Seed-level comparisons, all runs"
     view = []
-    if "paper_view" in st["all_runs"]:
-        view = _paper_view({"groups": sub["groups"], "paper_view": st["all_runs"]["paper_view"]})[1:]
+    if sub.paper_view is not None:
+        view = _paper_view(sub)[1:]
         view[0] = "### The paper's view, all runs (descriptive)"
         view[1:1] = [
             "",
@@ -363,11 +370,11 @@ def _all_runs(st: dict, domain: Domain) -> list[str]:
     return head + [""] + groups + [""] + tests + ([""] + view if view else [])
 
 
-def _paper_view(st: dict) -> list[str]:
-    pv = st["paper_view"]
+def _paper_view(analysis: Analysis) -> list[str]:
+    pv = analysis.paper_view
     out = ["", "## The paper's view (one network per architecture, chosen by its validation score)", ""]
     if not pv["pairs"]:
-        return out + [_why_no_pair(st, "the paper's view (validation-chosen networks)")]
+        return out + [_why_no_pair(analysis, "the paper's view (validation-chosen networks)")]
     out += [
         f"Chosen: {', '.join(f'{g}: {lab}' for g, lab in pv['chosen'].items())}. Per-episode differences "
         "(Wilcoxon signed-rank, descriptive).",
@@ -384,15 +391,15 @@ def _paper_view(st: dict) -> list[str]:
     return out
 
 
-def _episodes(st: dict) -> list[str]:
+def _episodes(results: StudyResults) -> list[str]:
     out = ["", "## Per-episode comparisons of same-seed networks (descriptive; Wilcoxon pooled over seed pairs)", ""]
-    if not st["episode_tests"]:
-        return out + [_why_no_pair(st, "a per-episode comparison of same-seed networks")]
+    if not results.episode_tests:
+        return out + [_why_no_pair(results.primary, "a per-episode comparison of same-seed networks")]
     out += [
         "| pair | objective | median diff | mean diff | effect (rank-biserial) | p | first wins on seeds |",
         "|---|---|---|---|---|---|---|",
     ]
-    for pair, entry in st["episode_tests"].items():
+    for pair, entry in results.episode_tests.items():
         for name, e in entry.items():
             p = e["pooled"]
             out.append(

@@ -121,10 +121,12 @@ class Claim:
 
 @dataclass(frozen=True)
 class Analysis:
-    """The groups of one analysis and their seed-level tests (``seed_tests["cs-c"]["hits"]``)."""
+    """The groups of one analysis, their seed-level tests (``seed_tests["cs-c"]["hits"]``) and the paper's
+    one-network view of them (``pairs``, ``chosen``; descriptive), when the study made it."""
 
     groups: dict[str, dict[str, GroupStats]]
     seed_tests: dict[str, dict[str, SeedTest]]
+    paper_view: dict[str, Any] | None = None
 
     def test(self, first: str, second: str, objective: str) -> SeedTest | None:
         return self.seed_tests.get(f"{first}-{second}", {}).get(objective)
@@ -139,9 +141,17 @@ class StudyResults:
     primary: Analysis  # the runs that met their stopping rule (the paper's grouping)
     secondary: Analysis | None  # all runs of each architecture, rule met or not (None: the study has no such runs)
     claim: dict[str, Claim]  # per analysis: primary, all_runs, feasible, feasible_all_runs
-    paper_view: dict[str, Any] = field(default_factory=dict)
-    by_distance: dict[str, Any] = field(default_factory=dict)
+    by_distance: dict[str, Any] = field(default_factory=dict)  # scores per shell outside the training ranges
     behaviour: dict[str, Any] = field(default_factory=dict)
+    references: dict[str, Any] = field(default_factory=dict)  # the reference controllers on the same episodes
+    episode_tests: dict[str, Any] = field(default_factory=dict)  # per-episode comparisons of same-seed networks
+    episodes_per_network: int | None = None
+    total_seconds: float | None = None
+    protocols: list[str] = field(default_factory=list)
+
+    @property
+    def paper_view(self) -> dict[str, Any]:
+        return self.primary.paper_view or {}
 
     @property
     def all_runs(self) -> Analysis:
@@ -167,7 +177,16 @@ class StudyResults:
             st = json.loads(path.read_text())
         except (OSError, ValueError, UnicodeDecodeError, RecursionError) as err:
             raise ValueError(f"{path} is not a readable study result ({type(err).__name__})") from None
+        return cls.from_dict(st, path)
+
+    @classmethod
+    def from_dict(cls, st: Any, path: str | Path = "stats") -> StudyResults:
+        """The results from a study's stats mapping (as :func:`cskill.study.pipeline.run` builds it, or as its
+        ``stats.json`` holds it); ``path`` names it in messages."""
+        path = Path(path)
         where = str(path)
+        if not isinstance(st, dict):
+            raise ValueError(f"{path} is not a study's results (a mapping is expected)")
         try:
             secondary = st.get("all_runs")
             return cls(
@@ -184,9 +203,13 @@ class StudyResults:
                     )
                     for name, c in (st.get("claim") or {}).items()
                 },
-                paper_view=st.get("paper_view") or {},
                 by_distance=st.get("by_distance") or {},
                 behaviour=st.get("behaviour") or {},
+                references=st.get("references") or {},
+                episode_tests=st.get("episode_tests") or {},
+                episodes_per_network=st.get("episodes_per_network"),
+                total_seconds=st.get("total_seconds"),
+                protocols=list(st.get("protocols") or []),
             )
         except (KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"{path} is not a study's results ({type(err).__name__}: {err})") from None
@@ -202,4 +225,5 @@ def _analysis(st: dict, where: str) -> Analysis:
             pair: {ob: _build(SeedTest, t, f"{where}: seed_tests.{pair}.{ob}") for ob, t in per.items()}
             for pair, per in (st.get("seed_tests") or {}).items()
         },
+        st.get("paper_view"),
     )
