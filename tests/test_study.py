@@ -20,6 +20,7 @@ from cskill.network_file import Network
 from cskill.networks import count_params
 from cskill.study.behaviour import msd, pca_project
 from cskill.study.grid import grid_points, study_tasks
+from cskill.study.results import StudyResults
 from cskill.study.stats import (
     claim,
     compare_episodes,
@@ -275,7 +276,7 @@ def test_the_claim_is_read_off_the_seed_tests_per_analysis_pair_and_objective(fb
     assert [(r["verdict"], r["seeds"]) for r in none["primary"]["rows"] if r["pair"] == "cs-c"] == [
         ("not testable", [4, 0])
     ] * 2
-    md = "\n".join(claim_lines({"claim": c}))
+    md = "\n".join(claim_lines(StudyResults.from_dict({"domain": "fb", "groups": summary, "claim": c})))
     assert f"| {row['mean_diff']:.3f} [" in md and f"| {row['detectable_80']:.3f} |" in md
     assert "`primary`: runs that met their rule (the paper's grouping); a family of 2 tests (fb/primary)." in md
     assert "| cs-c | hits (min) | **holds** | 4 vs 4 |" in md and "| cs-c | pipes (max) | **reversed** |" in md
@@ -385,19 +386,20 @@ def test_a_report_without_comparable_groups_says_which_runs_it_lacks(fb_domain):
         "episode_tests": compare_episodes(table, nets, fb_domain),
     }
     assert st["seed_tests"] == {} and st["paper_view"]["pairs"] == {} and st["episode_tests"] == {}
-    for section in (_seed_tests(st), _paper_view(st), _episodes(st)):
+    r = StudyResults.from_dict({"domain": "fb", **st})
+    for section in (_seed_tests(r.primary), _paper_view(r.primary), _episodes(r)):
         assert section[-1].endswith(
             "and no run here did (c-unfinished, cs-unfinished); the secondary analysis compares all runs."
         )
     # one architecture met it: the report names it and the others
     nets[0] = net("a", "cs", 0, fb_domain)
     summary = seed_summary(table, nets, fb_domain, 0, 1000)
-    assert _seed_tests({"groups": summary, "seed_tests": {}})[-1].endswith(
+    assert _seed_tests(StudyResults.from_dict({"domain": "fb", "groups": summary}).primary)[-1].endswith(
         "of two architectures; here only cs did (the others: c-unfinished)."
     )
     # all met, one architecture (or the secondary analysis's groups): two architectures are needed
     every = seed_summary(table, nets, fb_domain, 0, 1000, by_arch=True)
-    assert _seed_tests({"groups": {"cs": every["cs"]}, "seed_tests": {}})[-1] == (
+    assert _seed_tests(StudyResults.from_dict({"domain": "fb", "groups": {"cs": every["cs"]}}).primary)[-1] == (
         "None: a comparison needs two architectures; this study has cs."
     )
 
@@ -412,7 +414,8 @@ def test_the_seed_figure_draws_every_seed_of_every_group_with_its_mean(fb_domain
         net("c", "s", 1, fb_domain, met=False),
         net("d", "cs", 1, fb_domain),
     ]
-    fig = seed_plot({"groups": seed_summary(table, nets, fb_domain, 0, 1000)}, fb_domain)
+    groups = seed_summary(table, nets, fb_domain, 0, 1000)
+    fig = seed_plot(StudyResults.from_dict({"domain": "fb", "groups": groups}).primary, fb_domain)
     hits = fig.axes[0]
     assert [t.get_text() for t in hits.get_xticklabels()] == ["cs\nmet", "s\nmet", "s\nmissed"]  # cs first
     dots = [sorted(c.get_offsets()[:, 1].tolist()) for c in hits.collections]

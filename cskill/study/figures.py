@@ -11,6 +11,7 @@ from cskill.domain import Domain
 from cskill.figure import subplots
 from cskill.network_file import Network
 from cskill.networks import ARCHS
+from cskill.study.results import Analysis
 from cskill.study.runs import UNFINISHED
 from cskill.study.stats import groups_of, paired
 
@@ -98,13 +99,13 @@ def arch_order(archs) -> list[str]:
     return sorted(archs, key=lambda a: (order.index(a) if a in order else len(order), a))
 
 
-def seed_plot(st: dict, domain: Domain):
+def seed_plot(analysis: Analysis, domain: Domain):
     """What the claim is decided on: each training seed's mean over the grid, per group (filled: runs that met
     their rule; hollow: ``-unfinished``), with the group's mean and its 95 % bootstrap interval, per objective;
     one colour per architecture."""
-    arch = {g: g.removesuffix(UNFINISHED) for g in st["groups"]}
+    arch = {g: g.removesuffix(UNFINISHED) for g in analysis.groups}
     archs = arch_order(set(arch.values()))
-    groups = sorted(st["groups"], key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
+    groups = sorted(analysis.groups, key=lambda g: (archs.index(arch[g]), g.endswith(UNFINISHED)))
     fig, axes = subplots(
         1,
         len(domain.objectives),
@@ -117,8 +118,8 @@ def seed_plot(st: dict, domain: Domain):
     for j, ob in enumerate(domain.objectives):
         ax = axes[0, j]
         for x, g in enumerate(groups):
-            e = st["groups"][g][ob.name]
-            y = np.array(list(e["per_seed"].values()))
+            e = analysis.groups[g][ob.name]
+            y = np.array(e.values())
             colour = f"C{archs.index(arch[g]) % 10}"
             ax.scatter(
                 x + rng.uniform(-0.12, 0.12, len(y)),
@@ -128,9 +129,9 @@ def seed_plot(st: dict, domain: Domain):
                 edgecolors=colour,
                 facecolors="none" if g.endswith(UNFINISHED) else colour,
             )
-            ax.plot([x - 0.25, x + 0.25], [e["mean"]] * 2, color="k", linewidth=1.5, zorder=2)
-            lo, hi = e["ci95"]
-            if np.isfinite(lo) and np.isfinite(hi):
+            ax.plot([x - 0.25, x + 0.25], [e.mean] * 2, color="k", linewidth=1.5, zorder=2)
+            lo, hi = e.ci95 or (None, None)
+            if lo is not None and hi is not None and np.isfinite(lo) and np.isfinite(hi):
                 ax.plot([x, x], [lo, hi], color="k", linewidth=0.8, zorder=2)
         labels = [f"{arch[g]}\n{'missed' if g.endswith(UNFINISHED) else 'met'}" for g in groups]
         ax.set_xticks(range(len(groups)), labels, fontsize=7)
@@ -146,13 +147,12 @@ def seed_plot(st: dict, domain: Domain):
     return fig
 
 
-def distance_plot(st: dict, domain: Domain):
+def distance_plot(bd: dict, domain: Domain):
     """Each architecture's score by how far out of the training ranges a test point lies (``by_distance``): per
     objective, the mean over its seeds of each seed's mean in the shell, with the seeds' standard deviation;
     every run counts, met rule or not."""
     from cskill.study.stats import SHELLS
 
-    bd = st["by_distance"]
     shells = [k for k in SHELLS if bd["points"][k]]
     archs = arch_order(bd["groups"])
     panels = [(ob.name, ob.sense.value) for ob in domain.objectives] + (

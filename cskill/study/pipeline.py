@@ -113,9 +113,9 @@ def run(
 
 def _figures(table: Table, nets: list[Network], domain: Domain, out: Path, st: dict) -> list[str]:
     names = ["seeds.png"]
-    plots.save(plots.seed_plot(st, domain), out / names[-1])
+    plots.save(plots.seed_plot(StudyResults.from_dict(st, out / "stats.json").primary, domain), out / names[-1])
     names.append("distance.png")
-    plots.save(plots.distance_plot(st, domain), out / names[-1])
+    plots.save(plots.distance_plot(st["by_distance"], domain), out / names[-1])
     for name, by_arch in (("differences.png", False), ("differences_all_runs.png", True)):
         pairs = _histogram_pairs(nets, domain, by_arch) if not by_arch or "all_runs" in st else []
         if pairs:
@@ -239,24 +239,24 @@ def dump_json(path: Path, obj) -> None:
 
 def headline(st: dict) -> str:
     """A few lines a person reads first."""
+    r = StudyResults.from_dict(st)
     lines = [
-        f"{st['domain']}: {len(st['networks'])} networks x {st['episodes_per_network']} episodes "
-        f"in {st['total_seconds']:.0f} s (evaluation {st['evaluation_seconds']:.0f} s)"
+        f"{r.domain}: {len(st['networks'])} networks x {r.episodes_per_network} episodes "
+        f"in {r.total_seconds:.0f} s (evaluation {st['evaluation_seconds']:.0f} s)"
     ]
-    for g, s in st["groups"].items():
+    for g, s in r.primary.groups.items():
         lines.append(
-            f"  {g:>10} ({len(next(iter(s.values()))['per_seed'])} seeds): "
-            + ", ".join(f"{k} {v['mean']:.3f} +- {v['std']:.3f}" for k, v in s.items())
+            f"  {g:>10} ({next(iter(s.values())).seeds} seeds): "
+            + ", ".join(f"{k} {v.mean:.3f} +- {v.std:.3f}" for k, v in s.items())
         )
-    for pair, entry in st["seed_tests"].items():
+    for pair, entry in r.primary.seed_tests.items():
         for name, e in entry.items():
             lines.append(
-                f"  {pair:>10} {name}: mean diff {e['mean_diff']:+.3f}, permutation p {e['perm_p']:.3g}, "
-                f"first better: {'yes' if e['first_better'] else 'no'}"
+                f"  {pair:>10} {name}: mean diff {e.mean_diff:+.3f}, permutation p {e.perm_p:.3g}, "
+                f"first better: {'yes' if e.first_better else 'no'}"
             )
-    for name, c in st.get("claim", {}).items():
+    for name, c in r.claim.items():
         lines.append(
-            f"  claim, {name} ({c['tests']} tests): "
-            + "; ".join(f"{r['pair']} {r['objective']} {r['verdict']}" for r in c["rows"])
+            f"  claim, {name} ({c.tests} tests): " + "; ".join(f"{x.pair} {x.objective} {x.verdict}" for x in c.rows)
         )
     return "\n".join(lines)
