@@ -109,7 +109,11 @@ def test_the_claim_and_ablation_tables_are_read_off_a_studys_stats(tmp_path):
                 "tests": 2,
             }
         },
-        "groups": {"cs@public": {"hits": {"per_seed": {"0": 1, "1": 2}}}, "cs": {"hits": {"per_seed": {"0": 3}}}},
+        "domain": "fb",
+        "groups": {
+            "cs@public": {"hits": {"mean": 1.5, "per_seed": {"0": 1, "1": 2}}},
+            "cs": {"hits": {"mean": 3.0, "per_seed": {"0": 3}}},
+        },
         "seed_tests": {"cs@public-cs": {"hits": {"mean_diff": -2.0, "ci95": [-3.0, -1.0], "perm_p": 0.5}}},
     }  # fmt: skip
     (tmp_path / "stats.json").write_text(json.dumps(st))
