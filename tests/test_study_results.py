@@ -86,3 +86,26 @@ def test_the_report_renders_from_the_typed_results_as_committed(path):
     for lines in sections:
         assert "\n".join(lines) in text
     assert sum(len(s) for s in sections) > 20
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda st, g, o, p: st["groups"][g][o].update(per_seed=[1, 2]), r"groups\.G\.O: per_seed=\[1, 2\] must be"),
+        (lambda st, g, o, p: st["groups"][g][o].update(mean="1.0"), r"groups\.G\.O: mean=\"1\.0\" must be float"),
+        (lambda st, g, o, p: st["seed_tests"][p][o].update(perm_p=True), r"seed_tests\.P\.O: perm_p=true must be"),
+        (lambda st, g, o, p: st["claim"]["primary"]["rows"][0].pop("verdict"), r"claim\.primary\.rows\[0\]: verdict"),
+        (lambda st, g, o, p: st["claim"]["primary"].update(rows={}), r"claim\.primary: rows=\{\} must be"),
+        (lambda st, g, o, p: st.update(groups=[]), r"is not a study's results"),
+    ],
+)
+def test_a_received_studys_results_are_refused_field_by_field(tmp_path, edit, message):
+    """A stats.json that travelled: each record's fields are checked before a table reads them."""
+    st = json.loads((ROOT / "results" / "pendulum" / "study_small" / "stats.json").read_text())
+    g, p = next(iter(st["groups"])), next(iter(st["seed_tests"]))
+    o = next(iter(st["groups"][g]))
+    StudyResults.from_dict(st)  # as it is, it reads
+    edit(st, g, o, p)
+    (tmp_path / "stats.json").write_text(json.dumps(st))
+    with pytest.raises(ValueError, match=message.replace("G", g).replace("O", o).replace("P", p)):
+        StudyResults.read(tmp_path)

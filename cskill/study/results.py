@@ -11,17 +11,47 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 
 def _build(cls, data: Any, where: str):
-    """``cls`` from a mapping: its known fields (typed where ``cls`` says so), the rest ignored."""
+    """``cls`` from a mapping: its known fields, each checked against its annotation (a received file is data;
+    a one-line ValueError names ``where`` and the field), the rest ignored."""
     if not isinstance(data, dict):
         raise ValueError(f"{where}: a mapping is expected, not a {type(data).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{k: v for k, v in data.items() if k in names})
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        v, kind = data[f.name], str(f.type)
+        if v is None and "None" in kind:
+            values[f.name] = v
+            continue
+        base = kind.split("[")[0].split(" | ")[0]
+        ok = {
+            "float": isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)),
+            "int": isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_)),
+            "bool": isinstance(v, (bool, np.bool_)),
+            "str": isinstance(v, str),
+            "dict": isinstance(v, dict),
+            "list": isinstance(v, list),
+        }.get(base, True)
+        if not ok:
+            raise ValueError(f"{where}: {f.name}={json.dumps(v, default=str)[:60]} must be {kind}")
+        values[f.name] = v
+    missing = [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.name not in values and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    if missing:
+        raise ValueError(f"{where}: {', '.join(missing)} missing")
+    return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -194,15 +224,7 @@ class StudyResults:
                 domain=str(st["domain"]),
                 primary=_analysis(st, where),
                 secondary=_analysis(secondary, where + ": all_runs") if secondary and "groups" in secondary else None,
-                claim={
-                    name: Claim(
-                        c.get("what", ""),
-                        [_build(ClaimRow, r, f"{where}: claim.{name}") for r in c.get("rows", [])],
-                        c.get("tests"),
-                        c.get("family"),
-                    )
-                    for name, c in (st.get("claim") or {}).items()
-                },
+                claim={name: _claim(c, f"{where}: claim.{name}") for name, c in (st.get("claim") or {}).items()},
                 by_distance=st.get("by_distance") or {},
                 behaviour=st.get("behaviour") or {},
                 references=st.get("references") or {},
@@ -213,6 +235,15 @@ class StudyResults:
             )
         except (KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"{path} is not a study's results ({type(err).__name__}: {err})") from None
+
+
+def _claim(c: Any, where: str) -> Claim:
+    claim = _build(Claim, c, where)
+    if not isinstance(claim.rows, list):
+        raise ValueError(f"{where}: rows must be a list")
+    return dataclasses.replace(
+        claim, rows=[_build(ClaimRow, r, f"{where}.rows[{i}]") for i, r in enumerate(claim.rows)]
+    )
 
 
 def _analysis(st: dict, where: str) -> Analysis:
