@@ -497,9 +497,24 @@ def domain_source(name: str) -> str:
 
 
 def _store_domain(name: str) -> None:
-    """Make a domain beyond conf/ a choice of Hydra's ``domain`` group (its parents merged, the schema checked)."""
-    node = OmegaConf.merge(OmegaConf.structured(DomainConfig), _domain_yaml(name, CONF_DIR))
-    ConfigStore.instance().store(group="domain", name=name, node=node)
+    """Make a domain beyond conf/ a choice of Hydra's ``domain`` group: its file's settings with its defaults list
+    (the domains it extends; the schema when it names none), composed by Hydra as a built-in domain is."""
+    data = _domain_file_data(name, extra_domains()[name])
+    data.setdefault("defaults", ["/domain_schema@_here_", "_self_"])
+    ConfigStore.instance().store(group="domain", name=name, node=OmegaConf.create(data))
+
+
+def _domain_file_data(name: str, source: Any) -> dict:
+    """A domain file's YAML mapping (a one-line ConfigError names the file otherwise)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(source.read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"domain {name!r}: {source}: {str(err).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"domain {name!r}: {source} is not a YAML mapping of settings")
+    return data
 
 
 # ------------------------------------------------------------------ plain forms
@@ -521,9 +536,33 @@ def typed(schema: type, data: Any) -> Any:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), data))
 
 
-def load_domain(name: str, conf_dir: str | Path = CONF_DIR) -> DomainConfig:
-    """A domain's YAML (conf/domain/NAME.yaml, with the domains it extends) as a typed config, without Hydra."""
-    return typed(DomainConfig, _domain_yaml(name, Path(conf_dir)))
+def load_domain(name: str) -> DomainConfig:
+    """A domain (conf/domain/NAME.yaml with the domains it extends, or a domain beyond conf/) as a typed config:
+    Hydra composes it as a command's ``+domain=NAME`` does. ``name`` is one of :func:`available` domains (a name
+    is never a path)."""
+    known = available("domain")
+    if not isinstance(name, str) or name not in known:
+        raise ValueError(f"unknown domain {str(name)[:80]!r}; available: {known}")
+    return typed(DomainConfig, _compose_domain(name))
+
+
+def _compose_domain(name: str) -> dict:
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from hydra.initialize import get_gh_backup, restore_gh_from_backup
+    from omegaconf.errors import OmegaConfBaseException
+
+    register()  # the schema and the domains beyond conf/
+    callers = get_gh_backup()  # a caller's own Hydra app may hold the global instance: it gets it back after
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return OmegaConf.to_container(compose(overrides=[f"+domain={name}"]).domain, resolve=True)
+    except (HydraException, OmegaConfBaseException) as err:
+        raise ConfigError(f"{domain_source(name)}: {str(err).splitlines()[0]}") from None
+    finally:
+        restore_gh_from_backup(callers)
 
 
 ARCH_ALGOS = {"ppo_arch": "ppo", "rppo_arch": "rppo"}  # algos whose actor is an architecture: kind -> group prefix
@@ -546,28 +585,6 @@ def load_algo(name: str, conf_dir: str | Path = CONF_DIR, arch: str | None = Non
     elif arch is not None:
         raise ValueError(f"arch={arch} is for algo=rppo_arch or ppo_arch, not {name}")
     return typed(AlgoConfig, data)
-
-
-def _domain_yaml(name: str, conf_dir: Path) -> dict:
-    import yaml
-
-    known = available("domain", conf_dir)
-    if not isinstance(name, str) or name not in known:  # a closed set: a name is never a path
-        raise ValueError(f"unknown domain {str(name)[:80]!r}; available: {known}")
-    path = conf_dir / "domain" / f"{name}.yaml"
-    extra = extra_domains() if conf_dir == CONF_DIR else {}
-    source = extra[name] if name in extra and not path.exists() else path
-    try:
-        data = yaml.safe_load(source.read_text()) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"domain {name!r}: {source}: {str(err).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"domain {name!r}: {source} is not a YAML mapping of settings")
-    merged: dict = {}
-    for parent in data.pop("defaults", []):
-        if isinstance(parent, str) and not parent.startswith(("/", "_self_")):
-            merged = OmegaConf.to_container(OmegaConf.merge(merged, _domain_yaml(parent, conf_dir)))
-    return OmegaConf.to_container(OmegaConf.merge(merged, data))
 
 
 # ---------------------------------------------------------------- value checks
