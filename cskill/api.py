@@ -27,29 +27,18 @@ if TYPE_CHECKING:
 
 def _compose(command: str, overrides: list[str], schema: type):
     """The command's config as Hydra composes it from ``conf/`` and these overrides (checked keys first)."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-    from hydra.initialize import get_gh_backup, restore_gh_from_backup
-    from omegaconf.errors import OmegaConfBaseException
-
     from cskill.cli import key_errors, resolve_domains
-    from cskill.config import CONF_DIR, register
+    from cskill.config import compose_conf, register
 
     register()
     overrides = resolve_domains(list(overrides))
     errors = key_errors(overrides, schema)
     if errors:
         raise ConfigError(errors[0])
-    callers = get_gh_backup()  # a caller's own Hydra app may hold the global instance: it gets it back after
-    GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=command):
-            return compose(config_name=command, overrides=overrides), overrides
-    except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(f"{command}: {str(err).splitlines()[0]}") from None
-    finally:
-        restore_gh_from_backup(callers)
+        return compose_conf(command, overrides, job_name=command), overrides
+    except ConfigError as err:
+        raise ConfigError(f"{command}: {err}") from None
 
 
 def train(domain: str, *overrides: str, out: str | Path | None = None) -> RunSummary:

@@ -547,20 +547,30 @@ def load_domain(name: str) -> DomainConfig:
 
 
 def _compose_domain(name: str) -> dict:
+    try:
+        return OmegaConf.to_container(compose_conf(None, [f"+domain={name}"]).domain, resolve=True)
+    except ConfigError as err:
+        raise ConfigError(f"{domain_source(name)}: {err}") from None
+
+
+def compose_conf(config_name: str | None, overrides: list[str], job_name: str = "cskill"):
+    """Hydra's composition of the package's conf/ (``config_name``: a command's config, or None for the
+    overrides' groups alone), outside any Hydra app: a caller's own Hydra instance is given back after. Hydra's
+    and OmegaConf's errors become a one-line :class:`ConfigError`."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
     from hydra.initialize import get_gh_backup, restore_gh_from_backup
     from omegaconf.errors import OmegaConfBaseException
 
-    register()  # the schema and the domains beyond conf/
-    callers = get_gh_backup()  # a caller's own Hydra app may hold the global instance: it gets it back after
+    register()  # the schemas and the domains beyond conf/
+    callers = get_gh_backup()
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            return OmegaConf.to_container(compose(overrides=[f"+domain={name}"]).domain, resolve=True)
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=job_name):
+            return compose(config_name=config_name, overrides=overrides)
     except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(f"{domain_source(name)}: {str(err).splitlines()[0]}") from None
+        raise ConfigError(str(err).splitlines()[0]) from None
     finally:
         restore_gh_from_backup(callers)
 

@@ -56,7 +56,7 @@ class RunSummary:
 
     def __post_init__(self):
         if self.kind not in UNITS:
-            raise ValueError(f"kind={self.kind!r}: must be {EVOLUTION!r} or {BASELINE!r}")
+            raise ValueError(f"kind={self.kind!r} must be {EVOLUTION!r} or {BASELINE!r}")
 
     # ------------------------------------------------------------------ reading off it
     @property
@@ -143,11 +143,12 @@ class RunSummary:
         for key in REQUIRED:
             if key not in values:
                 raise ValueError(f"{source}: {key} is missing: not a run summary")
-        if values["kind"] not in UNITS:
-            raise ValueError(f"{source}: kind={values['kind']!r} must be {EVOLUTION!r} or {BASELINE!r}")
         if values["rule_met"] != (values["rule_met_at"] is not None):
             raise ValueError(f"{source}: rule_met={values['rule_met']} does not agree with rule_met_at")
-        return cls(**values)
+        try:
+            return cls(**values)
+        except ValueError as err:  # what the record itself refuses (its kind)
+            raise ValueError(f"{source}: {err}") from None
 
     @classmethod
     def read(cls, path: Path) -> RunSummary | None:

@@ -158,9 +158,6 @@ class Analysis:
     seed_tests: dict[str, dict[str, SeedTest]]
     paper_view: dict[str, Any] | None = None
 
-    def test(self, first: str, second: str, objective: str) -> SeedTest | None:
-        return self.seed_tests.get(f"{first}-{second}", {}).get(objective)
-
 
 @dataclass(frozen=True)
 class StudyResults:
